@@ -1,0 +1,103 @@
+// Jacobi-preconditioned conjugate gradients for any symmetric 7-point operator stored in
+// cg_a = (diag, +x, +y, +z) per cell. Shared by the pressure, density-correction and heat
+// solves. Dot products are reduced per workgroup into `partials`; the scalar steps live in
+// control.wgsl so that convergence is decided on the GPU.
+#import phasefluid::common::{
+    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, cell_coord, cell_total, cell_index,
+    dims, unit,
+}
+
+var<workgroup> red: array<vec2<f32>, 64>;
+
+fn reduce_store(lid: u32, wg: u32, v: vec2<f32>) {
+    red[lid] = v;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+        }
+        workgroupBarrier();
+    }
+    if lid == 0u {
+        partials[wg] = vec4<f32>(red[0], 0.0, 0.0);
+    }
+}
+
+fn precond(i: u32, r: f32) -> f32 {
+    return r / cg_a[i].x;
+}
+
+// x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b)
+@compute @workgroup_size(64)
+fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var v = vec2<f32>(0.0);
+    if i < cell_total() {
+        let b = cg_b[i];
+        let z = precond(i, b);
+        cg_x[i] = 0.0;
+        cg_r[i] = b;
+        cg_z[i] = z;
+        cg_p[i] = z;
+        v = vec2<f32>(b * z, b * b);
+    }
+    reduce_store(lid, wg.x, v);
+}
+
+fn p_at(c: vec3<i32>) -> f32 {
+    let n = dims();
+    if any(c < vec3<i32>(0)) || any(c >= n) {
+        return 0.0;
+    }
+    return cg_p[cell_index(c)];
+}
+
+// q = A p; partials = (p.q, 0)
+@compute @workgroup_size(64)
+fn apply(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var v = vec2<f32>(0.0);
+    if i < cell_total() {
+        let c = cell_coord(i);
+        let a = cg_a[i];
+        var q = a.x * cg_p[i];
+        for (var ax = 0u; ax < 3u; ax++) {
+            let e = unit(ax);
+            q += a[ax + 1u] * p_at(c + e);
+            let m = c - e;
+            if m[ax] >= 0 {
+                let j = cell_index(m);
+                q += cg_a[j][ax + 1u] * cg_p[j];
+            }
+        }
+        cg_q[i] = q;
+        v = vec2<f32>(cg_p[i] * q, 0.0);
+    }
+    reduce_store(lid, wg.x, v);
+}
+
+// x += alpha p, r -= alpha q, z = M^-1 r; partials = (r.z, r.r)
+@compute @workgroup_size(64)
+fn update_x(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var v = vec2<f32>(0.0);
+    if i < cell_total() {
+        let alpha = state.alpha;
+        cg_x[i] += alpha * cg_p[i];
+        let r = cg_r[i] - alpha * cg_q[i];
+        cg_r[i] = r;
+        let z = precond(i, r);
+        cg_z[i] = z;
+        v = vec2<f32>(r * z, r * r);
+    }
+    reduce_store(lid, wg.x, v);
+}
+
+// p = z + beta p
+@compute @workgroup_size(64)
+fn update_p(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i < cell_total() {
+        cg_p[i] = cg_z[i] + state.beta * cg_p[i];
+    }
+}

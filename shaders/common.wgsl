@@ -1,0 +1,286 @@
+// Shared declarations for every phasefluid compute stage: parameter structs, the bind groups
+// of the simulation state, particle and grid buffers, and index/kernel helpers.
+#define_import_path phasefluid::common
+
+// Mirrors `GpuParams` in src/gpu/buffers.rs (written by the CPU once per frame).
+struct Params {
+    // nx, ny, nz, number of cells
+    dims: vec4<u32>,
+    // domain origin (world), cell size h
+    origin_h: vec4<f32>,
+    // gravity (m/s^2), frame time step (s)
+    gravity_dt: vec4<f32>,
+    // particle count, capacity, face count, spawn command count
+    counts: vec4<u32>,
+    // FLIP ratio alpha, CFL number, CG tolerance (relative residual), density-correction relax
+    solver: vec4<f32>,
+    // open-wall bitmask (-x,+x,-y,+y,-z,+z), max substeps, extrapolation layers, flags
+    walls: vec4<u32>,
+    // liquid density (kg/m^3), particle mass (kg), rest weight per cell, air temperature (K)
+    material: vec4<f32>,
+}
+
+// GPU-owned dynamic state; only control kernels write it.
+struct State {
+    dt: f32,
+    remaining: f32,
+    time: f32,
+    active: u32,
+    substep: u32,
+    step: u32,
+    cfl_clamped: u32,
+    max_speed: f32,
+    // CG scalars of the solve in progress
+    rz: f32,
+    bb: f32,
+    rr: f32,
+    alpha: f32,
+    beta: f32,
+    iters: u32,
+    done: u32,
+    pad0: u32,
+    // per-frame solver statistics
+    p_iters: u32,
+    p_residual: f32,
+    d_iters: u32,
+    d_residual: f32,
+}
+
+const WG: u32 = 64u;
+
+// counter slots (array<atomic<u32>>)
+const C_MAX_SPEED: u32 = 0u;
+const C_OUTFLOW: u32 = 1u;
+const C_LIQUID: u32 = 2u;
+const C_SOLID: u32 = 3u;
+const C_GAS: u32 = 4u;
+const C_OCCUPIED: u32 = 5u;
+const C_REJECTED: u32 = 6u;
+const C_FRONT: u32 = 7u; // largest liquid x - origin.x (float bits)
+const C_SPAWN_CURSOR: u32 = 8u; // 8 per-command cursors follow
+
+// particle phases
+const PHASE_LIQUID: u32 = 0u;
+const PHASE_SOLID: u32 = 1u;
+const PHASE_GAS: u32 = 2u;
+const PHASE_OUTFLOW: u32 = 15u;
+
+// cell flags
+const CELL_AIR: u32 = 0u;
+const CELL_LIQUID: u32 = 1u;
+const CELL_SOLID: u32 = 2u;
+
+// Fixed-point scale of the deterministic particle-to-grid atomics: 2^16. A face receives at
+// most ~64 contributions of weight <= 1, so |v| up to 512 m/s fits in an i32.
+const FIXED_SCALE: f32 = 65536.0;
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> state: State;
+@group(0) @binding(2) var<storage, read_write> counters: array<atomic<u32>>;
+
+@group(1) @binding(0) var<storage, read_write> p_pos: array<vec4<f32>>;
+@group(1) @binding(1) var<storage, read_write> p_vel: array<vec4<f32>>;
+@group(1) @binding(2) var<storage, read_write> p_temp: array<f32>;
+@group(1) @binding(3) var<storage, read_write> p_phase: array<u32>;
+@group(1) @binding(4) var<storage, read_write> p_sorted: array<u32>;
+
+// MAC faces: all u faces, then v, then w, in one array.
+@group(2) @binding(0) var<storage, read_write> face_vel: array<f32>;
+@group(2) @binding(1) var<storage, read_write> face_old: array<f32>;
+@group(2) @binding(2) var<storage, read_write> face_acc: array<atomic<i32>>;
+@group(2) @binding(3) var<storage, read_write> face_valid: array<u32>;
+@group(2) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
+@group(2) @binding(5) var<storage, read_write> cell_start: array<u32>;
+@group(2) @binding(6) var<storage, read_write> cell_flag: array<u32>;
+@group(2) @binding(7) var<storage, read_write> cell_weight: array<atomic<i32>>;
+// CG vectors, shared by every symmetric 7-point solve (pressure, density correction, heat)
+@group(2) @binding(8) var<storage, read_write> cg_a: array<vec4<f32>>;
+@group(2) @binding(9) var<storage, read_write> cg_b: array<f32>;
+@group(2) @binding(10) var<storage, read_write> cg_x: array<f32>;
+@group(2) @binding(11) var<storage, read_write> cg_r: array<f32>;
+@group(2) @binding(12) var<storage, read_write> cg_z: array<f32>;
+@group(2) @binding(13) var<storage, read_write> cg_p: array<f32>;
+@group(2) @binding(14) var<storage, read_write> cg_q: array<f32>;
+@group(2) @binding(15) var<storage, read_write> partials: array<vec4<f32>>;
+
+fn dims() -> vec3<i32> {
+    return vec3<i32>(params.dims.xyz);
+}
+
+fn cell_total() -> u32 {
+    return params.dims.w;
+}
+
+fn cell_size() -> f32 {
+    return params.origin_h.w;
+}
+
+fn particle_count() -> u32 {
+    return params.counts.x;
+}
+
+fn cell_index(c: vec3<i32>) -> u32 {
+    let n = dims();
+    return u32(c.x + n.x * (c.y + n.y * c.z));
+}
+
+fn cell_coord(i: u32) -> vec3<i32> {
+    let n = vec3<u32>(params.dims.xyz);
+    return vec3<i32>(vec3<u32>(i % n.x, (i / n.x) % n.y, i / (n.x * n.y)));
+}
+
+fn in_grid(c: vec3<i32>) -> bool {
+    let n = dims();
+    return all(c >= vec3<i32>(0)) && all(c < n);
+}
+
+// Sample counts of the face grid of `axis` (0 = u, 1 = v, 2 = w).
+fn face_dims(axis: u32) -> vec3<i32> {
+    var d = dims();
+    d[axis] = d[axis] + 1;
+    return d;
+}
+
+fn face_offset(axis: u32) -> u32 {
+    let n = dims();
+    let nu = u32((n.x + 1) * n.y * n.z);
+    let nv = u32(n.x * (n.y + 1) * n.z);
+    if axis == 0u {
+        return 0u;
+    }
+    if axis == 1u {
+        return nu;
+    }
+    return nu + nv;
+}
+
+fn face_index(axis: u32, c: vec3<i32>) -> u32 {
+    let d = face_dims(axis);
+    return face_offset(axis) + u32(c.x + d.x * (c.y + d.y * c.z));
+}
+
+// Axis and lattice coordinate of a flat face index.
+fn face_decode(f: u32) -> vec4<i32> {
+    var axis = 0u;
+    if f >= face_offset(2u) {
+        axis = 2u;
+    } else if f >= face_offset(1u) {
+        axis = 1u;
+    }
+    let d = vec3<u32>(face_dims(axis));
+    let l = f - face_offset(axis);
+    return vec4<i32>(i32(l % d.x), i32((l / d.x) % d.y), i32(l / (d.x * d.y)), i32(axis));
+}
+
+fn unit(axis: u32) -> vec3<i32> {
+    var e = vec3<i32>(0);
+    e[axis] = 1;
+    return e;
+}
+
+// Position in grid units (cell (0,0,0) spans [0,1)^3).
+fn to_grid(x: vec3<f32>) -> vec3<f32> {
+    return (x - params.origin_h.xyz) / cell_size();
+}
+
+// Is the domain wall on side `side` (0..5 = -x,+x,-y,+y,-z,+z) open?
+fn wall_open(side: u32) -> bool {
+    return (params.walls.x & (1u << side)) != 0u;
+}
+
+// Cell flag with the domain walls: outside cells are SOLID for closed walls, AIR for open ones.
+fn flag_at(c: vec3<i32>) -> u32 {
+    let n = dims();
+    for (var a = 0u; a < 3u; a++) {
+        if c[a] < 0 {
+            return select(CELL_SOLID, CELL_AIR, wall_open(2u * a));
+        }
+        if c[a] >= n[a] {
+            return select(CELL_SOLID, CELL_AIR, wall_open(2u * a + 1u));
+        }
+    }
+    return cell_flag[cell_index(c)];
+}
+
+// Trilinear stencil of a sample lattice: lower corner and fractional weights, for a lattice
+// whose samples sit at integer coordinates `s` (already shifted).
+struct Stencil {
+    base: vec3<i32>,
+    frac: vec3<f32>,
+}
+
+fn stencil(s: vec3<f32>) -> Stencil {
+    let b = floor(s);
+    return Stencil(vec3<i32>(b), s - b);
+}
+
+// Weight and clamped index of corner `k` (0..7) of a stencil on a lattice of size `d`.
+// Indices outside the lattice are clamped, which mirrors ghost samples onto the boundary.
+fn corner(st: Stencil, k: u32, d: vec3<i32>) -> vec4<f32> {
+    let o = vec3<i32>(i32(k & 1u), i32((k >> 1u) & 1u), i32((k >> 2u) & 1u));
+    let c = clamp(st.base + o, vec3<i32>(0), d - vec3<i32>(1));
+    let w3 = select(vec3<f32>(1.0) - st.frac, st.frac, o == vec3<i32>(1));
+    return vec4<f32>(vec3<f32>(c), w3.x * w3.y * w3.z);
+}
+
+// Stencil of face grid `axis` for a point in grid units.
+fn face_stencil(g: vec3<f32>, axis: u32) -> Stencil {
+    var s = g - vec3<f32>(0.5);
+    s[axis] = g[axis];
+    return stencil(s);
+}
+
+// Interpolate a face field (face_vel or face_old chosen by `old`) at grid point g.
+fn interp_face(g: vec3<f32>, old: bool) -> vec3<f32> {
+    var v = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        let st = face_stencil(g, a);
+        let d = face_dims(a);
+        var acc = 0.0;
+        for (var k = 0u; k < 8u; k++) {
+            let cw = corner(st, k, d);
+            let f = face_index(a, vec3<i32>(cw.xyz));
+            let val = select(face_vel[f], face_old[f], old);
+            acc += cw.w * val;
+        }
+        v[a] = acc;
+    }
+    return v;
+}
+
+// Keep a point inside the closed walls; returns the clamped position (grid units).
+fn clamp_to_walls(g: vec3<f32>) -> vec3<f32> {
+    let n = vec3<f32>(dims());
+    let eps = 0.1;
+    var r = g;
+    for (var a = 0u; a < 3u; a++) {
+        if !wall_open(2u * a) {
+            r[a] = max(r[a], eps);
+        }
+        if !wall_open(2u * a + 1u) {
+            r[a] = min(r[a], n[a] - eps);
+        }
+    }
+    return r;
+}
+
+// Coefficients of the 7-point Laplacian (diag, +x, +y, +z) for a liquid cell, unit spacing:
+// air neighbours are Dirichlet (value 0), closed walls and solids are Neumann.
+fn liquid_operator(c: vec3<i32>) -> vec4<f32> {
+    var a = vec4<f32>(0.0);
+    for (var ax = 0u; ax < 3u; ax++) {
+        let e = unit(ax);
+        if flag_at(c - e) != CELL_SOLID {
+            a.x += 1.0;
+        }
+        let fp = flag_at(c + e);
+        if fp != CELL_SOLID {
+            a.x += 1.0;
+        }
+        if fp == CELL_LIQUID {
+            a[ax + 1u] = -1.0;
+        }
+    }
+    return a;
+}
+

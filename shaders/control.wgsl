@@ -1,0 +1,188 @@
+// GPU-side control: CFL substep sizing, indirect dispatch arguments, and the scalar steps of
+// CG with its convergence test. Nothing here is read back to decide what runs next: a
+// finished substep or a converged solve zeroes the indirect arguments of what follows.
+#import phasefluid::common::{params, state, counters, partials, cell_total, particle_count, C_MAX_SPEED}
+
+// Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
+@group(3) @binding(0) var<storage, read_write> args: array<u32>;
+
+const ARGS_PARTICLES: u32 = 0u;
+const ARGS_CELLS: u32 = 3u;
+const ARGS_FACES: u32 = 6u;
+const ARGS_ONE: u32 = 9u;
+const ARGS_CG: u32 = 12u;
+
+fn groups(n: u32) -> u32 {
+    return (n + 63u) / 64u;
+}
+
+fn set_args(slot: u32, x: u32) {
+    args[slot] = x;
+    args[slot + 1u] = 1u;
+    args[slot + 2u] = 1u;
+}
+
+@compute @workgroup_size(1)
+fn frame_begin() {
+    state.remaining = params.gravity_dt.w;
+    state.substep = 0u;
+    state.cfl_clamped = 0u;
+    state.p_iters = 0u;
+    state.p_residual = 0.0;
+    state.d_iters = 0u;
+    state.d_residual = 0.0;
+    set_args(ARGS_PARTICLES, groups(particle_count()));
+    set_args(ARGS_CELLS, groups(cell_total()));
+    set_args(ARGS_FACES, groups(params.counts.z));
+    set_args(ARGS_ONE, 1u);
+}
+
+@compute @workgroup_size(1)
+fn substep_begin() {
+    let frame_dt = params.gravity_dt.w;
+    if state.remaining <= 1e-6 * frame_dt {
+        state.active = 0u;
+        set_args(ARGS_PARTICLES, 0u);
+        set_args(ARGS_CELLS, 0u);
+        set_args(ARGS_FACES, 0u);
+        set_args(ARGS_ONE, 0u);
+        set_args(ARGS_CG, 0u);
+        return;
+    }
+    let h = params.origin_h.w;
+    let g = length(params.gravity_dt.xyz);
+    // Bridson's bound: the speed a particle can gain from gravity within one cell.
+    let umax = bitcast<f32>(atomicLoad(&counters[C_MAX_SPEED])) + sqrt(5.0 * h * g) + 1e-6;
+    let dt_cfl = params.solver.y * h / umax;
+    var dt = dt_cfl;
+    let last = state.substep + 1u >= params.walls.y;
+    if last || state.remaining <= dt_cfl {
+        dt = state.remaining;
+        if dt > dt_cfl * 1.0001 {
+            state.cfl_clamped = 1u;
+        }
+    } else if state.remaining < 2.0 * dt_cfl {
+        dt = 0.5 * state.remaining;
+    }
+    state.dt = dt;
+    state.remaining = state.remaining - dt;
+    if state.remaining < 1e-6 * frame_dt {
+        state.remaining = 0.0;
+    }
+    state.time += dt;
+    state.substep += 1u;
+    state.active = 1u;
+    atomicStore(&counters[C_MAX_SPEED], 0u);
+    set_args(ARGS_PARTICLES, groups(particle_count()));
+    set_args(ARGS_CELLS, groups(cell_total()));
+    set_args(ARGS_FACES, groups(params.counts.z));
+    set_args(ARGS_ONE, 1u);
+}
+
+var<workgroup> red: array<vec2<f32>, 64>;
+
+// Sum partials[0..groups(cells)) in a fixed order (bitwise reproducible).
+fn reduce_partials(lid: u32) -> vec2<f32> {
+    let n = groups(cell_total());
+    var s = vec2<f32>(0.0);
+    for (var i = lid; i < n; i += 64u) {
+        s += partials[i].xy;
+    }
+    red[lid] = s;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+        }
+        workgroupBarrier();
+    }
+    return red[0];
+}
+
+fn cg_start(lid: u32, gate: bool) {
+    let s = reduce_partials(lid);
+    if lid != 0u {
+        return;
+    }
+    state.rz = s.x;
+    state.bb = s.y;
+    state.rr = s.y;
+    state.iters = 0u;
+    let done = !gate || s.y <= 0.0;
+    state.done = select(0u, 1u, done);
+    set_args(ARGS_CG, select(groups(cell_total()), 0u, done));
+}
+
+// Start of a solve inside a substep: skipped when the substep is inactive.
+@compute @workgroup_size(64)
+fn cg_start_substep(@builtin(local_invocation_index) lid: u32) {
+    cg_start(lid, state.active != 0u);
+}
+
+// Start of a once-per-frame solve.
+@compute @workgroup_size(64)
+fn cg_start_frame(@builtin(local_invocation_index) lid: u32) {
+    cg_start(lid, true);
+}
+
+@compute @workgroup_size(64)
+fn cg_alpha(@builtin(local_invocation_index) lid: u32) {
+    if state.done != 0u {
+        return;
+    }
+    let s = reduce_partials(lid);
+    if lid != 0u {
+        return;
+    }
+    if s.x <= 0.0 {
+        state.done = 1u;
+        set_args(ARGS_CG, 0u);
+        state.alpha = 0.0;
+        return;
+    }
+    state.alpha = state.rz / s.x;
+}
+
+@compute @workgroup_size(64)
+fn cg_beta(@builtin(local_invocation_index) lid: u32) {
+    if state.done != 0u {
+        return;
+    }
+    let s = reduce_partials(lid);
+    if lid != 0u {
+        return;
+    }
+    state.iters += 1u;
+    state.rr = s.y;
+    let tol = params.solver.z;
+    if s.y <= tol * tol * state.bb {
+        state.done = 1u;
+        set_args(ARGS_CG, 0u);
+        state.beta = 0.0;
+        return;
+    }
+    state.beta = s.x / state.rz;
+    state.rz = s.x;
+}
+
+fn relative_residual() -> f32 {
+    if state.bb <= 0.0 {
+        return 0.0;
+    }
+    return sqrt(state.rr / state.bb);
+}
+
+@compute @workgroup_size(1)
+fn cg_finish_pressure() {
+    if state.active == 0u {
+        return;
+    }
+    state.p_iters = max(state.p_iters, state.iters);
+    state.p_residual = max(state.p_residual, relative_residual());
+}
+
+@compute @workgroup_size(1)
+fn cg_finish_density() {
+    state.d_iters = state.iters;
+    state.d_residual = relative_residual();
+}

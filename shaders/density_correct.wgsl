@@ -1,0 +1,73 @@
+// Stage 10: position correction by implicit density projection (after Kugelstadt, Longva,
+// Thuerey, Bender, "Implicit density projection for volume conserving liquids", TVCG 2021).
+// Over-dense liquid cells get a source term e = rho/rho0 - 1; solving Lap(psi) = e with the
+// shared CG and moving particles by grad(psi) spreads them back to rest density, so FLIP
+// neither clumps nor loses volume.
+#import phasefluid::common::{
+    params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
+    face_decode, flag_at, in_grid, unit, liquid_operator, p_pos, p_phase, particle_count, interp_face, to_grid,
+    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, PHASE_OUTFLOW,
+}
+
+@compute @workgroup_size(64)
+fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() {
+        return;
+    }
+    var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
+    var b = 0.0;
+    if cell_flag[i] == CELL_LIQUID {
+        let op = liquid_operator(cell_coord(i));
+        if op.x > 0.0 {
+            a = op;
+            let rho = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
+            b = -clamp(rho - 1.0, 0.0, 1.0);
+        }
+    }
+    cg_a[i] = a;
+    cg_b[i] = b;
+}
+
+fn psi_at(c: vec3<i32>) -> f32 {
+    if !in_grid(c) {
+        return 0.0;
+    }
+    return cg_x[cell_index(c)];
+}
+
+// Displacement (in cells) on faces, stored in face_old, which G2P no longer needs.
+@compute @workgroup_size(64)
+fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
+    let f = id.x;
+    if f >= params.counts.z {
+        return;
+    }
+    let fc = face_decode(f);
+    let axis = u32(fc.w);
+    let hi = fc.xyz;
+    let lo = hi - unit(axis);
+    let fl = flag_at(lo);
+    let fh = flag_at(hi);
+    var d = 0.0;
+    if fl != CELL_SOLID && fh != CELL_SOLID && (fl == CELL_LIQUID || fh == CELL_LIQUID) {
+        d = psi_at(hi) - psi_at(lo);
+    }
+    face_old[f] = d;
+}
+
+@compute @workgroup_size(64)
+fn shift(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+        return;
+    }
+    let g = to_grid(p_pos[i].xyz);
+    var d = params.solver.w * interp_face(g, true);
+    let len = length(d);
+    if len > 0.5 {
+        d = d * (0.5 / len);
+    }
+    let gc = clamp_to_walls(g + d);
+    p_pos[i] = vec4<f32>(params.origin_h.xyz + gc * cell_size(), p_pos[i].w);
+}

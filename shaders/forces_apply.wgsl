@@ -1,0 +1,24 @@
+// Stage 4: gravity and external forces on faces next to liquid.
+#import phasefluid::common::{
+    params, state, face_vel, face_decode, flag_at, unit, dims, wall_open, CELL_LIQUID, CELL_SOLID,
+}
+
+@compute @workgroup_size(64)
+fn gravity(@builtin(global_invocation_id) id: vec3<u32>) {
+    let f = id.x;
+    if f >= params.counts.z {
+        return;
+    }
+    let fc = face_decode(f);
+    let axis = u32(fc.w);
+    let hi = fc.xyz;
+    let lo = hi - unit(axis);
+    let fl = flag_at(lo);
+    let fh = flag_at(hi);
+    if fl == CELL_SOLID || fh == CELL_SOLID {
+        return;
+    }
+    if fl == CELL_LIQUID || fh == CELL_LIQUID {
+        face_vel[f] += params.gravity_dt[axis] * state.dt;
+    }
+}

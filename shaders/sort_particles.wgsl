@@ -1,0 +1,94 @@
+// Stage 1: counting sort of particles by cell. `count` builds per-cell counts, `scan` turns
+// them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
+#import phasefluid::common::{
+    params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc,
+    to_grid, dims, cell_index, cell_total, particle_count, PHASE_OUTFLOW,
+}
+
+fn particle_cell(i: u32) -> u32 {
+    let g = to_grid(p_pos[i].xyz);
+    let c = clamp(vec3<i32>(floor(g)), vec3<i32>(0), dims() - vec3<i32>(1));
+    return cell_index(c);
+}
+
+// Zero the per-cell counters and the particle-to-grid accumulators.
+@compute @workgroup_size(64)
+fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i < cell_total() {
+        atomicStore(&cell_count[i], 0u);
+        atomicStore(&cell_weight[i], 0);
+    }
+    if i < params.counts.z {
+        atomicStore(&face_acc[2u * i], 0);
+        atomicStore(&face_acc[2u * i + 1u], 0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn count(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+        return;
+    }
+    atomicAdd(&cell_count[particle_cell(i)], 1u);
+}
+
+const SCAN_WG: u32 = 256u;
+var<workgroup> chunk_sums: array<u32, 256>;
+
+// Exclusive prefix sum of cell counts into cell_start (size cells + 1), by one workgroup:
+// each thread sums a contiguous chunk, the chunk sums are scanned in shared memory.
+@compute @workgroup_size(256)
+fn scan(@builtin(local_invocation_id) lid: vec3<u32>) {
+    let n = cell_total();
+    let per = (n + SCAN_WG - 1u) / SCAN_WG;
+    let begin = min(lid.x * per, n);
+    let end = min(begin + per, n);
+    var s = 0u;
+    for (var i = begin; i < end; i++) {
+        s += atomicLoad(&cell_count[i]);
+    }
+    chunk_sums[lid.x] = s;
+    workgroupBarrier();
+    // Hillis-Steele inclusive scan of the 256 chunk sums
+    for (var off = 1u; off < SCAN_WG; off = off << 1u) {
+        var v = 0u;
+        if lid.x >= off {
+            v = chunk_sums[lid.x - off];
+        }
+        workgroupBarrier();
+        chunk_sums[lid.x] += v;
+        workgroupBarrier();
+    }
+    var run = chunk_sums[lid.x] - s;
+    for (var i = begin; i < end; i++) {
+        cell_start[i] = run;
+        run += atomicLoad(&cell_count[i]);
+    }
+    if lid.x == SCAN_WG - 1u {
+        cell_start[n] = chunk_sums[SCAN_WG - 1u];
+    }
+}
+
+// Scatter particle indices into cell order; cell_count is reused as the per-cell cursor.
+@compute @workgroup_size(64)
+fn scatter(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+        return;
+    }
+    let c = particle_cell(i);
+    let slot = atomicSub(&cell_count[c], 1u) - 1u;
+    p_sorted[cell_start[c] + slot] = i;
+}
+
+// After scatter the counters are zero; restore them from the start offsets.
+@compute @workgroup_size(64)
+fn recount(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() {
+        return;
+    }
+    atomicStore(&cell_count[c], cell_start[c + 1u] - cell_start[c]);
+}

@@ -1,0 +1,96 @@
+// Spawning on the GPU: each command fills a box lattice, a sphere lattice, or scatters
+// random points in a box or sphere (continuous emitters). Slots beyond a command's clamp are
+// counted as rejected, never written.
+#import phasefluid::common::{
+    params, counters, p_pos, p_vel, p_temp, p_phase, PHASE_LIQUID, C_REJECTED, C_SPAWN_CURSOR,
+}
+
+// Mirrors `GpuSpawn` in src/gpu/buffers.rs.
+struct Spawn {
+    // first lattice point (box, sphere) or box minimum (random); temperature (K)
+    a: vec4<f32>,
+    // box maximum (random box) or sphere centre in lattice units / world; radius^2 or radius
+    b: vec4<f32>,
+    // initial velocity; lattice spacing
+    vel: vec4<f32>,
+    // shape, base slot, max count, dispatch offset
+    info: vec4<u32>,
+    // lattice dims, seed
+    lat: vec4<u32>,
+}
+
+const SHAPE_BOX: u32 = 0u;
+const SHAPE_SPHERE: u32 = 1u;
+const SHAPE_RANDOM_BOX: u32 = 2u;
+const SHAPE_RANDOM_SPHERE: u32 = 3u;
+
+@group(3) @binding(3) var<storage, read_write> spawns: array<Spawn>;
+
+fn hash(x: u32) -> u32 {
+    var h = x * 747796405u + 2891336453u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    return (h >> 22u) ^ h;
+}
+
+fn rand3(seed: u32, i: u32) -> vec3<f32> {
+    let h0 = hash(seed ^ hash(i));
+    let h1 = hash(h0);
+    let h2 = hash(h1);
+    return vec3<f32>(f32(h0 >> 8u), f32(h1 >> 8u), f32(h2 >> 8u)) / 16777216.0;
+}
+
+@compute @workgroup_size(8)
+fn spawn_begin(@builtin(local_invocation_index) lid: u32) {
+    atomicStore(&counters[C_SPAWN_CURSOR + lid], 0u);
+}
+
+@compute @workgroup_size(64)
+fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
+    let t = id.x;
+    let n = min(params.counts.w, arrayLength(&spawns));
+    var k = 0u;
+    var found = false;
+    for (var j = 0u; j < n; j++) {
+        let s = spawns[j];
+        let size = s.lat.x * s.lat.y * s.lat.z;
+        if t >= s.info.w && t < s.info.w + size {
+            k = j;
+            found = true;
+        }
+    }
+    if !found {
+        return;
+    }
+    let s = spawns[k];
+    let local = t - s.info.w;
+    let idx = vec3<u32>(local % s.lat.x, (local / s.lat.x) % s.lat.y, local / (s.lat.x * s.lat.y));
+    var p = s.a.xyz + vec3<f32>(idx) * s.vel.w;
+    var slot = local;
+    if s.info.x == SHAPE_SPHERE {
+        // the CPU chose b.w between the largest inside and smallest outside distance, so the
+        // GPU's test agrees with its count
+        let d = vec3<f32>(idx) - s.b.xyz;
+        if dot(d, d) > s.b.w {
+            return;
+        }
+        slot = atomicAdd(&counters[C_SPAWN_CURSOR + k], 1u);
+    } else if s.info.x == SHAPE_RANDOM_BOX {
+        p = mix(s.a.xyz, s.b.xyz, rand3(s.lat.w, local));
+    } else if s.info.x == SHAPE_RANDOM_SPHERE {
+        let r = rand3(s.lat.w, local);
+        let z = 2.0 * r.x - 1.0;
+        let phi = 6.2831853 * r.y;
+        let rad = s.b.w * pow(r.z, 1.0 / 3.0);
+        let q = sqrt(max(0.0, 1.0 - z * z));
+        p = s.b.xyz + rad * vec3<f32>(q * cos(phi), q * sin(phi), z);
+    }
+    if slot >= s.info.z {
+        atomicAdd(&counters[C_REJECTED], 1u);
+        return;
+    }
+    let i = s.info.y + slot;
+    p_pos[i] = vec4<f32>(p, 0.0);
+    p_vel[i] = vec4<f32>(s.vel.xyz, 0.0);
+    p_temp[i] = s.a.w;
+    p_phase[i] = PHASE_LIQUID;
+}

@@ -1,0 +1,165 @@
+// Per-frame statistics: particle counts per phase, kinetic energy, largest speed, liquid
+// volume from the cell fill fraction; written to the read-back buffer with the step number,
+// so the CPU may receive it frames later without confusion. Also the particle dump.
+#import phasefluid::common::{
+    params, state, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
+    cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
+    C_OCCUPIED, C_REJECTED, C_FRONT, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
+}
+
+@group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
+@group(3) @binding(2) var<storage, read_write> dump_out: array<f32>;
+
+var<workgroup> red: array<vec2<f32>, 64>;
+
+fn groups(n: u32) -> u32 {
+    return (n + 63u) / 64u;
+}
+
+@compute @workgroup_size(1)
+fn stats_begin() {
+    for (var c = C_OUTFLOW; c <= C_OCCUPIED; c++) {
+        atomicStore(&counters[c], 0u);
+    }
+    atomicStore(&counters[C_FRONT], 0u);
+}
+
+// partials[wg] = (kinetic energy, max speed)
+@compute @workgroup_size(64)
+fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var v = vec2<f32>(0.0);
+    if i < particle_count() {
+        let ph = p_phase[i];
+        if ph == PHASE_OUTFLOW {
+            atomicAdd(&counters[C_OUTFLOW], 1u);
+        } else {
+            let c = select(select(C_GAS, C_SOLID, ph == PHASE_SOLID), C_LIQUID, ph == PHASE_LIQUID);
+            atomicAdd(&counters[c], 1u);
+            if ph == PHASE_LIQUID {
+                atomicMax(&counters[C_FRONT], bitcast<u32>(max(p_pos[i].x - params.origin_h.x, 0.0)));
+            }
+            let s = length(p_vel[i].xyz);
+            v = vec2<f32>(0.5 * params.material.y * s * s, s);
+        }
+    }
+    red[lid] = v;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] = vec2<f32>(red[lid].x + red[lid + off].x, max(red[lid].y, red[lid + off].y));
+        }
+        workgroupBarrier();
+    }
+    if lid == 0u {
+        partials[wg.x] = vec4<f32>(red[0], 0.0, 0.0);
+    }
+}
+
+// partials[offset + wg] = (fill volume in cells, 0)
+@compute @workgroup_size(64)
+fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var v = vec2<f32>(0.0);
+    if i < cell_total() {
+        let w = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
+        v = vec2<f32>(min(w, 1.0), 0.0);
+        if atomicLoad(&cell_count[i]) > 0u {
+            atomicAdd(&counters[C_OCCUPIED], 1u);
+        }
+    }
+    red[lid] = v;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+        }
+        workgroupBarrier();
+    }
+    if lid == 0u {
+        partials[groups(particle_count()) + wg.x] = vec4<f32>(red[0], 0.0, 0.0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn stats_finish(@builtin(local_invocation_index) lid: u32) {
+    let pg = groups(particle_count());
+    let cg = groups(cell_total());
+    var s = vec2<f32>(0.0);
+    for (var i = lid; i < pg; i += 64u) {
+        let p = partials[i];
+        s = vec2<f32>(s.x + p.x, max(s.y, p.y));
+    }
+    var vol = 0.0;
+    for (var i = lid; i < cg; i += 64u) {
+        vol += partials[pg + i].x;
+    }
+    red[lid] = s;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] = vec2<f32>(red[lid].x + red[lid + off].x, max(red[lid].y, red[lid + off].y));
+        }
+        workgroupBarrier();
+    }
+    let pr = red[0];
+    workgroupBarrier();
+    red[lid] = vec2<f32>(vol, 0.0);
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+        }
+        workgroupBarrier();
+    }
+    if lid != 0u {
+        return;
+    }
+    let h = params.origin_h.w;
+    state.step += 1u;
+    stats_out[0] = state.step;
+    stats_out[1] = state.substep;
+    stats_out[2] = particle_count();
+    stats_out[3] = atomicLoad(&counters[C_LIQUID]);
+    stats_out[4] = atomicLoad(&counters[C_SOLID]);
+    stats_out[5] = atomicLoad(&counters[C_GAS]);
+    stats_out[6] = atomicLoad(&counters[C_OUTFLOW]);
+    stats_out[7] = atomicLoad(&counters[C_REJECTED]);
+    stats_out[8] = bitcast<u32>(state.time);
+    stats_out[9] = bitcast<u32>(params.gravity_dt.w);
+    stats_out[10] = bitcast<u32>(pr.x);
+    stats_out[11] = bitcast<u32>(pr.y);
+    stats_out[12] = bitcast<u32>(red[0].x * h * h * h);
+    stats_out[13] = atomicLoad(&counters[C_OCCUPIED]);
+    stats_out[14] = state.p_iters;
+    stats_out[15] = bitcast<u32>(state.p_residual);
+    stats_out[16] = state.d_iters;
+    stats_out[17] = bitcast<u32>(state.d_residual);
+    stats_out[18] = state.cfl_clamped;
+    stats_out[19] = params.walls.y;
+    stats_out[20] = atomicLoad(&counters[C_FRONT]);
+}
+
+// Pack particles as (phase, x, y, z, vx, vy, vz, T) after a 4-float header, for the
+// runner's CSV dump.
+@compute @workgroup_size(64)
+fn dump(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() {
+        return;
+    }
+    if i == 0u {
+        // header: the step these particles belong to, and their count
+        dump_out[0] = f32(state.step);
+        dump_out[1] = f32(particle_count());
+    }
+    let o = 4u + 8u * i;
+    dump_out[o] = f32(p_phase[i]);
+    dump_out[o + 1u] = p_pos[i].x;
+    dump_out[o + 2u] = p_pos[i].y;
+    dump_out[o + 3u] = p_pos[i].z;
+    dump_out[o + 4u] = p_vel[i].x;
+    dump_out[o + 5u] = p_vel[i].y;
+    dump_out[o + 6u] = p_vel[i].z;
+    dump_out[o + 7u] = p_temp[i];
+}

@@ -1,0 +1,225 @@
+//! The headless runner: `phasefluid run | validate | bench`. It runs the same
+//! `PhaseFluidPlugin` a game runs, in a headless Bevy app.
+
+use std::{io::Write, path::PathBuf, process::ExitCode};
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use phasefluid::{
+    headless::HeadlessSim,
+    scene::FluidScene,
+    stats::{FluidStatsRow, STAGES},
+    validate::{self, Size},
+};
+
+#[derive(Parser)]
+#[command(name = "phasefluid", about = "Heat-driven three-phase fluids on the GPU: headless runner")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a scene and write DIR/stats.csv (and particle dumps).
+    Run {
+        /// Scene file (RON).
+        scene: PathBuf,
+        /// Steps (frames) to simulate.
+        #[arg(long, default_value_t = 100)]
+        steps: u32,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Write DIR/particles_<step>.csv every K steps.
+        #[arg(long, default_value_t = 0)]
+        dump_every: u32,
+    },
+    /// Run validation cases and compare with their references.
+    Validate {
+        /// Cases (default: all).
+        cases: Vec<String>,
+        /// One JSON object per metric and line.
+        #[arg(long)]
+        json: bool,
+        /// Reduced resolution and duration.
+        #[arg(long)]
+        small: bool,
+    },
+    /// Time each stage (median ms per step).
+    Bench {
+        /// Scene files (default: assets/scenes/dam_break.ron).
+        scenes: Vec<PathBuf>,
+        /// Measured steps.
+        #[arg(long, default_value_t = 30)]
+        steps: u32,
+        /// Warm-up steps.
+        #[arg(long, default_value_t = 5)]
+        warmup: u32,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scene, steps, out, dump_every } => run(scene, steps, out, dump_every),
+        Command::Validate { cases, json, small } => return validate_cmd(cases, json, small),
+        Command::Bench { scenes, steps, warmup } => bench(scenes, steps, warmup),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn csv_header() -> String {
+    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,cfl_clamped".to_string();
+    for s in STAGES {
+        h.push_str(&format!(",ms_{s}"));
+    }
+    h
+}
+
+fn csv_row(r: &FluidStatsRow) -> String {
+    let mut s = format!(
+        "{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{}",
+        r.step, r.time, r.dt, r.substeps, r.liquid, r.solid, r.gas, r.outflow, r.rejected, r.volume,
+        r.occupied_cells, r.kinetic_energy, r.max_speed, r.front_x, r.pressure_iterations,
+        r.pressure_residual, r.density_iterations, r.density_residual, u8::from(r.cfl_clamped)
+    );
+    for i in 0..STAGES.len() {
+        match r.stage_ms.get(i) {
+            Some(ms) => s.push_str(&format!(",{ms:.4}")),
+            None => s.push(','),
+        }
+    }
+    s
+}
+
+fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result<(), String> {
+    let scene = FluidScene::from_file(&scene_path).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut settings = scene.solver.clone();
+    settings.dump_every = dump_every;
+    let mut sim = HeadlessSim::new(&scene, Some(settings))?;
+    let bar = ProgressBar::new(steps as u64);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} steps {elapsed} ({eta})").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let start = sim.steps();
+    sim.advance(steps, |s| bar.set_position((s - start) as u64))?;
+    bar.finish();
+    let mut f = std::fs::File::create(out.join("stats.csv")).map_err(|e| e.to_string())?;
+    writeln!(f, "{}", csv_header()).map_err(|e| e.to_string())?;
+    for r in &sim.rows {
+        writeln!(f, "{}", csv_row(r)).map_err(|e| e.to_string())?;
+    }
+    for d in &sim.dumps {
+        let path = out.join(format!("particles_{:06}.csv", d.step));
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&path).map_err(|e| e.to_string())?);
+        writeln!(f, "phase,x,y,z,vx,vy,vz,temperature").map_err(|e| e.to_string())?;
+        for p in &d.particles {
+            let phase = match p[0] as u32 {
+                0 => "liquid",
+                1 => "solid",
+                2 => "gas",
+                _ => "outflow",
+            };
+            writeln!(f, "{phase},{},{},{},{},{},{},{}", p[1], p[2], p[3], p[4], p[5], p[6], p[7]).map_err(|e| e.to_string())?;
+        }
+    }
+    let last = sim.rows.last();
+    println!(
+        "{} steps on {}: {} particles, wrote {}",
+        sim.rows.len(),
+        sim.adapter(),
+        last.map(|r| r.particles).unwrap_or(0),
+        out.display()
+    );
+    Ok(())
+}
+
+fn validate_cmd(cases: Vec<String>, json: bool, small: bool) -> ExitCode {
+    let cases: Vec<String> = if cases.is_empty() { validate::CASES.iter().map(|s| s.to_string()).collect() } else { cases };
+    let size = if small { Size::Small } else { Size::Full };
+    let mut ok = true;
+    for c in cases {
+        match validate::run_case(&c, size) {
+            Ok(rep) => {
+                for m in &rep.metrics {
+                    ok &= m.pass;
+                    if json {
+                        println!("{}", serde_json::to_string(m).unwrap_or_default());
+                    } else {
+                        let tol = m.tolerance.map(|t| format!("{t:.3e}")).unwrap_or_else(|| "-".into());
+                        println!(
+                            "{:14} {:28} {:12.4e}  tol {:>10}  {}  [{}]",
+                            m.case, m.metric, m.value, tol, if m.pass { "PASS" } else { "FAIL" }, m.source
+                        );
+                    }
+                }
+                if !json {
+                    println!("  adapter: {}", rep.adapter);
+                    for line in &rep.table {
+                        println!("  {line}");
+                    }
+                }
+            }
+            Err(e) => {
+                ok = false;
+                eprintln!("{c}: error: {e}");
+            }
+        }
+    }
+    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    if v.is_empty() {
+        return f32::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn bench(scenes: Vec<PathBuf>, steps: u32, warmup: u32) -> Result<(), String> {
+    let scenes = if scenes.is_empty() { vec![PathBuf::from("assets/scenes/dam_break.ron")] } else { scenes };
+    for path in scenes {
+        let scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;
+        let domain = scene.fluid_domain()?;
+        let mut sim = HeadlessSim::new(&scene, None)?;
+        sim.advance(warmup, |_| {})?;
+        let skip = sim.rows.len();
+        let t0 = std::time::Instant::now();
+        sim.advance(steps, |_| {})?;
+        let wall = t0.elapsed().as_secs_f64() * 1e3 / steps as f64;
+        let rows = &sim.rows[skip..];
+        let r = domain.resolution;
+        println!("# {} on {}", path.display(), sim.adapter());
+        println!(
+            "particles {}, grid {}x{}x{} = {} cells, {} steps (median), wall {:.1} ms/step incl. readback",
+            rows.last().map(|r| r.particles).unwrap_or(0),
+            r.x,
+            r.y,
+            r.z,
+            r.x * r.y * r.z,
+            rows.len(),
+            wall
+        );
+        println!("| stage | ms/step (median) |\n|---|---|");
+        let mut total = 0.0;
+        for (i, s) in STAGES.iter().enumerate() {
+            let m = median(rows.iter().filter_map(|r| r.stage_ms.get(i).copied()).collect());
+            total += m;
+            println!("| {s} | {m:.3} |");
+        }
+        println!("| **total GPU** | {total:.3} |");
+        println!(
+            "substeps (median) {}, pressure CG iterations (median) {}",
+            median(rows.iter().map(|r| r.substeps as f32).collect()),
+            median(rows.iter().map(|r| r.pressure_iterations as f32).collect())
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,221 @@
+//! GPU mirrors of the WGSL structs, and the render-world buffers of one domain.
+
+use bevy::{
+    prelude::*,
+    render::{
+        render_resource::*,
+        renderer::RenderDevice,
+    },
+};
+use bytemuck::{Pod, Zeroable};
+use wgpu::{QuerySet, QuerySetDescriptor, QueryType};
+
+/// Mirrors `Params` in `shaders/common.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuParams {
+    /// nx, ny, nz, cells
+    pub dims: [u32; 4],
+    /// origin, h
+    pub origin_h: [f32; 4],
+    /// gravity, frame dt
+    pub gravity_dt: [f32; 4],
+    /// particles, capacity, faces, spawn commands
+    pub counts: [u32; 4],
+    /// flip alpha, cfl, cg tolerance, density relaxation
+    pub solver: [f32; 4],
+    /// open walls, max substeps, extrapolation layers, flags
+    pub walls: [u32; 4],
+    /// liquid density, particle mass, rest weight, air temperature
+    pub material: [f32; 4],
+}
+
+/// Mirrors `Spawn` in `shaders/spawn_particles.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuSpawn {
+    /// first lattice point or box min; temperature
+    pub a: [f32; 4],
+    /// random box max, or sphere centre (lattice units or world) and radius² / radius
+    pub b: [f32; 4],
+    /// velocity; spacing
+    pub vel: [f32; 4],
+    /// shape, base slot, max count, dispatch offset
+    pub info: [u32; 4],
+    /// lattice dims, seed
+    pub lat: [u32; 4],
+}
+
+impl GpuSpawn {
+    /// Threads the spawn dispatch needs for this command.
+    pub fn threads(&self) -> u32 {
+        self.lat[0] * self.lat[1] * self.lat[2]
+    }
+    /// Particles this command writes.
+    pub fn count(&self) -> u32 {
+        self.info[2]
+    }
+}
+
+/// Most spawn commands per frame (one spawn cursor each).
+pub const MAX_SPAWNS_PER_FRAME: usize = 8;
+
+/// Slots of the indirect-argument buffer (u32 offsets, 3 per slot); see `control.wgsl`.
+pub const ARGS_PARTICLES: u64 = 0;
+/// Cell-sized dispatches.
+pub const ARGS_CELLS: u64 = 3;
+/// Face-sized dispatches.
+pub const ARGS_FACES: u64 = 6;
+/// Single-workgroup dispatches.
+pub const ARGS_ONE: u64 = 9;
+/// Cell-sized CG dispatches, zeroed on convergence.
+pub const ARGS_CG: u64 = 12;
+const ARGS_WORDS: u64 = 15;
+
+/// Byte offset of an indirect slot.
+pub fn args_offset(slot: u64) -> u64 {
+    slot * 4
+}
+
+/// Buffers of one domain in the render world.
+pub struct FluidBuffers {
+    /// Uniform parameters.
+    pub params: Buffer,
+    /// Indirect dispatch arguments.
+    pub args: Buffer,
+    /// Spawn commands of the current frame.
+    pub spawns: Buffer,
+    /// Timestamp queries and their resolve target.
+    pub timestamps: Option<(QuerySet, Buffer)>,
+    /// Bind groups 0..=2.
+    pub groups: [BindGroup; 3],
+    /// Particle capacity.
+    pub capacity: u32,
+    /// Cells.
+    pub cells: u32,
+    /// MAC faces.
+    pub faces: u32,
+}
+
+fn storage(device: &RenderDevice, label: &'static str, size: u64) -> Buffer {
+    device.create_buffer(&BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage: BufferUsages::STORAGE | BufferUsages::COPY_DST | BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+impl FluidBuffers {
+    /// Allocate every buffer for `params` (which fixes the grid and the capacity).
+    pub fn new(
+        device: &RenderDevice,
+        layouts: &[BindGroupLayout; 3],
+        params: &GpuParams,
+        timestamps: bool,
+    ) -> Self {
+        let cells = params.dims[3] as u64;
+        let faces = params.counts[2] as u64;
+        let cap = params.counts[1] as u64;
+        let groups_p = cap.div_ceil(64);
+        let groups_c = cells.div_ceil(64);
+        let uniform = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/params"),
+            size: std::mem::size_of::<GpuParams>() as u64,
+            usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let state = storage(device, "phasefluid/state", 128);
+        let counters = storage(device, "phasefluid/counters", 4 * 32);
+        let g0 = device.create_bind_group(
+            "phasefluid/group0",
+            &layouts[0],
+            &BindGroupEntries::sequential((
+                uniform.as_entire_binding(),
+                state.as_entire_binding(),
+                counters.as_entire_binding(),
+            )),
+        );
+        let pos = storage(device, "phasefluid/p_pos", 16 * cap);
+        let vel = storage(device, "phasefluid/p_vel", 16 * cap);
+        let temp = storage(device, "phasefluid/p_temp", 4 * cap);
+        let phase = storage(device, "phasefluid/p_phase", 4 * cap);
+        let sorted = storage(device, "phasefluid/p_sorted", 4 * cap);
+        let g1 = device.create_bind_group(
+            "phasefluid/group1",
+            &layouts[1],
+            &BindGroupEntries::sequential((
+                pos.as_entire_binding(),
+                vel.as_entire_binding(),
+                temp.as_entire_binding(),
+                phase.as_entire_binding(),
+                sorted.as_entire_binding(),
+            )),
+        );
+        let grid: Vec<Buffer> = [
+            ("phasefluid/face_vel", 4 * faces),
+            ("phasefluid/face_old", 4 * faces),
+            ("phasefluid/face_acc", 8 * faces),
+            ("phasefluid/face_valid", 4 * faces),
+            ("phasefluid/cell_count", 4 * cells),
+            ("phasefluid/cell_start", 4 * (cells + 1)),
+            ("phasefluid/cell_flag", 4 * cells),
+            ("phasefluid/cell_weight", 4 * cells),
+            ("phasefluid/cg_a", 16 * cells),
+            ("phasefluid/cg_b", 4 * cells),
+            ("phasefluid/cg_x", 4 * cells),
+            ("phasefluid/cg_r", 4 * cells),
+            ("phasefluid/cg_z", 4 * cells),
+            ("phasefluid/cg_p", 4 * cells),
+            ("phasefluid/cg_q", 4 * cells),
+            ("phasefluid/partials", 16 * (groups_p + groups_c + 16)),
+        ]
+        .into_iter()
+        .map(|(l, s)| storage(device, l, s))
+        .collect();
+        let entries: Vec<BindGroupEntry> = grid
+            .iter()
+            .enumerate()
+            .map(|(i, b)| BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        let g2 = device.create_bind_group("phasefluid/group2", &layouts[2], &entries);
+        let args = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/args"),
+            size: 4 * ARGS_WORDS,
+            usage: BufferUsages::STORAGE | BufferUsages::INDIRECT | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let spawns = storage(
+            device,
+            "phasefluid/spawns",
+            (std::mem::size_of::<GpuSpawn>() * MAX_SPAWNS_PER_FRAME) as u64,
+        );
+        let timestamps = timestamps.then(|| {
+            let set = device.wgpu_device().create_query_set(&QuerySetDescriptor {
+                label: Some("phasefluid/timestamps"),
+                ty: QueryType::Timestamp,
+                count: crate::stats::MAX_QUERIES,
+            });
+            let resolve = device.create_buffer(&BufferDescriptor {
+                label: Some("phasefluid/timestamps_resolve"),
+                size: 8 * crate::stats::MAX_QUERIES as u64,
+                usage: BufferUsages::QUERY_RESOLVE | BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            (set, resolve)
+        });
+        Self {
+            params: uniform,
+            args,
+            spawns,
+            timestamps,
+            groups: [g0, g1, g2],
+            capacity: cap as u32,
+            cells: cells as u32,
+            faces: faces as u32,
+        }
+    }
+}

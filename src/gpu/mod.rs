@@ -1,0 +1,289 @@
+//! Render-world half of the plugin: GPU buffers, pipelines, and the compute stages recorded
+//! each frame in Bevy 0.19's top-level `RenderGraph` schedule.
+//!
+//! A frame is: spawn → `max_substeps` × (sort, p2g, classify, forces, pressure,
+//! extrapolate, g2p, advect, walls) → correct → stats. Bevy runs a system once per schedule
+//! run, but substeps interleave the stages, so one system per frame phase
+//! ([`FluidRenderSystems`]) records its stages through the per-stage functions in
+//! [`stages`], each with its own WGSL file and its own timed compute pass. The substep count
+//! and the CG convergence are decided on the GPU, through indirect dispatch arguments.
+
+pub mod buffers;
+pub mod pipelines;
+pub mod shaders;
+pub mod stages;
+
+use bevy::{
+    prelude::*,
+    render::{
+        Extract, ExtractSchedule, Render, RenderApp, RenderStartup, RenderSystems,
+        render_asset::RenderAssets,
+        render_resource::*,
+        renderer::{RenderAdapterInfo, RenderDevice, RenderQueue},
+        storage::{GpuShaderBuffer, ShaderBuffer},
+    },
+};
+use std::sync::{Arc, Mutex};
+
+use buffers::{FluidBuffers, GpuParams, GpuSpawn, MAX_SPAWNS_PER_FRAME};
+use pipelines::FluidPipelines;
+
+/// What the main world hands the render world each frame.
+#[derive(Resource, Clone, Default)]
+pub struct FluidFrame {
+    /// Increments every main-world update.
+    pub frame_id: u64,
+    /// Increments whenever the domain is (re)created; buffers are rebuilt on change.
+    pub generation: u64,
+    /// Parameters of the active domain (`None`: nothing to simulate).
+    pub params: Option<GpuParams>,
+    /// Spawn commands issued this frame.
+    pub spawns: Vec<GpuSpawn>,
+    /// Simulate this frame.
+    pub run: bool,
+    /// Density correction enabled.
+    pub density_correction: bool,
+    /// CG budgets (pressure, density).
+    pub iterations: (u32, u32),
+    /// Dump particles every K steps (0 = never).
+    pub dump_every: u32,
+    /// Read-back buffer for statistics.
+    pub stats: Handle<ShaderBuffer>,
+    /// Read-back buffer for particle dumps.
+    pub dump: Option<Handle<ShaderBuffer>>,
+}
+
+/// State shared between the two worlds (adapter, timestamp support, GPU-side failures).
+#[derive(Resource, Clone, Default)]
+pub struct FluidShared(pub Arc<Mutex<SharedInfo>>);
+
+/// See [`FluidShared`].
+#[derive(Clone, Debug, Default)]
+pub struct SharedInfo {
+    /// Adapter name.
+    pub adapter: String,
+    /// Timestamp tick length, ns, when the device has timestamp queries.
+    pub timestamp_period_ns: Option<f32>,
+    /// Every pipeline compiled.
+    pub ready: bool,
+    /// A pipeline failed, or the device lacks something: the simulation is disabled.
+    pub disabled: Option<String>,
+    /// Steps dispatched so far.
+    pub steps_dispatched: u32,
+    /// Largest storage-buffer binding of the device, bytes.
+    pub max_binding: u64,
+}
+
+/// Render-world system sets, in order.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FluidRenderSystems {
+    /// `Render` schedule, `PrepareResources`: buffers, parameters, spawn uploads.
+    Prepare,
+    /// `RenderGraph` schedule: record every compute stage of the frame.
+    Dispatch,
+}
+
+/// Render-world state of the active domain.
+#[derive(Resource, Default)]
+pub struct FluidGpu {
+    buffers: Option<FluidBuffers>,
+    group3: Option<BindGroup>,
+    group3_has_dump: bool,
+    generation: u64,
+    last_frame: u64,
+    pending: Vec<GpuSpawn>,
+    particles: u32,
+    steps: u32,
+    params: GpuParams,
+    /// What this frame's dispatch records.
+    plan: FramePlan,
+}
+
+/// Decided in `Prepare`, recorded in `Dispatch`.
+#[derive(Clone, Debug, Default)]
+pub struct FramePlan {
+    /// Record the frame at all.
+    pub run: bool,
+    /// Threads of the spawn dispatch (0: no spawn this frame).
+    pub spawn_threads: u32,
+    /// Substeps recorded.
+    pub substeps: u32,
+    /// CG budgets.
+    pub iterations: (u32, u32),
+    /// Density correction.
+    pub density_correction: bool,
+    /// Dump this frame.
+    pub dump: bool,
+    /// Extrapolation layers.
+    pub layers: u32,
+}
+
+pub(crate) fn build_render(app: &mut App, shared: FluidShared) {
+    let shaders = shaders::register(app);
+    let Some(render_app) = app.get_sub_app_mut(RenderApp) else {
+        return;
+    };
+    render_app
+        .insert_resource(shaders)
+        .insert_resource(shared)
+        .init_resource::<FluidGpu>()
+        .init_resource::<FluidFrame>()
+        .add_systems(RenderStartup, (pipelines::queue_pipelines, publish_adapter))
+        .add_systems(ExtractSchedule, extract_frame)
+        .add_systems(
+            Render,
+            prepare_fluid
+                .in_set(FluidRenderSystems::Prepare)
+                .in_set(RenderSystems::PrepareResources),
+        );
+    stages::add_dispatch(render_app);
+}
+
+fn publish_adapter(
+    shared: Res<FluidShared>,
+    info: Res<RenderAdapterInfo>,
+    device: Res<RenderDevice>,
+    queue: Res<RenderQueue>,
+) {
+    if let Ok(mut s) = shared.0.lock() {
+        s.adapter = info.name.clone();
+        if device.features().contains(WgpuFeatures::TIMESTAMP_QUERY) {
+            s.timestamp_period_ns = Some(queue.get_timestamp_period());
+        }
+    }
+}
+
+fn extract_frame(mut commands: Commands, frame: Extract<Option<Res<FluidFrame>>>) {
+    if let Some(frame) = frame.as_ref() {
+        commands.insert_resource((**frame).clone());
+    }
+}
+
+/// Check every pipeline; a failed one disables the simulation with its message.
+fn pipelines_ready(cache: &PipelineCache, pipes: &FluidPipelines, shared: &FluidShared) -> bool {
+    let mut ready = true;
+    for (k, id) in pipes.all() {
+        match cache.get_compute_pipeline_state(*id) {
+            CachedPipelineState::Ok(_) => {}
+            CachedPipelineState::Err(e) => {
+                if let Ok(mut s) = shared.0.lock()
+                    && s.disabled.is_none()
+                {
+                    let msg = format!("compute pipeline {k:?} failed to build: {e}");
+                    error!("phasefluid: {msg}; the simulation is disabled");
+                    s.disabled = Some(msg);
+                }
+                return false;
+            }
+            _ => ready = false,
+        }
+    }
+    ready
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prepare_fluid(
+    mut gpu: ResMut<FluidGpu>,
+    frame: Res<FluidFrame>,
+    device: Res<RenderDevice>,
+    queue: Res<RenderQueue>,
+    cache: Res<PipelineCache>,
+    pipes: Option<Res<FluidPipelines>>,
+    shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
+    shared: Res<FluidShared>,
+) {
+    let gpu = &mut *gpu;
+    gpu.plan = FramePlan::default();
+    let (Some(pipes), Some(params)) = (pipes, frame.params) else {
+        gpu.buffers = None;
+        return;
+    };
+    let (disabled, timestamps) = shared
+        .0
+        .lock()
+        .map(|s| (s.disabled.is_some(), s.timestamp_period_ns.is_some()))
+        .unwrap_or((true, false));
+    if disabled {
+        return;
+    }
+    if gpu.buffers.is_none() || gpu.generation != frame.generation {
+        let layouts = [
+            cache.get_bind_group_layout(&pipes.layouts[0]),
+            cache.get_bind_group_layout(&pipes.layouts[1]),
+            cache.get_bind_group_layout(&pipes.layouts[2]),
+        ];
+        gpu.buffers = Some(FluidBuffers::new(&device, &layouts, &params, timestamps));
+        gpu.group3 = None;
+        gpu.generation = frame.generation;
+        gpu.pending.clear();
+        gpu.particles = 0;
+        gpu.steps = 0;
+    }
+    if frame.frame_id != gpu.last_frame {
+        gpu.last_frame = frame.frame_id;
+        gpu.pending.extend(frame.spawns.iter().copied());
+    }
+    let Some(bufs) = gpu.buffers.as_ref() else {
+        return;
+    };
+    let want_dump = frame.dump.is_some();
+    if gpu.group3.is_none() || gpu.group3_has_dump != want_dump {
+        let Some(stats) = shader_buffers.get(&frame.stats) else {
+            return;
+        };
+        let dump = frame.dump.as_ref().and_then(|h| shader_buffers.get(h));
+        if want_dump && dump.is_none() {
+            return;
+        }
+        let layout = cache.get_bind_group_layout(&pipes.layouts[3]);
+        let dump_binding = dump.map(|d| d.buffer.as_entire_binding()).unwrap_or(stats.buffer.as_entire_binding());
+        gpu.group3 = Some(device.create_bind_group(
+            "phasefluid/group3",
+            &layout,
+            &BindGroupEntries::sequential((
+                bufs.args.as_entire_binding(),
+                stats.buffer.as_entire_binding(),
+                dump_binding,
+                bufs.spawns.as_entire_binding(),
+            )),
+        ));
+        gpu.group3_has_dump = want_dump;
+    }
+    if !pipelines_ready(&cache, &pipes, &shared) {
+        return;
+    }
+    if let Ok(mut s) = shared.0.lock() {
+        s.ready = true;
+    }
+    // take this frame's spawns (one cursor each), lay their threads end to end
+    let take = gpu.pending.len().min(MAX_SPAWNS_PER_FRAME);
+    let mut spawns: Vec<GpuSpawn> = gpu.pending.drain(..take).collect();
+    let mut threads = 0u32;
+    for s in spawns.iter_mut() {
+        s.info[3] = threads;
+        threads += s.threads();
+        gpu.particles += s.count();
+    }
+    let run = frame.run;
+    if !spawns.is_empty() {
+        queue.write_buffer(&bufs.spawns, 0, bytemuck::cast_slice(&spawns));
+    }
+    gpu.params = params;
+    gpu.params.counts[0] = gpu.particles;
+    gpu.params.counts[3] = spawns.len() as u32;
+    queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&gpu.params));
+    let steps_after = gpu.steps + u32::from(run);
+    gpu.plan = FramePlan {
+        run: run || !spawns.is_empty(),
+        spawn_threads: threads,
+        substeps: if run { params.walls[1] } else { 0 },
+        iterations: frame.iterations,
+        density_correction: frame.density_correction,
+        dump: run && want_dump && frame.dump_every > 0 && steps_after % frame.dump_every == 0,
+        layers: params.walls[2],
+    };
+    gpu.steps = steps_after;
+    if let Ok(mut s) = shared.0.lock() {
+        s.steps_dispatched = gpu.steps;
+    }
+}

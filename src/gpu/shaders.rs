@@ -1,0 +1,49 @@
+//! The WGSL sources under `shaders/`, embedded in the binary and registered as Bevy shader
+//! assets, so `#import phasefluid::common` resolves without an asset folder.
+
+use bevy::prelude::*;
+
+/// (file stem, source) of every WGSL file.
+pub const SOURCES: [(&str, &str); 13] = [
+    ("common", include_str!("../../shaders/common.wgsl")),
+    ("control", include_str!("../../shaders/control.wgsl")),
+    ("spawn_particles", include_str!("../../shaders/spawn_particles.wgsl")),
+    ("sort_particles", include_str!("../../shaders/sort_particles.wgsl")),
+    ("transfer_p2g", include_str!("../../shaders/transfer_p2g.wgsl")),
+    ("forces_apply", include_str!("../../shaders/forces_apply.wgsl")),
+    ("pressure_project", include_str!("../../shaders/pressure_project.wgsl")),
+    ("cg_solve", include_str!("../../shaders/cg_solve.wgsl")),
+    ("extrapolate_velocity", include_str!("../../shaders/extrapolate_velocity.wgsl")),
+    ("transfer_g2p", include_str!("../../shaders/transfer_g2p.wgsl")),
+    ("advect_particles", include_str!("../../shaders/advect_particles.wgsl")),
+    ("density_correct", include_str!("../../shaders/density_correct.wgsl")),
+    ("stats_reduce", include_str!("../../shaders/stats_reduce.wgsl")),
+];
+
+/// Strong handles to every shader, by file stem.
+#[derive(Resource, Clone)]
+pub struct FluidShaders(pub Vec<(&'static str, Handle<Shader>)>);
+
+impl FluidShaders {
+    /// Handle of a file stem.
+    pub fn get(&self, stem: &str) -> Handle<Shader> {
+        self.0
+            .iter()
+            .find(|(s, _)| *s == stem)
+            .map(|(_, h)| h.clone())
+            .unwrap_or_default()
+    }
+}
+
+/// Add every source to `Assets<Shader>`.
+pub fn register(app: &mut App) -> FluidShaders {
+    let mut assets = app.world_mut().resource_mut::<Assets<Shader>>();
+    let handles = SOURCES
+        .iter()
+        .map(|(stem, src)| {
+            let shader = Shader::from_wgsl(*src, format!("phasefluid/{stem}.wgsl"));
+            (*stem, assets.add(shader))
+        })
+        .collect();
+    FluidShaders(handles)
+}

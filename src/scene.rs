@@ -1,0 +1,420 @@
+//! Scene files: a RON description of the domain, solver settings and bodies, loaded as a
+//! Bevy asset (games) or straight from a file (the runner). Errors carry the file, line,
+//! column and the offending field.
+//!
+//! ```ron
+//! (
+//!     domain: (size: [2.0, 1.0, 0.5], resolution: [64, 32, 16], capacity: 150000),
+//!     solver: (frame_dt: 0.0166667, cfl: 1.0, gravity: [0.0, -9.81, 0.0]),
+//!     bodies: [ LiquidBox(min: [0.0, 0.0, 0.0], max: [0.6, 0.8, 0.5]) ],
+//! )
+//! ```
+
+use bevy::{
+    asset::{AssetLoader, LoadContext, io::Reader},
+    prelude::*,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::{
+    domain::{FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnShape, Walls, shape_inside},
+    settings::PhaseFluidSettings,
+};
+
+/// Serialize a `Vec3` as `[x, y, z]`.
+pub mod vec3_serde {
+    use bevy::math::Vec3;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// Serialize.
+    pub fn serialize<S: Serializer>(v: &Vec3, s: S) -> Result<S::Ok, S::Error> {
+        serde::Serialize::serialize(&v.to_array(), s)
+    }
+
+    /// Deserialize.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec3, D::Error> {
+        <[f32; 3]>::deserialize(d).map(Vec3::from_array)
+    }
+}
+
+fn default_temperature() -> f32 {
+    293.15
+}
+
+/// The simulation box of a scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDomain {
+    /// Minimum corner, m.
+    #[serde(default, with = "vec3_serde")]
+    pub min: Vec3,
+    /// Extent, m.
+    #[serde(with = "vec3_serde")]
+    pub size: Vec3,
+    /// Cells per axis (give this or `cell_size`).
+    #[serde(default)]
+    pub resolution: Option<[u32; 3]>,
+    /// Cell edge, m (give this or `resolution`).
+    #[serde(default)]
+    pub cell_size: Option<f32>,
+    /// Particle capacity.
+    pub capacity: u32,
+    /// Walls.
+    #[serde(default)]
+    pub walls: Walls,
+    /// Material constants (SI defaults from REFERENCE.md).
+    #[serde(default)]
+    pub materials: Materials,
+}
+
+/// A body in a scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SceneBody {
+    /// A box of liquid, filled once.
+    LiquidBox {
+        /// Minimum corner, m.
+        #[serde(with = "vec3_serde")]
+        min: Vec3,
+        /// Maximum corner, m.
+        #[serde(with = "vec3_serde")]
+        max: Vec3,
+        /// Temperature, K.
+        #[serde(default = "default_temperature")]
+        temperature: f32,
+        /// Initial velocity, m/s.
+        #[serde(default, with = "vec3_serde")]
+        velocity: Vec3,
+    },
+    /// A sphere of liquid, filled once.
+    LiquidSphere {
+        /// Centre, m.
+        #[serde(with = "vec3_serde")]
+        center: Vec3,
+        /// Radius, m.
+        radius: f32,
+        /// Temperature, K.
+        #[serde(default = "default_temperature")]
+        temperature: f32,
+        /// Initial velocity, m/s.
+        #[serde(default, with = "vec3_serde")]
+        velocity: Vec3,
+    },
+    /// A continuous source emitting liquid in a box.
+    LiquidSource {
+        /// Minimum corner, m.
+        #[serde(with = "vec3_serde")]
+        min: Vec3,
+        /// Maximum corner, m.
+        #[serde(with = "vec3_serde")]
+        max: Vec3,
+        /// Emitted volume, m³/s.
+        volume_per_second: f32,
+        /// Temperature, K.
+        #[serde(default = "default_temperature")]
+        temperature: f32,
+        /// Velocity of the emitted liquid, m/s.
+        #[serde(default, with = "vec3_serde")]
+        velocity: Vec3,
+    },
+}
+
+/// A scene: domain, solver settings and bodies.
+#[derive(Asset, TypePath, Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidScene {
+    /// The simulation box.
+    pub domain: SceneDomain,
+    /// Time step, CFL, gravity and solver settings.
+    #[serde(default)]
+    pub solver: PhaseFluidSettings,
+    /// Bodies, spawned in order.
+    #[serde(default)]
+    pub bodies: Vec<SceneBody>,
+}
+
+/// A scene that failed to parse or validate.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {message}")]
+    Io {
+        /// File.
+        path: String,
+        /// Reason.
+        message: String,
+    },
+    /// RON syntax or a field of the wrong type.
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        /// File.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value that is not physical or does not fit.
+    #[error("{path}: {field}: {message}")]
+    Invalid {
+        /// File.
+        path: String,
+        /// The offending field, e.g. `bodies[1].max`.
+        field: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+}
+
+impl FluidScene {
+    /// Parse and validate RON text; `path` is used in error messages.
+    pub fn from_ron(text: &str, path: &str) -> Result<Self, SceneError> {
+        let scene: FluidScene = ron::from_str(text).map_err(|e| SceneError::Parse {
+            path: path.to_string(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        scene.validate(path)?;
+        Ok(scene)
+    }
+
+    /// Read, parse and validate a file.
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Self, SceneError> {
+        let p = path.as_ref().display().to_string();
+        let text = std::fs::read_to_string(path.as_ref()).map_err(|e| SceneError::Io {
+            path: p.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_ron(&text, &p)
+    }
+
+    /// The [`FluidDomain`] and its minimum corner.
+    pub fn fluid_domain(&self) -> Result<FluidDomain, String> {
+        let d = &self.domain;
+        let resolution = match (d.resolution, d.cell_size) {
+            (Some(r), None) => UVec3::from_array(r),
+            (None, Some(h)) => {
+                if !h.is_finite() || h <= 0.0 {
+                    return Err(format!("domain.cell_size = {h}: must be > 0"));
+                }
+                let r = (d.size / h).round();
+                UVec3::new(r.x as u32, r.y as u32, r.z as u32)
+            }
+            (Some(_), Some(_)) => return Err("domain: give resolution or cell_size, not both".into()),
+            (None, None) => return Err("domain: give resolution or cell_size".into()),
+        };
+        let fd = FluidDomain {
+            size: d.size,
+            resolution,
+            capacity: d.capacity,
+            walls: d.walls,
+            materials: d.materials,
+        };
+        fd.validate().map_err(|m| format!("domain.{m}"))?;
+        Ok(fd)
+    }
+
+    /// Spawners for the bodies, with their transforms.
+    pub fn spawners(&self) -> Vec<(FluidSpawner, Transform)> {
+        self.bodies
+            .iter()
+            .map(|b| match *b {
+                SceneBody::LiquidBox { min, max, temperature, velocity } => (
+                    FluidSpawner {
+                        shape: SpawnShape::Box { half_extents: 0.5 * (max - min) },
+                        temperature,
+                        velocity,
+                        mode: SpawnMode::Once,
+                    },
+                    Transform::from_translation(0.5 * (min + max)),
+                ),
+                SceneBody::LiquidSphere { center, radius, temperature, velocity } => (
+                    FluidSpawner {
+                        shape: SpawnShape::Sphere { radius },
+                        temperature,
+                        velocity,
+                        mode: SpawnMode::Once,
+                    },
+                    Transform::from_translation(center),
+                ),
+                SceneBody::LiquidSource { min, max, volume_per_second, temperature, velocity } => (
+                    FluidSpawner {
+                        shape: SpawnShape::Box { half_extents: 0.5 * (max - min) },
+                        temperature,
+                        velocity,
+                        mode: SpawnMode::Rate { volume_per_second },
+                    },
+                    Transform::from_translation(0.5 * (min + max)),
+                ),
+            })
+            .collect()
+    }
+
+    /// Check every field; errors name the field and the fix.
+    pub fn validate(&self, path: &str) -> Result<(), SceneError> {
+        let invalid = |field: &str, message: String| SceneError::Invalid {
+            path: path.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let domain = self.fluid_domain().map_err(|m| {
+            let field = m.split(&[' ', ':'][..]).next().unwrap_or("domain").to_string();
+            invalid(&field, m)
+        })?;
+        self.solver.validate().map_err(|m| {
+            let field = format!("solver.{}", m.split(&[' ', ':'][..]).next().unwrap_or(""));
+            invalid(&field, m)
+        })?;
+        for (i, (sp, tf)) in self.spawners().iter().enumerate() {
+            if let SceneBody::LiquidBox { min, max, .. } | SceneBody::LiquidSource { min, max, .. } = self.bodies[i]
+                && !(max - min).cmpgt(Vec3::ZERO).all()
+            {
+                return Err(invalid(&format!("bodies[{i}].max"), format!("max = {max} must exceed min = {min} on every axis")));
+            }
+            sp.validate().map_err(|m| {
+                let f = m.split(&[' ', ':', '.'][..]).next().unwrap_or("");
+                invalid(&format!("bodies[{i}].{f}"), m.clone())
+            })?;
+            if !shape_inside(self.domain.min, &domain, tf.translation, sp.shape) {
+                return Err(invalid(
+                    &format!("bodies[{i}]"),
+                    format!(
+                        "the body reaches outside the domain [{}, {}]; move or shrink it",
+                        self.domain.min,
+                        self.domain.min + self.domain.size
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Spawn the domain and bodies into a world, and install the solver settings.
+    pub fn spawn(&self, commands: &mut Commands) -> Result<Entity, String> {
+        let domain = self.fluid_domain()?;
+        commands.insert_resource(self.solver.clone());
+        let e = commands
+            .spawn((Name::new("phasefluid/domain"), domain, Transform::from_translation(self.domain.min)))
+            .id();
+        for (i, (s, t)) in self.spawners().into_iter().enumerate() {
+            commands.spawn((Name::new(format!("phasefluid/body{i}")), s, t));
+        }
+        Ok(e)
+    }
+}
+
+/// Loads `.ron` scene files as [`FluidScene`] assets.
+#[derive(Default, TypePath)]
+pub struct FluidSceneLoader;
+
+impl AssetLoader for FluidSceneLoader {
+    type Asset = FluidScene;
+    type Settings = ();
+    type Error = SceneError;
+
+    async fn load(&self, reader: &mut dyn Reader, _: &(), ctx: &mut LoadContext<'_>) -> Result<FluidScene, SceneError> {
+        let path = ctx.path().to_string();
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).await.map_err(|e| SceneError::Io {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| SceneError::Io {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        FluidScene::from_ron(&text, &path)
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["fluid.ron", "ron"]
+    }
+}
+
+/// Spawn a scene asset once it has loaded: `commands.spawn(FluidSceneRoot(handle))`.
+#[derive(Component, Clone, Debug)]
+pub struct FluidSceneRoot(pub Handle<FluidScene>);
+
+#[derive(Component)]
+struct FluidSceneSpawned;
+
+fn spawn_loaded_scenes(
+    mut commands: Commands,
+    roots: Query<(Entity, &FluidSceneRoot), Without<FluidSceneSpawned>>,
+    scenes: Res<Assets<FluidScene>>,
+    mut diag: ResMut<crate::stats::FluidDiagnostics>,
+) {
+    for (e, root) in roots.iter() {
+        if let Some(scene) = scenes.get(&root.0) {
+            if let Err(m) = scene.spawn(&mut commands) {
+                diag.error(format!("scene: {m}"));
+            }
+            commands.entity(e).insert(FluidSceneSpawned);
+        }
+    }
+}
+
+/// Registers the scene asset and loader.
+pub struct FluidScenePlugin;
+
+impl Plugin for FluidScenePlugin {
+    fn build(&self, app: &mut App) {
+        app.init_asset::<FluidScene>()
+            .init_asset_loader::<FluidSceneLoader>()
+            .add_systems(Update, spawn_loaded_scenes);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = "(domain: (size: [1.0, 0.5, 0.5], resolution: [16, 8, 8], capacity: 10000),
+        bodies: [LiquidBox(min: [0.0, 0.0, 0.0], max: [0.5, 0.25, 0.5])])";
+
+    #[test]
+    fn parses_a_valid_scene() {
+        let s = FluidScene::from_ron(OK, "ok.ron").expect("valid scene");
+        assert_eq!(s.bodies.len(), 1);
+        assert_eq!(s.fluid_domain().unwrap().resolution, UVec3::new(16, 8, 8));
+    }
+
+    #[test]
+    fn malformed_ron_gives_line_and_column() {
+        let text = "(domain: (size: [1.0, 0.5, 0.5],\n  resolution: [16, 8, 8] capacity: 10),)";
+        match FluidScene::from_ron(text, "bad.ron") {
+            Err(SceneError::Parse { line, column, path, .. }) => {
+                assert_eq!(path, "bad.ron");
+                assert_eq!(line, 2);
+                assert!(column > 1);
+            }
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+
+    fn field_of(text: &str) -> String {
+        match FluidScene::from_ron(text, "t.ron") {
+            Err(SceneError::Invalid { field, .. }) => field,
+            other => panic!("expected a validation error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn non_physical_values_name_the_field() {
+        assert!(field_of(&OK.replace("[16, 8, 8]", "[0, 8, 8]")).contains("resolution"));
+        assert!(field_of(&OK.replace("capacity: 10000)", "capacity: 10000), solver: (frame_dt: 0.0)")).contains("frame_dt"));
+        assert!(field_of(&OK.replace("max: [0.5, 0.25, 0.5])", "max: [0.5, 0.25, 0.5], temperature: NaN)")).contains("temperature"));
+        assert_eq!(field_of(&OK.replace("max: [0.5, 0.25, 0.5]", "max: [0.5, 0.75, 0.5]")), "bodies[0]");
+        assert!(field_of(&OK.replace("capacity: 10000)", "capacity: 10000), solver: (frame_dt: -1.0)")).contains("frame_dt"));
+    }
+
+    #[test]
+    fn shipped_scenes_are_valid() {
+        for f in ["assets/scenes/dam_break.ron", "assets/scenes/tank_at_rest.ron"] {
+            FluidScene::from_file(f).unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+}

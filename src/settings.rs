@@ -1,0 +1,117 @@
+//! Solver settings: one resource, changeable at run time.
+
+use bevy::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Numerical settings of the liquid solver. Insert or mutate it as a resource; the plugin
+/// copies it to the GPU every frame.
+#[derive(Resource, Reflect, Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[reflect(Resource)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhaseFluidSettings {
+    /// Simulated seconds advanced per rendered frame (the frame step, split into substeps).
+    pub frame_dt: f32,
+    /// Gravity, m/s².
+    #[serde(with = "crate::scene::vec3_serde")]
+    pub gravity: Vec3,
+    /// CFL number: a substep moves no particle more than `cfl` cells.
+    pub cfl: f32,
+    /// Most substeps per frame. The last substep takes what is left of the frame, and the
+    /// frame is flagged `cfl_clamped` if that breaks the CFL bound.
+    pub max_substeps: u32,
+    /// PIC/FLIP blend α of paper eq. 3 (1 = pure FLIP, 0 = pure PIC).
+    pub flip_alpha: f32,
+    /// CG iteration budget of the pressure solve (recorded each substep; converged
+    /// iterations dispatch nothing).
+    pub pressure_iterations: u32,
+    /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
+    pub pressure_tolerance: f32,
+    /// Position correction by implicit density projection (see `density_correct.wgsl`).
+    pub density_correction: bool,
+    /// CG iteration budget of the density-correction solve.
+    pub density_iterations: u32,
+    /// Fraction of the density correction applied each frame (0..=1).
+    pub density_relaxation: f32,
+    /// Layers of face velocities extrapolated beyond the liquid (1..=3).
+    pub extrapolation_layers: u32,
+    /// Stop advancing the simulation (stats keep coming).
+    pub paused: bool,
+    /// Dump every particle every `dump_every` steps through asynchronous readback
+    /// (0 = never; meant for the runner, not for games).
+    pub dump_every: u32,
+}
+
+impl Default for PhaseFluidSettings {
+    fn default() -> Self {
+        Self {
+            frame_dt: 1.0 / 60.0,
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            cfl: 1.0,
+            max_substeps: 4,
+            flip_alpha: 0.95,
+            pressure_iterations: 120,
+            pressure_tolerance: 1e-4,
+            density_correction: true,
+            density_iterations: 30,
+            density_relaxation: 0.5,
+            extrapolation_layers: 3,
+            paused: false,
+            dump_every: 0,
+        }
+    }
+}
+
+/// Most substeps a frame may record (timestamp slots are sized for it).
+pub const MAX_SUBSTEPS: u32 = 8;
+
+impl PhaseFluidSettings {
+    /// Check every field; the error names the field and the fix.
+    pub fn validate(&self) -> Result<(), String> {
+        fn positive(name: &str, v: f32) -> Result<(), String> {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(format!("{name} = {v}: must be a finite number > 0"));
+            }
+            Ok(())
+        }
+        positive("frame_dt", self.frame_dt)?;
+        positive("cfl", self.cfl)?;
+        if !self.gravity.is_finite() {
+            return Err(format!("gravity = {}: must be finite", self.gravity));
+        }
+        positive("pressure_tolerance", self.pressure_tolerance)?;
+        if !(1..=MAX_SUBSTEPS).contains(&self.max_substeps) {
+            return Err(format!(
+                "max_substeps = {}: must be 1..={MAX_SUBSTEPS}",
+                self.max_substeps
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.flip_alpha) {
+            return Err(format!("flip_alpha = {}: must be in 0..=1", self.flip_alpha));
+        }
+        if !(0.0..=1.0).contains(&self.density_relaxation) {
+            return Err(format!(
+                "density_relaxation = {}: must be in 0..=1",
+                self.density_relaxation
+            ));
+        }
+        if !(1..=1000).contains(&self.pressure_iterations) {
+            return Err(format!(
+                "pressure_iterations = {}: must be 1..=1000",
+                self.pressure_iterations
+            ));
+        }
+        if self.density_iterations > 1000 {
+            return Err(format!(
+                "density_iterations = {}: must be 0..=1000",
+                self.density_iterations
+            ));
+        }
+        if !(1..=3).contains(&self.extrapolation_layers) {
+            return Err(format!(
+                "extrapolation_layers = {}: must be 1..=3",
+                self.extrapolation_layers
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,397 @@
+//! Main-world systems: validate the domain, plan spawns, hand the frame to the render world,
+//! and receive statistics and dumps through asynchronous readback.
+
+use bevy::{
+    asset::RenderAssetUsages,
+    prelude::*,
+    render::{
+        gpu_readback::{Readback, ReadbackComplete},
+        render_resource::BufferUsages,
+        storage::ShaderBuffer,
+    },
+};
+
+use crate::{
+    domain::{FluidDomain, FluidSpawner, SpawnMode, SpawnShape, plan_lattice, shape_inside},
+    gpu::{
+        FluidFrame, FluidShared,
+        buffers::{GpuParams, GpuSpawn},
+    },
+    settings::PhaseFluidSettings,
+    stats::{FluidDiagnostics, FluidDumps, FluidStats, FluidStatsLog, FluidStatsRow, ParticleDump, STATS_BUFFER_SIZE},
+};
+
+/// The domain being simulated, as validated.
+#[derive(Resource, Default, Debug)]
+pub struct ActiveDomain {
+    /// Entity holding the [`FluidDomain`].
+    pub entity: Option<Entity>,
+    /// The validated domain and its minimum corner.
+    pub domain: Option<(FluidDomain, Vec3)>,
+    /// Bumped whenever the domain is rebuilt (particles are cleared).
+    pub generation: u64,
+}
+
+/// Particle bookkeeping on the CPU, exact: the CPU decides every spawn's size.
+#[derive(Resource, Default, Debug, Clone, Copy, Reflect)]
+#[reflect(Resource)]
+pub struct ParticleLedger {
+    /// Particles spawned into the domain.
+    pub count: u32,
+    /// Capacity of the domain.
+    pub capacity: u32,
+    /// Particles refused because the domain was full.
+    pub rejected: u64,
+}
+
+/// Engine-side state of a [`FluidSpawner`] (what the plugin computed, not what the user wrote).
+#[derive(Component, Debug, Default, Clone, Reflect)]
+#[reflect(Component)]
+pub struct FluidSpawnerState {
+    /// Domain generation this state belongs to.
+    pub generation: u64,
+    /// Particles emitted so far.
+    pub emitted: u64,
+    /// A `Once` spawner has fired (or failed) in this generation.
+    pub done: bool,
+    /// Fractional particles carried to the next frame (`Rate`).
+    pub carry: f32,
+    /// A capacity warning was issued.
+    pub warned: bool,
+}
+
+/// Spawn commands planned this frame.
+#[derive(Resource, Default)]
+pub(crate) struct PendingSpawns(pub Vec<GpuSpawn>);
+
+/// The read-back buffers.
+#[derive(Resource, Default)]
+pub(crate) struct ReadbackBuffers {
+    pub stats: Handle<ShaderBuffer>,
+    pub dump: Option<(Handle<ShaderBuffer>, Entity, u64)>,
+    pub frame_id: u64,
+}
+
+fn readback_buffer(size: u64) -> ShaderBuffer {
+    let mut b = ShaderBuffer::with_size(size as usize, RenderAssetUsages::RENDER_WORLD);
+    b.buffer_description.usage |= BufferUsages::COPY_SRC | BufferUsages::COPY_DST | BufferUsages::STORAGE;
+    b
+}
+
+pub(crate) fn setup_readback(mut commands: Commands, mut buffers: ResMut<Assets<ShaderBuffer>>, mut rb: ResMut<ReadbackBuffers>) {
+    let stats = buffers.add(readback_buffer(STATS_BUFFER_SIZE));
+    rb.stats = stats.clone();
+    commands
+        .spawn((Name::new("phasefluid/stats_readback"), Readback::buffer(stats)))
+        .observe(
+            |e: On<ReadbackComplete>, mut stats: ResMut<FluidStats>, log: Res<FluidStatsLog>, shared: Res<FluidShared>| {
+                let (period, adapter) = shared
+                    .0
+                    .lock()
+                    .map(|s| (s.timestamp_period_ns, s.adapter.clone()))
+                    .unwrap_or_default();
+                let Some(row) = FluidStatsRow::decode(&e.data, period) else {
+                    return;
+                };
+                stats.adapter = adapter;
+                stats.gpu_timestamps = period.is_some();
+                if row.step == 0 || stats.latest.as_ref().is_some_and(|l| l.step >= row.step) {
+                    return;
+                }
+                if let Ok(mut v) = log.0.lock() {
+                    if v.len() >= FluidStatsLog::CAPACITY {
+                        v.remove(0);
+                    }
+                    v.push(row.clone());
+                }
+                stats.latest = Some(row);
+            },
+        );
+}
+
+/// Validate the first [`FluidDomain`] and the settings; rebuild when the domain changes.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn configure_domain(
+    mut commands: Commands,
+    domains: Query<(Entity, Ref<FluidDomain>, Ref<Transform>)>,
+    settings: Res<PhaseFluidSettings>,
+    mut active: ResMut<ActiveDomain>,
+    mut ledger: ResMut<ParticleLedger>,
+    mut diag: ResMut<FluidDiagnostics>,
+    mut stats: ResMut<FluidStats>,
+    mut buffers: ResMut<Assets<ShaderBuffer>>,
+    mut rb: ResMut<ReadbackBuffers>,
+    shared: Res<FluidShared>,
+) {
+    let mut iter = domains.iter();
+    let Some((entity, domain, transform)) = iter.next() else {
+        if active.entity.take().is_some() {
+            active.domain = None;
+            active.generation += 1;
+        }
+        return;
+    };
+    if iter.next().is_some() && active.entity != Some(entity) {
+        diag.warn("more than one FluidDomain: only the first is simulated".into());
+    }
+    if active.entity == Some(entity) && !domain.is_changed() && !transform.is_changed() {
+        return;
+    }
+    active.entity = Some(entity);
+    active.generation += 1;
+    *ledger = ParticleLedger::default();
+    stats.latest = None;
+    let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
+    let check = domain.validate().and_then(|_| {
+        let need = 16 * domain.capacity as u64;
+        if need > max_binding {
+            Err(format!(
+                "capacity = {}: needs {need} bytes per particle buffer but this device binds at most {max_binding}; lower the capacity",
+                domain.capacity
+            ))
+        } else {
+            Ok(())
+        }
+    });
+    match check {
+        Ok(()) => {
+            ledger.capacity = domain.capacity;
+            active.domain = Some(((*domain).clone(), transform.translation));
+            if let Some((_, e, _)) = rb.dump.take() {
+                commands.entity(e).despawn();
+            }
+            if settings.dump_every > 0 {
+                let h = buffers.add(readback_buffer(16 + 32 * domain.capacity as u64));
+                let e = spawn_dump_readback(&mut commands, h.clone(), settings.dump_every);
+                rb.dump = Some((h, e, active.generation));
+            }
+        }
+        Err(msg) => {
+            diag.error(format!("FluidDomain: {msg}"));
+            active.domain = None;
+        }
+    }
+}
+
+fn spawn_dump_readback(commands: &mut Commands, h: Handle<ShaderBuffer>, every: u32) -> Entity {
+    let mut last = 0u32;
+    commands
+        .spawn((Name::new("phasefluid/dump_readback"), Readback::buffer(h)))
+        .observe(move |e: On<ReadbackComplete>, dumps: Res<FluidDumps>| {
+            let f: &[f32] = match bytemuck::try_cast_slice(&e.data) {
+                Ok(f) => f,
+                Err(_) => return,
+            };
+            if f.len() < 4 {
+                return;
+            }
+            let step = f[0] as u32;
+            let n = (f[1] as usize).min((f.len() - 4) / 8);
+            if step == 0 || step <= last || step % every != 0 {
+                return;
+            }
+            last = step;
+            let particles = f[4..4 + 8 * n]
+                .chunks_exact(8)
+                .map(|c| <[f32; 8]>::try_from(c).unwrap_or([0.0; 8]))
+                .collect();
+            if let Ok(mut v) = dumps.0.lock() {
+                v.push(ParticleDump { step, particles });
+            }
+        })
+        .id()
+}
+
+/// Turn spawners into GPU spawn commands, clamped to capacity.
+pub(crate) fn plan_spawns(
+    mut commands: Commands,
+    mut spawners: Query<(Entity, &FluidSpawner, &Transform, Option<&mut FluidSpawnerState>)>,
+    active: Res<ActiveDomain>,
+    settings: Res<PhaseFluidSettings>,
+    mut ledger: ResMut<ParticleLedger>,
+    mut diag: ResMut<FluidDiagnostics>,
+    mut pending: ResMut<PendingSpawns>,
+    mut frame_counter: Local<u32>,
+) {
+    *frame_counter = frame_counter.wrapping_add(1);
+    let Some((domain, origin)) = active.domain.as_ref() else {
+        return;
+    };
+    for (entity, spawner, transform, state) in spawners.iter_mut() {
+        let mut fresh = FluidSpawnerState {
+            generation: active.generation,
+            ..default()
+        };
+        let mut state_ref = match state {
+            Some(s) => s,
+            None => {
+                // plan with a local state this frame; the component lands after commands
+                plan_one(spawner, transform.translation, domain, *origin, &settings, &mut fresh, &mut ledger, &mut diag, &mut pending, *frame_counter ^ entity.index_u32());
+                commands.entity(entity).insert(fresh);
+                continue;
+            }
+        };
+        if state_ref.generation != active.generation {
+            *state_ref = fresh;
+        }
+        plan_one(spawner, transform.translation, domain, *origin, &settings, &mut state_ref, &mut ledger, &mut diag, &mut pending, *frame_counter ^ entity.index_u32());
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn plan_one(
+    spawner: &FluidSpawner,
+    center: Vec3,
+    domain: &FluidDomain,
+    origin: Vec3,
+    settings: &PhaseFluidSettings,
+    state: &mut FluidSpawnerState,
+    ledger: &mut ParticleLedger,
+    diag: &mut FluidDiagnostics,
+    pending: &mut PendingSpawns,
+    seed: u32,
+) {
+    if state.done {
+        return;
+    }
+    if let Err(msg) = spawner.validate() {
+        diag.error(format!("FluidSpawner: {msg}; the spawner is skipped"));
+        state.done = true;
+        return;
+    }
+    if !shape_inside(origin, domain, center, spawner.shape) {
+        diag.warn(format!(
+            "FluidSpawner at {center}: the shape reaches outside the domain [{origin}, {}]; it is clipped to the domain",
+            origin + domain.size
+        ));
+    }
+    let t = spawner.temperature;
+    let v = spawner.velocity;
+    let (mut cmd, want) = match spawner.mode {
+        SpawnMode::Once => {
+            state.done = true;
+            let plan = plan_lattice(origin, domain, center, spawner.shape);
+            let (b, shape) = match plan.sphere {
+                Some((c, r2)) => ([c.x, c.y, c.z, r2], 1),
+                None => ([0.0; 4], 0),
+            };
+            (
+                GpuSpawn {
+                    a: [plan.first.x, plan.first.y, plan.first.z, t],
+                    b,
+                    vel: [v.x, v.y, v.z, plan.spacing],
+                    info: [shape, 0, 0, 0],
+                    lat: [plan.dims.x, plan.dims.y, plan.dims.z, 0],
+                },
+                plan.count,
+            )
+        }
+        SpawnMode::Rate { volume_per_second } => {
+            if settings.paused {
+                return;
+            }
+            let s = domain.cell_size() / crate::domain::PARTICLES_PER_CELL_AXIS as f32;
+            state.carry += volume_per_second * settings.frame_dt / (s * s * s);
+            let k = state.carry.floor();
+            state.carry -= k;
+            let k = k as u32;
+            if k == 0 {
+                return;
+            }
+            let (a, b, shape) = match spawner.shape {
+                SpawnShape::Box { half_extents } => {
+                    let lo = (center - half_extents).max(origin);
+                    let hi = (center + half_extents).min(origin + domain.size);
+                    ([lo.x, lo.y, lo.z, t], [hi.x, hi.y, hi.z, 0.0], 2)
+                }
+                SpawnShape::Sphere { radius } => ([0.0, 0.0, 0.0, t], [center.x, center.y, center.z, radius], 3),
+            };
+            (
+                GpuSpawn {
+                    a,
+                    b,
+                    vel: [v.x, v.y, v.z, s],
+                    info: [shape, 0, 0, 0],
+                    lat: [k, 1, 1, seed.wrapping_mul(2_654_435_761)],
+                },
+                k,
+            )
+        }
+    };
+    let room = ledger.capacity - ledger.count;
+    let count = want.min(room);
+    if count < want {
+        ledger.rejected += (want - count) as u64;
+        if !state.warned {
+            state.warned = true;
+            diag.warn(format!(
+                "FluidSpawner: {want} particles requested but only {room} of capacity {} remain; \
+                 {} were not spawned (raise FluidDomain::capacity)",
+                ledger.capacity,
+                want - count
+            ));
+        }
+    }
+    if count == 0 {
+        return;
+    }
+    cmd.info[1] = ledger.count;
+    cmd.info[2] = count;
+    ledger.count += count;
+    state.emitted += count as u64;
+    pending.0.push(cmd);
+}
+
+/// Hand this frame to the render world.
+pub(crate) fn publish_frame(
+    mut frame: ResMut<FluidFrame>,
+    active: Res<ActiveDomain>,
+    settings: Res<PhaseFluidSettings>,
+    ledger: Res<ParticleLedger>,
+    mut pending: ResMut<PendingSpawns>,
+    mut diag: ResMut<FluidDiagnostics>,
+    mut rb: ResMut<ReadbackBuffers>,
+    mut last_settings_error: Local<Option<String>>,
+) {
+    rb.frame_id += 1;
+    frame.frame_id = rb.frame_id;
+    frame.generation = active.generation;
+    frame.stats = rb.stats.clone();
+    frame.dump = rb.dump.as_ref().map(|(h, _, _)| h.clone());
+    frame.spawns = std::mem::take(&mut pending.0);
+    let settings_ok = match settings.validate() {
+        Ok(()) => {
+            *last_settings_error = None;
+            true
+        }
+        Err(msg) => {
+            if last_settings_error.as_deref() != Some(msg.as_str()) {
+                diag.error(format!("PhaseFluidSettings: {msg}; the simulation is paused until it is fixed"));
+                *last_settings_error = Some(msg);
+            }
+            false
+        }
+    };
+    frame.params = active.domain.as_ref().map(|(d, origin)| gpu_params(d, *origin, &settings));
+    frame.run = settings_ok && !settings.paused && ledger.count > 0;
+    frame.density_correction = settings.density_correction;
+    frame.iterations = (settings.pressure_iterations, settings.density_iterations);
+    frame.dump_every = settings.dump_every;
+}
+
+/// GPU parameters of a domain under the given settings.
+pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuParams {
+    let r = d.resolution;
+    let cells = r.x * r.y * r.z;
+    let faces = (r.x + 1) * r.y * r.z + r.x * (r.y + 1) * r.z + r.x * r.y * (r.z + 1);
+    let ppc = crate::domain::PARTICLES_PER_CELL_AXIS.pow(3) as f32;
+    GpuParams {
+        dims: [r.x, r.y, r.z, cells],
+        origin_h: [origin.x, origin.y, origin.z, d.cell_size()],
+        gravity_dt: [s.gravity.x, s.gravity.y, s.gravity.z, s.frame_dt],
+        counts: [0, d.capacity, faces, 0],
+        solver: [s.flip_alpha, s.cfl, s.pressure_tolerance, s.density_relaxation],
+        walls: [d.walls.open_mask(), s.max_substeps, s.extrapolation_layers, 0],
+        material: [d.materials.liquid_density, d.particle_mass(), ppc, d.materials.air_temperature],
+    }
+}

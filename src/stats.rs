@@ -1,0 +1,212 @@
+//! Statistics that come back from the GPU asynchronously, one row per simulation step.
+
+use bevy::prelude::*;
+use std::sync::{Arc, Mutex};
+
+/// Names of the timed stages, in the order a frame records them.
+pub const STAGES: [&str; 12] = [
+    "spawn",
+    "sort",
+    "p2g",
+    "classify",
+    "forces",
+    "pressure",
+    "extrapolate",
+    "g2p",
+    "advect",
+    "walls",
+    "correct",
+    "stats",
+];
+
+/// Stages recorded once per substep (indices into [`STAGES`]).
+pub const SUBSTEP_STAGES: std::ops::Range<usize> = 1..10;
+
+/// Timed passes of one frame with `substeps` recorded substeps: stage index per pass.
+pub fn pass_layout(substeps: u32) -> Vec<usize> {
+    let mut v = vec![0];
+    for _ in 0..substeps {
+        v.extend(SUBSTEP_STAGES);
+    }
+    v.extend([10, 11]);
+    v
+}
+
+/// Byte offset of the timestamps in the statistics buffer.
+pub const STATS_TIMESTAMP_OFFSET: u64 = 256;
+/// Timestamp queries per frame (two per pass).
+pub const MAX_QUERIES: u32 = 160;
+/// Size of the statistics buffer.
+pub const STATS_BUFFER_SIZE: u64 = STATS_TIMESTAMP_OFFSET + 8 * MAX_QUERIES as u64;
+
+/// One simulation step's statistics, as the GPU measured them.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct FluidStatsRow {
+    /// Steps completed (frames simulated).
+    pub step: u32,
+    /// Simulated time, s.
+    pub time: f32,
+    /// Frame time step, s.
+    pub dt: f32,
+    /// Substeps taken this frame.
+    pub substeps: u32,
+    /// Particles in the buffers (including outflow).
+    pub particles: u32,
+    /// Liquid particles.
+    pub liquid: u32,
+    /// Solid particles.
+    pub solid: u32,
+    /// Gas particles.
+    pub gas: u32,
+    /// Particles that left through open walls (kept, flagged, never silently dropped).
+    pub outflow: u32,
+    /// Spawn slots refused by the GPU for lack of capacity (cumulative).
+    pub rejected: u32,
+    /// Liquid volume, m³: Σ over cells of min(ρ/ρ₀, 1)·h³.
+    pub volume: f32,
+    /// Cells holding at least one particle.
+    pub occupied_cells: u32,
+    /// Kinetic energy, J.
+    pub kinetic_energy: f32,
+    /// Largest particle speed, m/s.
+    pub max_speed: f32,
+    /// Most pressure CG iterations in any substep.
+    pub pressure_iterations: u32,
+    /// Largest relative pressure residual ‖r‖/‖b‖.
+    pub pressure_residual: f32,
+    /// Density-correction CG iterations.
+    pub density_iterations: u32,
+    /// Relative residual of the density-correction solve.
+    pub density_residual: f32,
+    /// The last substep had to break the CFL bound (max_substeps too small).
+    pub cfl_clamped: bool,
+    /// Largest x of any liquid particle, measured from the domain's minimum corner, m.
+    pub front_x: f32,
+    /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
+    /// the device has no timestamp queries.
+    pub stage_ms: Vec<f32>,
+}
+
+impl FluidStatsRow {
+    /// Decode the statistics buffer (see `stats_reduce.wgsl`).
+    pub fn decode(bytes: &[u8], timestamp_period_ns: Option<f32>) -> Option<Self> {
+        if bytes.len() < STATS_BUFFER_SIZE as usize {
+            return None;
+        }
+        let w = |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+        let f = |i: usize| f32::from_bits(w(i));
+        let substeps_recorded = w(19);
+        let mut stage_ms = Vec::new();
+        if let Some(period) = timestamp_period_ns
+            && substeps_recorded > 0
+        {
+            stage_ms = vec![0.0; STAGES.len()];
+            let ts = |q: usize| {
+                let o = STATS_TIMESTAMP_OFFSET as usize + 8 * q;
+                u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap_or([0; 8]))
+            };
+            for (p, stage) in pass_layout(substeps_recorded).into_iter().enumerate() {
+                let (a, b) = (ts(2 * p), ts(2 * p + 1));
+                if b >= a {
+                    stage_ms[stage] += (b - a) as f32 * period * 1e-6;
+                }
+            }
+        }
+        Some(Self {
+            step: w(0),
+            substeps: w(1),
+            particles: w(2),
+            liquid: w(3),
+            solid: w(4),
+            gas: w(5),
+            outflow: w(6),
+            rejected: w(7),
+            time: f(8),
+            dt: f(9),
+            kinetic_energy: f(10),
+            max_speed: f(11),
+            volume: f(12),
+            occupied_cells: w(13),
+            pressure_iterations: w(14),
+            pressure_residual: f(15),
+            density_iterations: w(16),
+            density_residual: f(17),
+            cfl_clamped: w(18) != 0,
+            front_x: f(20),
+            stage_ms,
+        })
+    }
+}
+
+/// The latest statistics (one or two frames late) and what produced them.
+#[derive(Resource, Clone, Debug, Default, Reflect)]
+#[reflect(Resource)]
+pub struct FluidStats {
+    /// Latest row, once the first readback has arrived.
+    pub latest: Option<FluidStatsRow>,
+    /// Adapter name, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)".
+    pub adapter: String,
+    /// Whether stage timings come from GPU timestamp queries.
+    pub gpu_timestamps: bool,
+}
+
+/// Every statistics row since it was last drained (the runner writes them to CSV). Holds at
+/// most [`FluidStatsLog::CAPACITY`] rows; older rows are dropped first.
+#[derive(Resource, Clone, Default)]
+pub struct FluidStatsLog(pub Arc<Mutex<Vec<FluidStatsRow>>>);
+
+impl FluidStatsLog {
+    /// Rows kept before the oldest are dropped.
+    pub const CAPACITY: usize = 100_000;
+
+    /// Take every row collected so far.
+    pub fn drain(&self) -> Vec<FluidStatsRow> {
+        self.0.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
+    }
+}
+
+/// One particle of a dump: phase (0 liquid, 1 solid, 2 gas, 15 outflow), position,
+/// velocity, temperature; SI units, world coordinates.
+pub type DumpParticle = [f32; 8];
+
+/// A particle dump at a step.
+#[derive(Clone, Debug)]
+pub struct ParticleDump {
+    /// Step after which the particles were copied.
+    pub step: u32,
+    /// The particles, in buffer order.
+    pub particles: Vec<DumpParticle>,
+}
+
+/// Particle dumps received (when `PhaseFluidSettings::dump_every > 0`).
+#[derive(Resource, Clone, Default)]
+pub struct FluidDumps(pub Arc<Mutex<Vec<ParticleDump>>>);
+
+impl FluidDumps {
+    /// Take every dump received so far.
+    pub fn drain(&self) -> Vec<ParticleDump> {
+        self.0.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
+    }
+}
+
+/// Errors and warnings about the user's input (domain, settings, spawns), kept for UIs and
+/// tests, and also logged.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct FluidDiagnostics {
+    /// Problems that stop the simulation (or a spawn) from running.
+    pub errors: Vec<String>,
+    /// Problems that were worked around (e.g. a spawn clamped to capacity).
+    pub warnings: Vec<String>,
+}
+
+impl FluidDiagnostics {
+    pub(crate) fn error(&mut self, msg: String) {
+        error!("phasefluid: {msg}");
+        self.errors.push(msg);
+    }
+
+    pub(crate) fn warn(&mut self, msg: String) {
+        warn!("phasefluid: {msg}");
+        self.warnings.push(msg);
+    }
+}
