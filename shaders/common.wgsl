@@ -25,7 +25,7 @@ struct State {
     dt: f32,
     remaining: f32,
     time: f32,
-    active: u32,
+    is_active: u32,
     substep: u32,
     step: u32,
     cfl_clamped: u32,
@@ -38,7 +38,7 @@ struct State {
     beta: f32,
     iters: u32,
     done: u32,
-    pad0: u32,
+    padding: u32,
     // per-frame solver statistics
     p_iters: u32,
     p_residual: f32,

@@ -41,7 +41,7 @@ fn frame_begin() {
 fn substep_begin() {
     let frame_dt = params.gravity_dt.w;
     if state.remaining <= 1e-6 * frame_dt {
-        state.active = 0u;
+        state.is_active = 0u;
         set_args(ARGS_PARTICLES, 0u);
         set_args(ARGS_CELLS, 0u);
         set_args(ARGS_FACES, 0u);
@@ -71,7 +71,7 @@ fn substep_begin() {
     }
     state.time += dt;
     state.substep += 1u;
-    state.active = 1u;
+    state.is_active = 1u;
     atomicStore(&counters[C_MAX_SPEED], 0u);
     set_args(ARGS_PARTICLES, groups(particle_count()));
     set_args(ARGS_CELLS, groups(cell_total()));
@@ -116,7 +116,7 @@ fn cg_start(lid: u32, gate: bool) {
 // Start of a solve inside a substep: skipped when the substep is inactive.
 @compute @workgroup_size(64)
 fn cg_start_substep(@builtin(local_invocation_index) lid: u32) {
-    cg_start(lid, state.active != 0u);
+    cg_start(lid, state.is_active != 0u);
 }
 
 // Start of a once-per-frame solve.
@@ -174,7 +174,7 @@ fn relative_residual() -> f32 {
 
 @compute @workgroup_size(1)
 fn cg_finish_pressure() {
-    if state.active == 0u {
+    if state.is_active == 0u {
         return;
     }
     state.p_iters = max(state.p_iters, state.iters);

@@ -79,6 +79,9 @@ impl HeadlessSim {
     }
 
     fn check_disabled(&self) -> Result<(), String> {
+        if self.app.should_exit().is_some() {
+            return Err("the render device reported an error (see the log above); the app stopped".into());
+        }
         if let Some(m) = self.shared(|s| s.disabled.clone()) {
             return Err(m);
         }

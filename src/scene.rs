@@ -4,9 +4,9 @@
 //!
 //! ```ron
 //! (
-//!     domain: (size: [2.0, 1.0, 0.5], resolution: [64, 32, 16], capacity: 150000),
-//!     solver: (frame_dt: 0.0166667, cfl: 1.0, gravity: [0.0, -9.81, 0.0]),
-//!     bodies: [ LiquidBox(min: [0.0, 0.0, 0.0], max: [0.6, 0.8, 0.5]) ],
+//!     domain: (size: (2.0, 1.0, 0.5), resolution: (64, 32, 16), capacity: 150000),
+//!     solver: (frame_dt: 0.0166667, cfl: 1.0, gravity: (0.0, -9.81, 0.0)),
+//!     bodies: [ LiquidBox(min: (0.0, 0.0, 0.0), max: (0.6, 0.8, 0.5)) ],
 //! )
 //! ```
 
@@ -171,7 +171,10 @@ pub enum SceneError {
 impl FluidScene {
     /// Parse and validate RON text; `path` is used in error messages.
     pub fn from_ron(text: &str, path: &str) -> Result<Self, SceneError> {
-        let scene: FluidScene = ron::from_str(text).map_err(|e| SceneError::Parse {
+        let scene: FluidScene = ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+            .from_str(text)
+            .map_err(|e| SceneError::Parse {
             path: path.to_string(),
             line: e.span.start.line,
             column: e.span.start.col,
@@ -372,8 +375,8 @@ impl Plugin for FluidScenePlugin {
 mod tests {
     use super::*;
 
-    const OK: &str = "(domain: (size: [1.0, 0.5, 0.5], resolution: [16, 8, 8], capacity: 10000),
-        bodies: [LiquidBox(min: [0.0, 0.0, 0.0], max: [0.5, 0.25, 0.5])])";
+    const OK: &str = "(domain: (size: (1.0, 0.5, 0.5), resolution: (16, 8, 8), capacity: 10000),
+        bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.5, 0.25, 0.5))])";
 
     #[test]
     fn parses_a_valid_scene() {
@@ -384,7 +387,7 @@ mod tests {
 
     #[test]
     fn malformed_ron_gives_line_and_column() {
-        let text = "(domain: (size: [1.0, 0.5, 0.5],\n  resolution: [16, 8, 8] capacity: 10),)";
+        let text = "(domain: (size: (1.0, 0.5, 0.5),\n  resolution: (16, 8, 8) capacity: 10),)";
         match FluidScene::from_ron(text, "bad.ron") {
             Err(SceneError::Parse { line, column, path, .. }) => {
                 assert_eq!(path, "bad.ron");
@@ -404,10 +407,10 @@ mod tests {
 
     #[test]
     fn non_physical_values_name_the_field() {
-        assert!(field_of(&OK.replace("[16, 8, 8]", "[0, 8, 8]")).contains("resolution"));
+        assert!(field_of(&OK.replace("(16, 8, 8)", "(0, 8, 8)")).contains("resolution"));
         assert!(field_of(&OK.replace("capacity: 10000)", "capacity: 10000), solver: (frame_dt: 0.0)")).contains("frame_dt"));
-        assert!(field_of(&OK.replace("max: [0.5, 0.25, 0.5])", "max: [0.5, 0.25, 0.5], temperature: NaN)")).contains("temperature"));
-        assert_eq!(field_of(&OK.replace("max: [0.5, 0.25, 0.5]", "max: [0.5, 0.75, 0.5]")), "bodies[0]");
+        assert!(field_of(&OK.replace("max: (0.5, 0.25, 0.5))", "max: (0.5, 0.25, 0.5), temperature: NaN)")).contains("temperature"));
+        assert_eq!(field_of(&OK.replace("max: (0.5, 0.25, 0.5)", "max: (0.5, 0.75, 0.5)")), "bodies[0]");
         assert!(field_of(&OK.replace("capacity: 10000)", "capacity: 10000), solver: (frame_dt: -1.0)")).contains("frame_dt"));
     }
 

@@ -47,3 +47,41 @@ pub fn register(app: &mut App) -> FluidShaders {
         .collect();
     FluidShaders(handles)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::SOURCES;
+    use naga_oil::compose::{ComposableModuleDescriptor, Composer, NagaModuleDescriptor, ShaderDefValue};
+    use std::collections::HashMap;
+
+    /// Every WGSL file composes (imports resolved, shader defs substituted) and passes naga's
+    /// validator, the same front end wgpu uses — no GPU needed.
+    #[test]
+    fn every_wgsl_file_validates() {
+        let mut composer = Composer::default();
+        let (_, common) = SOURCES[0];
+        let added = composer.add_composable_module(ComposableModuleDescriptor {
+            source: common,
+            file_path: "shaders/common.wgsl",
+            ..Default::default()
+        });
+        if let Err(e) = added {
+            panic!("common.wgsl: {}", e.emit_to_string(&composer));
+        }
+        for (stem, src) in SOURCES.iter().skip(1) {
+            let defs: HashMap<String, ShaderDefValue> = [("LAYER".to_string(), ShaderDefValue::UInt(1))].into();
+            let path = format!("shaders/{stem}.wgsl");
+            let made = composer.make_naga_module(NagaModuleDescriptor {
+                source: src,
+                file_path: &path,
+                shader_defs: defs,
+                ..Default::default()
+            });
+            let module = match made {
+                Ok(m) => m,
+                Err(e) => panic!("{path}: {}", e.emit_to_string(&composer)),
+            };
+            assert!(!module.entry_points.is_empty(), "{path} has no entry point");
+        }
+    }
+}

@@ -7,7 +7,7 @@ use bevy::{
     render::{
         render_asset::RenderAssets,
         render_resource::*,
-        renderer::{RenderContext, RenderGraph},
+        renderer::{RenderContext, RenderGraph, RenderGraphSystems},
         storage::GpuShaderBuffer,
     },
 };
@@ -22,8 +22,13 @@ use super::{
 use crate::stats::{STAGES, STATS_TIMESTAMP_OFFSET};
 
 pub(crate) fn add_dispatch(render_app: &mut SubApp) {
-    render_app.add_systems(RenderGraph, dispatch_frame.in_set(FluidRenderSystems::Dispatch));
-    #[cfg(feature = "viewer")]
+    render_app
+        .configure_sets(
+            RenderGraph,
+            // command buffers recorded here are submitted by RenderGraphSystems::Submit
+            FluidRenderSystems::Dispatch.in_set(RenderGraphSystems::Render),
+        )
+        .add_systems(RenderGraph, dispatch_frame.in_set(FluidRenderSystems::Dispatch));
     render_app.configure_sets(
         RenderGraph,
         // simulate before cameras draw, so a frame shows the particles it just moved
@@ -63,6 +68,7 @@ impl StageCtx<'_> {
 
     fn bind(&self, pass: &mut ComputePass, k: Kernel) -> bool {
         let Some(p) = self.cache.get_compute_pipeline(self.pipes.id(k)) else {
+            if std::env::var("PF_DEBUG").is_ok() { eprintln!("no pipeline {k:?}"); }
             return false;
         };
         pass.set_pipeline(p);
@@ -226,6 +232,7 @@ pub fn dispatch_frame(
     shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
 ) {
     let plan = &gpu.plan;
+    if std::env::var("PF_DEBUG").is_ok() { eprintln!("dispatch plan {:?} pipes {} bufs {} g3 {}", plan, pipes.is_some(), gpu.buffers.is_some(), gpu.group3.is_some()); }
     let (true, Some(pipes), Some(bufs), Some(group3)) =
         (plan.run, pipes.as_ref(), gpu.buffers.as_ref(), gpu.group3.as_ref())
     else {
@@ -279,6 +286,7 @@ pub fn dispatch_frame(
         stage_stats(&ctx, &mut pass, n, plan.dump);
     }
     debug_assert_eq!(STAGES.len(), STAGE_LABELS.len());
+    if std::env::var("PF_COPY").is_ok() { if let Some(stats) = shader_buffers.get(&frame.stats) { encoder.copy_buffer_to_buffer(&bufs.spawns, 0, &stats.buffer, 0, 64); } }
     if let (Some((set, resolve)), Some(stats)) = (bufs.timestamps.as_ref(), shader_buffers.get(&frame.stats)) {
         let q = ctx.queries;
         encoder.resolve_query_set(set, 0..q, resolve, 0);
