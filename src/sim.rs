@@ -90,7 +90,6 @@ pub(crate) fn setup_readback(mut commands: Commands, mut buffers: ResMut<Assets<
                     .lock()
                     .map(|s| (s.timestamp_period_ns, s.adapter.clone()))
                     .unwrap_or_default();
-                if std::env::var("PF_DEBUG").is_ok() { eprintln!("readback {} bytes, first words {:?}", e.data.len(), &e.data[..16.min(e.data.len())]); }
                 let Some(row) = FluidStatsRow::decode(&e.data, period) else {
                     return;
                 };

@@ -227,7 +227,6 @@ fn prepare_fluid(
         return;
     };
     let want_dump = frame.dump.is_some();
-    if std::env::var("PF_DEBUG").is_ok() { eprintln!("stats buffer {:?}", shader_buffers.get(&frame.stats).map(|b| b.buffer.id())); }
     if gpu.group3.is_none() || gpu.group3_has_dump != want_dump {
         let Some(stats) = shader_buffers.get(&frame.stats) else {
             return;

@@ -68,7 +68,6 @@ impl StageCtx<'_> {
 
     fn bind(&self, pass: &mut ComputePass, k: Kernel) -> bool {
         let Some(p) = self.cache.get_compute_pipeline(self.pipes.id(k)) else {
-            if std::env::var("PF_DEBUG").is_ok() { eprintln!("no pipeline {k:?}"); }
             return false;
         };
         pass.set_pipeline(p);
@@ -232,7 +231,6 @@ pub fn dispatch_frame(
     shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
 ) {
     let plan = &gpu.plan;
-    if std::env::var("PF_DEBUG").is_ok() { eprintln!("dispatch plan {:?} pipes {} bufs {} g3 {}", plan, pipes.is_some(), gpu.buffers.is_some(), gpu.group3.is_some()); }
     let (true, Some(pipes), Some(bufs), Some(group3)) =
         (plan.run, pipes.as_ref(), gpu.buffers.as_ref(), gpu.group3.as_ref())
     else {
@@ -286,7 +284,6 @@ pub fn dispatch_frame(
         stage_stats(&ctx, &mut pass, n, plan.dump);
     }
     debug_assert_eq!(STAGES.len(), STAGE_LABELS.len());
-    if std::env::var("PF_COPY").is_ok() { if let Some(stats) = shader_buffers.get(&frame.stats) { encoder.copy_buffer_to_buffer(&bufs.spawns, 0, &stats.buffer, 0, 64); } }
     if let (Some((set, resolve)), Some(stats)) = (bufs.timestamps.as_ref(), shader_buffers.get(&frame.stats)) {
         let q = ctx.queries;
         encoder.resolve_query_set(set, 0..q, resolve, 0);

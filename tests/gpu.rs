@@ -1,0 +1,134 @@
+//! Headless Bevy app tests on the software adapter (lavapipe): they drive the real GPU
+//! stages through `PhaseFluidPlugin` and check physical and contractual facts.
+//!
+//! The tests share one GPU and run one at a time.
+
+use std::sync::Mutex;
+
+use bevy::prelude::*;
+use phasefluid::{
+    domain::{FluidDomain, FluidSpawner},
+    headless::HeadlessSim,
+    scene::FluidScene,
+    validate::{self, Size},
+};
+
+static GPU: Mutex<()> = Mutex::new(());
+
+fn gpu() -> std::sync::MutexGuard<'static, ()> {
+    GPU.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn scene(text: &str) -> FluidScene {
+    FluidScene::from_ron(text, "test.ron").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A tank at rest stays at rest: max|u| <= 0.01 sqrt(gH) and volume drift <= 2 %
+/// (issue #2; the exact answer is u = 0, REFERENCE.md §4), with a constant particle count.
+#[test]
+fn tank_at_rest_stays_at_rest() {
+    let _g = gpu();
+    let rep = validate::tank_at_rest(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    for m in &rep.metrics {
+        assert!(m.pass, "{} = {} exceeds {:?} ({})", m.metric, m.value, m.tolerance, m.source);
+    }
+}
+
+/// A released column flows and spreads; particles are conserved exactly at every step and
+/// never leave the closed domain.
+#[test]
+fn dam_break_flows_conserves_particles_and_stays_inside() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (1.0, 0.5, 0.125), resolution: (32, 16, 4), capacity: 20000),
+          solver: (dump_every: 15),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.25, 0.375, 0.125))])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(30, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let n0 = sim.rows[0].particles;
+    assert_eq!(n0, 16 * 24 * 8, "lattice of 8 particles per cell");
+    for r in &sim.rows {
+        assert_eq!(r.particles, n0, "step {}: particle count changed", r.step);
+        assert_eq!(r.liquid, n0, "step {}: liquid count changed", r.step);
+        assert_eq!(r.outflow, 0);
+        assert!(r.max_speed.is_finite() && r.kinetic_energy.is_finite());
+    }
+    // free fall of the column's top: the front must have advanced well beyond a = 0.25 m
+    let last = sim.rows.last().expect("rows");
+    assert!(last.front_x > 0.4, "front at {} m after 0.5 s", last.front_x);
+    // energy enters from gravity: kinetic energy grows from rest
+    assert!(last.kinetic_energy > 10.0 * sim.rows[0].kinetic_energy);
+    assert_eq!(sim.dumps.len(), 2, "dumps at steps 15 and 30");
+    for d in &sim.dumps {
+        assert_eq!(d.particles.len() as u32, n0);
+        for p in &d.particles {
+            assert_eq!(p[0], 0.0, "phase liquid");
+            assert!(p[1] >= 0.0 && p[1] <= 1.0 && p[2] >= 0.0 && p[2] <= 0.5 && p[3] >= 0.0 && p[3] <= 0.125, "particle outside the domain: {p:?}");
+            assert_eq!(p[7], 293.15, "temperature carried unchanged");
+        }
+    }
+}
+
+/// A spawn beyond capacity is clamped to the capacity and reported, naming the fix.
+#[test]
+fn spawn_beyond_capacity_clamps_and_reports() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.5, 0.5, 0.5), resolution: (8, 8, 8), capacity: 1000),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.5, 0.25, 0.5))])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(2, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let d = sim.diagnostics();
+    assert!(
+        d.warnings.iter().any(|w| w.contains("capacity") && w.contains("1000")),
+        "warnings: {:?}",
+        d.warnings
+    );
+    let last = sim.rows.last().expect("rows");
+    assert_eq!(last.particles, 1000);
+    assert_eq!(last.liquid, 1000);
+    // requested 8*4*8 cells * 8 = 2048; the GPU counted the refused slots too
+    assert_eq!(last.rejected, 2048 - 1000);
+}
+
+/// Particles that leave through an open wall are flagged as outflow and counted, never lost.
+#[test]
+fn open_wall_outflow_is_counted_not_lost() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.5, 0.5, 0.125), resolution: (16, 16, 4), capacity: 20000,
+                   walls: (y_min: Open)),
+          bodies: [LiquidBox(min: (0.125, 0.25, 0.0), max: (0.375, 0.5, 0.125))])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(30, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let n0 = sim.rows[0].particles;
+    for r in &sim.rows {
+        assert_eq!(r.liquid + r.outflow, n0, "step {}", r.step);
+    }
+    assert!(sim.rows.last().expect("rows").outflow > 0, "water fell through the open floor");
+}
+
+/// A non-physical spawner added at run time is refused with an error naming the field;
+/// nothing panics and the simulation keeps running.
+#[test]
+fn nan_spawner_is_refused_with_a_clear_error() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.5, 0.5, 0.5), resolution: (8, 8, 8), capacity: 5000),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.5, 0.125, 0.5))])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    let mut bad = FluidSpawner::liquid_box(Vec3::splat(0.1));
+    bad.temperature = f32::NAN;
+    sim.app.world_mut().spawn((bad, Transform::from_xyz(0.25, 0.35, 0.25)));
+    // advancing would stop on the error: step the app by hand instead
+    for _ in 0..5 {
+        sim.app.update();
+    }
+    let d = sim.diagnostics();
+    assert!(d.errors.iter().any(|e| e.contains("temperature")), "errors: {:?}", d.errors);
+    let _ = FluidDomain::new(Vec3::ONE, 0.1, 10);
+}
