@@ -49,11 +49,13 @@ impl Walls {
 
     /// Bit i set when side i (-x,+x,-y,+y,-z,+z) is open.
     pub fn open_mask(&self) -> u32 {
-        [self.x_min, self.x_max, self.y_min, self.y_max, self.z_min, self.z_max]
-            .iter()
-            .enumerate()
-            .filter(|(_, w)| **w == WallKind::Open)
-            .fold(0, |m, (i, _)| m | (1 << i))
+        [
+            self.x_min, self.x_max, self.y_min, self.y_max, self.z_min, self.z_max,
+        ]
+        .iter()
+        .enumerate()
+        .filter(|(_, w)| **w == WallKind::Open)
+        .fold(0, |m, (i, _)| m | (1 << i))
     }
 }
 
@@ -123,12 +125,13 @@ impl FluidDomain {
     pub fn validate(&self) -> Result<(), String> {
         let r = self.resolution;
         if r.min_element() < 2 || r.max_element() > 1024 {
-            return Err(format!(
-                "resolution = {r}: every axis needs 2..=1024 cells"
-            ));
+            return Err(format!("resolution = {r}: every axis needs 2..=1024 cells"));
         }
         if !self.size.is_finite() || self.size.min_element() <= 0.0 {
-            return Err(format!("size = {}: must be finite and > 0 on every axis", self.size));
+            return Err(format!(
+                "size = {}: must be finite and > 0 on every axis",
+                self.size
+            ));
         }
         let h = self.size / r.as_vec3();
         if (h.max_element() - h.min_element()) > 1e-4 * h.max_element() {
@@ -243,7 +246,9 @@ impl FluidSpawner {
             return Err(format!("velocity = {}: must be finite", self.velocity));
         }
         match self.shape {
-            SpawnShape::Box { half_extents } if !half_extents.is_finite() || half_extents.min_element() <= 0.0 => {
+            SpawnShape::Box { half_extents }
+                if !half_extents.is_finite() || half_extents.min_element() <= 0.0 =>
+            {
                 return Err(format!("shape.half_extents = {half_extents}: must be > 0"));
             }
             SpawnShape::Sphere { radius } if !radius.is_finite() || radius <= 0.0 => {
@@ -280,7 +285,12 @@ pub struct LatticePlan {
 /// Plan the lattice of a `Once` spawn, aligned to the domain's global particle lattice
 /// (points at `origin + (k + ½)·s`, s = h/2) so that neighbouring boxes tile seamlessly.
 /// The shape is clipped to the domain.
-pub fn plan_lattice(origin: Vec3, domain: &FluidDomain, center: Vec3, shape: SpawnShape) -> LatticePlan {
+pub fn plan_lattice(
+    origin: Vec3,
+    domain: &FluidDomain,
+    center: Vec3,
+    shape: SpawnShape,
+) -> LatticePlan {
     let s = domain.cell_size() / PARTICLES_PER_CELL_AXIS as f32;
     let half = match shape {
         SpawnShape::Box { half_extents } => half_extents,
@@ -311,7 +321,11 @@ pub fn plan_lattice(origin: Vec3, domain: &FluidDomain, center: Vec3, shape: Spa
             for z in 0..dims.z {
                 for y in 0..dims.y {
                     for x in 0..dims.x {
-                        let d = [x as f64 - c.x as f64, y as f64 - c.y as f64, z as f64 - c.z as f64];
+                        let d = [
+                            x as f64 - c.x as f64,
+                            y as f64 - c.y as f64,
+                            z as f64 - c.z as f64,
+                        ];
                         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                         if d2 <= r2 {
                             inside += 1;
@@ -322,7 +336,11 @@ pub fn plan_lattice(origin: Vec3, domain: &FluidDomain, center: Vec3, shape: Spa
                     }
                 }
             }
-            let threshold = if min_out == f64::MAX { r2 + 1.0 } else { 0.5 * (max_in + min_out) };
+            let threshold = if min_out == f64::MAX {
+                r2 + 1.0
+            } else {
+                0.5 * (max_in + min_out)
+            };
             LatticePlan {
                 first,
                 dims,
@@ -341,7 +359,8 @@ pub fn shape_inside(origin: Vec3, domain: &FluidDomain, center: Vec3, shape: Spa
         SpawnShape::Sphere { radius } => Vec3::splat(radius),
     };
     let tol = 1e-4 * domain.size.max_element();
-    (center - half).cmpge(origin - tol).all() && (center + half).cmple(origin + domain.size + tol).all()
+    (center - half).cmpge(origin - tol).all()
+        && (center + half).cmple(origin + domain.size + tol).all()
 }
 
 #[cfg(test)]
@@ -355,7 +374,14 @@ mod tests {
     #[test]
     fn box_lattice_fills_eight_per_cell() {
         let d = domain();
-        let p = plan_lattice(Vec3::ZERO, &d, Vec3::new(0.5, 0.25, 0.5), SpawnShape::Box { half_extents: Vec3::new(0.5, 0.25, 0.5) });
+        let p = plan_lattice(
+            Vec3::ZERO,
+            &d,
+            Vec3::new(0.5, 0.25, 0.5),
+            SpawnShape::Box {
+                half_extents: Vec3::new(0.5, 0.25, 0.5),
+            },
+        );
         // 16 x 8 x 16 cells, 8 particles each
         assert_eq!(p.count, 16 * 8 * 16 * 8);
         assert!((p.first - Vec3::splat(1.0 / 64.0)).length() < 1e-6);
@@ -365,11 +391,20 @@ mod tests {
     fn sphere_lattice_matches_volume() {
         let d = domain();
         let r = 0.3;
-        let p = plan_lattice(Vec3::ZERO, &d, Vec3::splat(0.5), SpawnShape::Sphere { radius: r });
+        let p = plan_lattice(
+            Vec3::ZERO,
+            &d,
+            Vec3::splat(0.5),
+            SpawnShape::Sphere { radius: r },
+        );
         let s = p.spacing as f64;
         let expected = 4.0 / 3.0 * std::f64::consts::PI * (r as f64).powi(3) / s.powi(3);
         // lattice count of a sphere converges to its volume; 3 % at 19 points per radius
-        assert!(((p.count as f64 - expected) / expected).abs() < 0.03, "{} vs {expected}", p.count);
+        assert!(
+            ((p.count as f64 - expected) / expected).abs() < 0.03,
+            "{} vs {expected}",
+            p.count
+        );
     }
 
     #[test]

@@ -2,7 +2,9 @@
 //! by the runner, the validation cases and the tests. Rendering is not pipelined here, so
 //! after each `update()` the GPU has recorded exactly the steps counted so far.
 
-use bevy::{prelude::*, render::pipelined_rendering::PipelinedRenderingPlugin, window::ExitCondition};
+use bevy::{
+    prelude::*, render::pipelined_rendering::PipelinedRenderingPlugin, window::ExitCondition,
+};
 
 use crate::{
     PhaseFluidPlugin,
@@ -42,7 +44,9 @@ impl HeadlessSim {
         // start paused: steps are counted only once everything is ready
         let run_paused = settings.paused;
         settings.paused = true;
-        app.add_plugins(plugins).add_plugins(PhaseFluidPlugin { settings: settings.clone() });
+        app.add_plugins(plugins).add_plugins(PhaseFluidPlugin {
+            settings: settings.clone(),
+        });
         app.finish();
         app.cleanup();
         {
@@ -52,19 +56,31 @@ impl HeadlessSim {
             world.flush();
             world.insert_resource(settings.clone());
         }
-        let mut sim = Self { app, rows: Vec::new(), dumps: Vec::new() };
+        let mut sim = Self {
+            app,
+            rows: Vec::new(),
+            dumps: Vec::new(),
+        };
         sim.check_disabled()?;
         // spawn and compile while paused
         for _ in 0..MAX_WAIT_FRAMES {
             sim.app.update();
             sim.check_disabled()?;
             let ready = sim.shared(|s| s.ready);
-            let spawned = sim.app.world().resource::<crate::sim::ParticleLedger>().count > 0
+            let spawned = sim
+                .app
+                .world()
+                .resource::<crate::sim::ParticleLedger>()
+                .count
+                > 0
                 || scene.bodies.is_empty();
             if ready && spawned {
                 // one more frame so the spawn has been dispatched
                 sim.app.update();
-                sim.app.world_mut().resource_mut::<PhaseFluidSettings>().paused = run_paused;
+                sim.app
+                    .world_mut()
+                    .resource_mut::<PhaseFluidSettings>()
+                    .paused = run_paused;
                 return Ok(sim);
             }
         }
@@ -75,12 +91,20 @@ impl HeadlessSim {
     where
         T: Default,
     {
-        self.app.world().resource::<FluidShared>().0.lock().map(|s| f(&s)).unwrap_or_default()
+        self.app
+            .world()
+            .resource::<FluidShared>()
+            .0
+            .lock()
+            .map(|s| f(&s))
+            .unwrap_or_default()
     }
 
     fn check_disabled(&self) -> Result<(), String> {
         if self.app.should_exit().is_some() {
-            return Err("the render device reported an error (see the log above); the app stopped".into());
+            return Err(
+                "the render device reported an error (see the log above); the app stopped".into(),
+            );
         }
         if let Some(m) = self.shared(|s| s.disabled.clone()) {
             return Err(m);
@@ -138,7 +162,10 @@ impl HeadlessSim {
             let stats_done = self.rows.last().is_some_and(|r| r.step >= target);
             let dumps_done = dump_every == 0
                 || target < dump_every
-                || self.dumps.last().is_some_and(|d| d.step >= target - target % dump_every);
+                || self
+                    .dumps
+                    .last()
+                    .is_some_and(|d| d.step >= target - target % dump_every);
             if stats_done && dumps_done {
                 return Ok(());
             }

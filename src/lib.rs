@@ -34,6 +34,7 @@
 pub mod domain;
 pub mod gpu;
 pub mod headless;
+pub mod render;
 pub mod scene;
 pub mod settings;
 pub mod sim;
@@ -80,7 +81,10 @@ pub struct PhaseFluidPlugin {
 impl Plugin for PhaseFluidPlugin {
     fn build(&self, app: &mut App) {
         let shared = FluidShared::default();
-        if !app.world().contains_resource::<settings::PhaseFluidSettings>() {
+        if !app
+            .world()
+            .contains_resource::<settings::PhaseFluidSettings>()
+        {
             app.insert_resource(self.settings.clone());
         }
         app.register_type::<settings::PhaseFluidSettings>()
@@ -101,7 +105,12 @@ impl Plugin for PhaseFluidPlugin {
             .add_plugins(scene::FluidScenePlugin)
             .configure_sets(
                 PostUpdate,
-                (FluidSystems::Configure, FluidSystems::Spawn, FluidSystems::Publish).chain(),
+                (
+                    FluidSystems::Configure,
+                    FluidSystems::Spawn,
+                    FluidSystems::Publish,
+                )
+                    .chain(),
             )
             .add_systems(Startup, sim::setup_readback)
             .add_systems(
@@ -119,7 +128,10 @@ impl Plugin for PhaseFluidPlugin {
 
     fn finish(&self, app: &mut App) {
         let shared = app.world().resource::<FluidShared>().clone();
-        let problem = match app.get_sub_app(RenderApp).and_then(|r| r.world().get_resource::<RenderDevice>()) {
+        let problem = match app
+            .get_sub_app(RenderApp)
+            .and_then(|r| r.world().get_resource::<RenderDevice>())
+        {
             None => Some("no render device (RenderPlugin missing or no GPU adapter)".to_string()),
             Some(device) => {
                 let l = device.limits();
@@ -132,9 +144,15 @@ impl Plugin for PhaseFluidPlugin {
                         l.max_storage_buffers_per_shader_stage
                     ))
                 } else if l.max_bind_groups < 4 {
-                    Some(format!("the device has {} bind groups; phasefluid needs 4", l.max_bind_groups))
+                    Some(format!(
+                        "the device has {} bind groups; phasefluid needs 4",
+                        l.max_bind_groups
+                    ))
                 } else if l.max_compute_workgroups_per_dimension < 65_535 {
-                    Some("the device dispatches fewer than 65535 workgroups per dimension".to_string())
+                    Some(
+                        "the device dispatches fewer than 65535 workgroups per dimension"
+                            .to_string(),
+                    )
                 } else {
                     None
                 }
@@ -146,7 +164,10 @@ impl Plugin for PhaseFluidPlugin {
             if let Ok(mut s) = shared.0.lock() {
                 s.disabled = Some(msg.clone());
             }
-            app.world_mut().resource_mut::<stats::FluidDiagnostics>().errors.push(msg);
+            app.world_mut()
+                .resource_mut::<stats::FluidDiagnostics>()
+                .errors
+                .push(msg);
         }
     }
 }

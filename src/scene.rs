@@ -175,11 +175,11 @@ impl FluidScene {
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
             .from_str(text)
             .map_err(|e| SceneError::Parse {
-            path: path.to_string(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: e.code.to_string(),
-        })?;
+                path: path.to_string(),
+                line: e.span.start.line,
+                column: e.span.start.col,
+                message: e.code.to_string(),
+            })?;
         scene.validate(path)?;
         Ok(scene)
     }
@@ -206,7 +206,9 @@ impl FluidScene {
                 let r = (d.size / h).round();
                 UVec3::new(r.x as u32, r.y as u32, r.z as u32)
             }
-            (Some(_), Some(_)) => return Err("domain: give resolution or cell_size, not both".into()),
+            (Some(_), Some(_)) => {
+                return Err("domain: give resolution or cell_size, not both".into());
+            }
             (None, None) => return Err("domain: give resolution or cell_size".into()),
         };
         let fd = FluidDomain {
@@ -225,16 +227,28 @@ impl FluidScene {
         self.bodies
             .iter()
             .map(|b| match *b {
-                SceneBody::LiquidBox { min, max, temperature, velocity } => (
+                SceneBody::LiquidBox {
+                    min,
+                    max,
+                    temperature,
+                    velocity,
+                } => (
                     FluidSpawner {
-                        shape: SpawnShape::Box { half_extents: 0.5 * (max - min) },
+                        shape: SpawnShape::Box {
+                            half_extents: 0.5 * (max - min),
+                        },
                         temperature,
                         velocity,
                         mode: SpawnMode::Once,
                     },
                     Transform::from_translation(0.5 * (min + max)),
                 ),
-                SceneBody::LiquidSphere { center, radius, temperature, velocity } => (
+                SceneBody::LiquidSphere {
+                    center,
+                    radius,
+                    temperature,
+                    velocity,
+                } => (
                     FluidSpawner {
                         shape: SpawnShape::Sphere { radius },
                         temperature,
@@ -243,9 +257,17 @@ impl FluidScene {
                     },
                     Transform::from_translation(center),
                 ),
-                SceneBody::LiquidSource { min, max, volume_per_second, temperature, velocity } => (
+                SceneBody::LiquidSource {
+                    min,
+                    max,
+                    volume_per_second,
+                    temperature,
+                    velocity,
+                } => (
                     FluidSpawner {
-                        shape: SpawnShape::Box { half_extents: 0.5 * (max - min) },
+                        shape: SpawnShape::Box {
+                            half_extents: 0.5 * (max - min),
+                        },
                         temperature,
                         velocity,
                         mode: SpawnMode::Rate { volume_per_second },
@@ -264,7 +286,11 @@ impl FluidScene {
             message,
         };
         let domain = self.fluid_domain().map_err(|m| {
-            let field = m.split(&[' ', ':'][..]).next().unwrap_or("domain").to_string();
+            let field = m
+                .split(&[' ', ':'][..])
+                .next()
+                .unwrap_or("domain")
+                .to_string();
             invalid(&field, m)
         })?;
         self.solver.validate().map_err(|m| {
@@ -272,10 +298,14 @@ impl FluidScene {
             invalid(&field, m)
         })?;
         for (i, (sp, tf)) in self.spawners().iter().enumerate() {
-            if let SceneBody::LiquidBox { min, max, .. } | SceneBody::LiquidSource { min, max, .. } = self.bodies[i]
+            if let SceneBody::LiquidBox { min, max, .. } | SceneBody::LiquidSource { min, max, .. } =
+                self.bodies[i]
                 && !(max - min).cmpgt(Vec3::ZERO).all()
             {
-                return Err(invalid(&format!("bodies[{i}].max"), format!("max = {max} must exceed min = {min} on every axis")));
+                return Err(invalid(
+                    &format!("bodies[{i}].max"),
+                    format!("max = {max} must exceed min = {min} on every axis"),
+                ));
             }
             sp.validate().map_err(|m| {
                 let f = m.split(&[' ', ':', '.'][..]).next().unwrap_or("");
@@ -300,7 +330,11 @@ impl FluidScene {
         let domain = self.fluid_domain()?;
         commands.insert_resource(self.solver.clone());
         let e = commands
-            .spawn((Name::new("phasefluid/domain"), domain, Transform::from_translation(self.domain.min)))
+            .spawn((
+                Name::new("phasefluid/domain"),
+                domain,
+                Transform::from_translation(self.domain.min),
+            ))
             .id();
         for (i, (s, t)) in self.spawners().into_iter().enumerate() {
             commands.spawn((Name::new(format!("phasefluid/body{i}")), s, t));
@@ -318,13 +352,21 @@ impl AssetLoader for FluidSceneLoader {
     type Settings = ();
     type Error = SceneError;
 
-    async fn load(&self, reader: &mut dyn Reader, _: &(), ctx: &mut LoadContext<'_>) -> Result<FluidScene, SceneError> {
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _: &(),
+        ctx: &mut LoadContext<'_>,
+    ) -> Result<FluidScene, SceneError> {
         let path = ctx.path().to_string();
         let mut bytes = Vec::new();
-        reader.read_to_end(&mut bytes).await.map_err(|e| SceneError::Io {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        reader
+            .read_to_end(&mut bytes)
+            .await
+            .map_err(|e| SceneError::Io {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
         let text = String::from_utf8(bytes).map_err(|e| SceneError::Io {
             path: path.clone(),
             message: e.to_string(),
@@ -389,7 +431,9 @@ mod tests {
     fn malformed_ron_gives_line_and_column() {
         let text = "(domain: (size: (1.0, 0.5, 0.5),\n  resolution: (16, 8, 8) capacity: 10),)";
         match FluidScene::from_ron(text, "bad.ron") {
-            Err(SceneError::Parse { line, column, path, .. }) => {
+            Err(SceneError::Parse {
+                line, column, path, ..
+            }) => {
                 assert_eq!(path, "bad.ron");
                 assert_eq!(line, 2);
                 assert!(column > 1);
@@ -408,15 +452,39 @@ mod tests {
     #[test]
     fn non_physical_values_name_the_field() {
         assert!(field_of(&OK.replace("(16, 8, 8)", "(0, 8, 8)")).contains("resolution"));
-        assert!(field_of(&OK.replace("capacity: 10000)", "capacity: 10000), solver: (frame_dt: 0.0)")).contains("frame_dt"));
-        assert!(field_of(&OK.replace("max: (0.5, 0.25, 0.5))", "max: (0.5, 0.25, 0.5), temperature: NaN)")).contains("temperature"));
-        assert_eq!(field_of(&OK.replace("max: (0.5, 0.25, 0.5)", "max: (0.5, 0.75, 0.5)")), "bodies[0]");
-        assert!(field_of(&OK.replace("capacity: 10000)", "capacity: 10000), solver: (frame_dt: -1.0)")).contains("frame_dt"));
+        assert!(
+            field_of(&OK.replace(
+                "capacity: 10000)",
+                "capacity: 10000), solver: (frame_dt: 0.0)"
+            ))
+            .contains("frame_dt")
+        );
+        assert!(
+            field_of(&OK.replace(
+                "max: (0.5, 0.25, 0.5))",
+                "max: (0.5, 0.25, 0.5), temperature: NaN)"
+            ))
+            .contains("temperature")
+        );
+        assert_eq!(
+            field_of(&OK.replace("max: (0.5, 0.25, 0.5)", "max: (0.5, 0.75, 0.5)")),
+            "bodies[0]"
+        );
+        assert!(
+            field_of(&OK.replace(
+                "capacity: 10000)",
+                "capacity: 10000), solver: (frame_dt: -1.0)"
+            ))
+            .contains("frame_dt")
+        );
     }
 
     #[test]
     fn shipped_scenes_are_valid() {
-        for f in ["assets/scenes/dam_break.ron", "assets/scenes/tank_at_rest.ron"] {
+        for f in [
+            "assets/scenes/dam_break.ron",
+            "assets/scenes/tank_at_rest.ron",
+        ] {
             FluidScene::from_file(f).unwrap_or_else(|e| panic!("{e}"));
         }
     }

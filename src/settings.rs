@@ -86,7 +86,10 @@ impl PhaseFluidSettings {
             ));
         }
         if !(0.0..=1.0).contains(&self.flip_alpha) {
-            return Err(format!("flip_alpha = {}: must be in 0..=1", self.flip_alpha));
+            return Err(format!(
+                "flip_alpha = {}: must be in 0..=1",
+                self.flip_alpha
+            ));
         }
         if !(0.0..=1.0).contains(&self.density_relaxation) {
             return Err(format!(

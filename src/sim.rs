@@ -18,7 +18,10 @@ use crate::{
         buffers::{GpuParams, GpuSpawn},
     },
     settings::PhaseFluidSettings,
-    stats::{FluidDiagnostics, FluidDumps, FluidStats, FluidStatsLog, FluidStatsRow, ParticleDump, STATS_BUFFER_SIZE},
+    stats::{
+        FluidDiagnostics, FluidDumps, FluidStats, FluidStatsLog, FluidStatsRow, ParticleDump,
+        STATS_BUFFER_SIZE,
+    },
 };
 
 /// The domain being simulated, as validated.
@@ -74,17 +77,28 @@ pub(crate) struct ReadbackBuffers {
 
 fn readback_buffer(size: u64) -> ShaderBuffer {
     let mut b = ShaderBuffer::with_size(size as usize, RenderAssetUsages::RENDER_WORLD);
-    b.buffer_description.usage |= BufferUsages::COPY_SRC | BufferUsages::COPY_DST | BufferUsages::STORAGE;
+    b.buffer_description.usage |=
+        BufferUsages::COPY_SRC | BufferUsages::COPY_DST | BufferUsages::STORAGE;
     b
 }
 
-pub(crate) fn setup_readback(mut commands: Commands, mut buffers: ResMut<Assets<ShaderBuffer>>, mut rb: ResMut<ReadbackBuffers>) {
+pub(crate) fn setup_readback(
+    mut commands: Commands,
+    mut buffers: ResMut<Assets<ShaderBuffer>>,
+    mut rb: ResMut<ReadbackBuffers>,
+) {
     let stats = buffers.add(readback_buffer(STATS_BUFFER_SIZE));
     rb.stats = stats.clone();
     commands
-        .spawn((Name::new("phasefluid/stats_readback"), Readback::buffer(stats)))
+        .spawn((
+            Name::new("phasefluid/stats_readback"),
+            Readback::buffer(stats),
+        ))
         .observe(
-            |e: On<ReadbackComplete>, mut stats: ResMut<FluidStats>, log: Res<FluidStatsLog>, shared: Res<FluidShared>| {
+            |e: On<ReadbackComplete>,
+             mut stats: ResMut<FluidStats>,
+             log: Res<FluidStatsLog>,
+             shared: Res<FluidShared>| {
                 let (period, adapter) = shared
                     .0
                     .lock()
@@ -205,7 +219,12 @@ fn spawn_dump_readback(commands: &mut Commands, h: Handle<ShaderBuffer>, every: 
 /// Turn spawners into GPU spawn commands, clamped to capacity.
 pub(crate) fn plan_spawns(
     mut commands: Commands,
-    mut spawners: Query<(Entity, &FluidSpawner, &Transform, Option<&mut FluidSpawnerState>)>,
+    mut spawners: Query<(
+        Entity,
+        &FluidSpawner,
+        &Transform,
+        Option<&mut FluidSpawnerState>,
+    )>,
     active: Res<ActiveDomain>,
     settings: Res<PhaseFluidSettings>,
     mut ledger: ResMut<ParticleLedger>,
@@ -226,7 +245,18 @@ pub(crate) fn plan_spawns(
             Some(s) => s,
             None => {
                 // plan with a local state this frame; the component lands after commands
-                plan_one(spawner, transform.translation, domain, *origin, &settings, &mut fresh, &mut ledger, &mut diag, &mut pending, *frame_counter ^ entity.index_u32());
+                plan_one(
+                    spawner,
+                    transform.translation,
+                    domain,
+                    *origin,
+                    &settings,
+                    &mut fresh,
+                    &mut ledger,
+                    &mut diag,
+                    &mut pending,
+                    *frame_counter ^ entity.index_u32(),
+                );
                 commands.entity(entity).insert(fresh);
                 continue;
             }
@@ -234,7 +264,18 @@ pub(crate) fn plan_spawns(
         if state_ref.generation != active.generation {
             *state_ref = fresh;
         }
-        plan_one(spawner, transform.translation, domain, *origin, &settings, &mut state_ref, &mut ledger, &mut diag, &mut pending, *frame_counter ^ entity.index_u32());
+        plan_one(
+            spawner,
+            transform.translation,
+            domain,
+            *origin,
+            &settings,
+            &mut state_ref,
+            &mut ledger,
+            &mut diag,
+            &mut pending,
+            *frame_counter ^ entity.index_u32(),
+        );
     }
 }
 
@@ -304,7 +345,11 @@ fn plan_one(
                     let hi = (center + half_extents).min(origin + domain.size);
                     ([lo.x, lo.y, lo.z, t], [hi.x, hi.y, hi.z, 0.0], 2)
                 }
-                SpawnShape::Sphere { radius } => ([0.0, 0.0, 0.0, t], [center.x, center.y, center.z, radius], 3),
+                SpawnShape::Sphere { radius } => (
+                    [0.0, 0.0, 0.0, t],
+                    [center.x, center.y, center.z, radius],
+                    3,
+                ),
             };
             (
                 GpuSpawn {
@@ -366,13 +411,18 @@ pub(crate) fn publish_frame(
         }
         Err(msg) => {
             if last_settings_error.as_deref() != Some(msg.as_str()) {
-                diag.error(format!("PhaseFluidSettings: {msg}; the simulation is paused until it is fixed"));
+                diag.error(format!(
+                    "PhaseFluidSettings: {msg}; the simulation is paused until it is fixed"
+                ));
                 *last_settings_error = Some(msg);
             }
             false
         }
     };
-    frame.params = active.domain.as_ref().map(|(d, origin)| gpu_params(d, *origin, &settings));
+    frame.params = active
+        .domain
+        .as_ref()
+        .map(|(d, origin)| gpu_params(d, *origin, &settings));
     frame.run = settings_ok && !settings.paused && ledger.count > 0;
     frame.density_correction = settings.density_correction;
     frame.iterations = (settings.pressure_iterations, settings.density_iterations);
@@ -390,8 +440,23 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
         origin_h: [origin.x, origin.y, origin.z, d.cell_size()],
         gravity_dt: [s.gravity.x, s.gravity.y, s.gravity.z, s.frame_dt],
         counts: [0, d.capacity, faces, 0],
-        solver: [s.flip_alpha, s.cfl, s.pressure_tolerance, s.density_relaxation],
-        walls: [d.walls.open_mask(), s.max_substeps, s.extrapolation_layers, 0],
-        material: [d.materials.liquid_density, d.particle_mass(), ppc, d.materials.air_temperature],
+        solver: [
+            s.flip_alpha,
+            s.cfl,
+            s.pressure_tolerance,
+            s.density_relaxation,
+        ],
+        walls: [
+            d.walls.open_mask(),
+            s.max_substeps,
+            s.extrapolation_layers,
+            0,
+        ],
+        material: [
+            d.materials.liquid_density,
+            d.particle_mass(),
+            ppc,
+            d.materials.air_temperature,
+        ],
     }
 }

@@ -93,7 +93,14 @@ impl FluidStatsRow {
         if bytes.len() < STATS_BUFFER_SIZE as usize {
             return None;
         }
-        let w = |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+        let w = |i: usize| {
+            u32::from_le_bytes([
+                bytes[4 * i],
+                bytes[4 * i + 1],
+                bytes[4 * i + 2],
+                bytes[4 * i + 3],
+            ])
+        };
         let f = |i: usize| f32::from_bits(w(i));
         let substeps_recorded = w(19);
         let mut stage_ms = Vec::new();
@@ -161,7 +168,10 @@ impl FluidStatsLog {
 
     /// Take every row collected so far.
     pub fn drain(&self) -> Vec<FluidStatsRow> {
-        self.0.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
+        self.0
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default()
     }
 }
 
@@ -185,7 +195,10 @@ pub struct FluidDumps(pub Arc<Mutex<Vec<ParticleDump>>>);
 impl FluidDumps {
     /// Take every dump received so far.
     pub fn drain(&self) -> Vec<ParticleDump> {
-        self.0.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
+        self.0
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default()
     }
 }
 

@@ -69,7 +69,10 @@ pub fn run_case(name: &str, size: Size) -> Result<CaseReport, String> {
     match name {
         "tank-at-rest" => tank_at_rest(size),
         "dam-break" => dam_break(size),
-        _ => Err(format!("unknown case {name:?}; cases: {}", CASES.join(", "))),
+        _ => Err(format!(
+            "unknown case {name:?}; cases: {}",
+            CASES.join(", ")
+        )),
     }
 }
 
@@ -102,18 +105,57 @@ pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
     let geometric = (scene.domain.size.x * scene.domain.size.z) as f64 * h_liquid;
     let src = "issue #2: max|u| <= 0.01 sqrt(gH), volume drift <= 2 %; REFERENCE.md §4 (u = 0)";
     let case = "tank-at-rest";
-    let counts_constant = rows.iter().all(|r| r.particles == first.particles && r.liquid == first.liquid && r.outflow == 0);
+    let counts_constant = rows
+        .iter()
+        .all(|r| r.particles == first.particles && r.liquid == first.liquid && r.outflow == 0);
     Ok(CaseReport {
         metrics: vec![
-            Metric::new(case, "max_speed_over_sqrt_gH", vmax / scale, Some(0.01), src),
-            Metric::new(case, "final_speed_over_sqrt_gH", last.max_speed as f64 / scale, Some(0.01), src),
-            Metric::new(case, "volume_drift", ((last.volume - first.volume) as f64 / first.volume as f64).abs(), Some(0.02), src),
-            Metric::new(case, "initial_volume_error", ((first.volume as f64 - geometric) / geometric).abs(), Some(0.02), "geometric volume of the spawned box"),
-            Metric::new(case, "particle_count_changes", if counts_constant { 0.0 } else { 1.0 }, Some(0.0), "conservation: particles are never created or lost"),
+            Metric::new(
+                case,
+                "max_speed_over_sqrt_gH",
+                vmax / scale,
+                Some(0.01),
+                src,
+            ),
+            Metric::new(
+                case,
+                "final_speed_over_sqrt_gH",
+                last.max_speed as f64 / scale,
+                Some(0.01),
+                src,
+            ),
+            Metric::new(
+                case,
+                "volume_drift",
+                ((last.volume - first.volume) as f64 / first.volume as f64).abs(),
+                Some(0.02),
+                src,
+            ),
+            Metric::new(
+                case,
+                "initial_volume_error",
+                ((first.volume as f64 - geometric) / geometric).abs(),
+                Some(0.02),
+                "geometric volume of the spawned box",
+            ),
+            Metric::new(
+                case,
+                "particle_count_changes",
+                if counts_constant { 0.0 } else { 1.0 },
+                Some(0.0),
+                "conservation: particles are never created or lost",
+            ),
         ],
         table: vec![format!(
             "steps {} ({} s), particles {}, volume {:.5} -> {:.5} m^3, max speed {:.3e} m/s, pressure CG {} it (res {:.1e})",
-            last.step, last.time, last.particles, first.volume, last.volume, vmax, last.pressure_iterations, last.pressure_residual
+            last.step,
+            last.time,
+            last.particles,
+            first.volume,
+            last.volume,
+            vmax,
+            last.pressure_iterations,
+            last.pressure_residual
         )],
         adapter: sim.adapter(),
     })
@@ -156,12 +198,32 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
         ));
     }
     let last = rows.last().ok_or("no statistics")?;
-    let counts_constant = rows.iter().all(|r| r.particles == first.particles && r.liquid == first.liquid);
+    let counts_constant = rows
+        .iter()
+        .all(|r| r.particles == first.particles && r.liquid == first.liquid);
     Ok(CaseReport {
         metrics: vec![
-            Metric::new(case, "front_over_a_at_end", last.front_x as f64 / a, None, "Martin & Moyce (1952) comparison pending"),
-            Metric::new(case, "volume_drift", ((last.volume - first.volume) as f64 / first.volume as f64).abs(), None, "reported; FLIP volume loss"),
-            Metric::new(case, "particle_count_changes", if counts_constant { 0.0 } else { 1.0 }, Some(0.0), "conservation: particles are never created or lost"),
+            Metric::new(
+                case,
+                "front_over_a_at_end",
+                last.front_x as f64 / a,
+                None,
+                "Martin & Moyce (1952) comparison pending",
+            ),
+            Metric::new(
+                case,
+                "volume_drift",
+                ((last.volume - first.volume) as f64 / first.volume as f64).abs(),
+                None,
+                "reported; FLIP volume loss",
+            ),
+            Metric::new(
+                case,
+                "particle_count_changes",
+                if counts_constant { 0.0 } else { 1.0 },
+                Some(0.0),
+                "conservation: particles are never created or lost",
+            ),
         ],
         table,
         adapter: sim.adapter(),

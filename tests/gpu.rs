@@ -30,7 +30,11 @@ fn tank_at_rest_stays_at_rest() {
     let _g = gpu();
     let rep = validate::tank_at_rest(Size::Small).unwrap_or_else(|e| panic!("{e}"));
     for m in &rep.metrics {
-        assert!(m.pass, "{} = {} exceeds {:?} ({})", m.metric, m.value, m.tolerance, m.source);
+        assert!(
+            m.pass,
+            "{} = {} exceeds {:?} ({})",
+            m.metric, m.value, m.tolerance, m.source
+        );
     }
 }
 
@@ -56,7 +60,11 @@ fn dam_break_flows_conserves_particles_and_stays_inside() {
     }
     // free fall of the column's top: the front must have advanced well beyond a = 0.25 m
     let last = sim.rows.last().expect("rows");
-    assert!(last.front_x > 0.4, "front at {} m after 0.5 s", last.front_x);
+    assert!(
+        last.front_x > 0.4,
+        "front at {} m after 0.5 s",
+        last.front_x
+    );
     // energy enters from gravity: kinetic energy grows from rest
     assert!(last.kinetic_energy > 10.0 * sim.rows[0].kinetic_energy);
     assert_eq!(sim.dumps.len(), 2, "dumps at steps 15 and 30");
@@ -64,7 +72,15 @@ fn dam_break_flows_conserves_particles_and_stays_inside() {
         assert_eq!(d.particles.len() as u32, n0);
         for p in &d.particles {
             assert_eq!(p[0], 0.0, "phase liquid");
-            assert!(p[1] >= 0.0 && p[1] <= 1.0 && p[2] >= 0.0 && p[2] <= 0.5 && p[3] >= 0.0 && p[3] <= 0.125, "particle outside the domain: {p:?}");
+            assert!(
+                p[1] >= 0.0
+                    && p[1] <= 1.0
+                    && p[2] >= 0.0
+                    && p[2] <= 0.5
+                    && p[3] >= 0.0
+                    && p[3] <= 0.125,
+                "particle outside the domain: {p:?}"
+            );
             assert_eq!(p[7], 293.15, "temperature carried unchanged");
         }
     }
@@ -82,7 +98,9 @@ fn spawn_beyond_capacity_clamps_and_reports() {
     sim.advance(2, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let d = sim.diagnostics();
     assert!(
-        d.warnings.iter().any(|w| w.contains("capacity") && w.contains("1000")),
+        d.warnings
+            .iter()
+            .any(|w| w.contains("capacity") && w.contains("1000")),
         "warnings: {:?}",
         d.warnings
     );
@@ -108,7 +126,10 @@ fn open_wall_outflow_is_counted_not_lost() {
     for r in &sim.rows {
         assert_eq!(r.liquid + r.outflow, n0, "step {}", r.step);
     }
-    assert!(sim.rows.last().expect("rows").outflow > 0, "water fell through the open floor");
+    assert!(
+        sim.rows.last().expect("rows").outflow > 0,
+        "water fell through the open floor"
+    );
 }
 
 /// A non-physical spawner added at run time is refused with an error naming the field;
@@ -123,12 +144,18 @@ fn nan_spawner_is_refused_with_a_clear_error() {
     let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
     let mut bad = FluidSpawner::liquid_box(Vec3::splat(0.1));
     bad.temperature = f32::NAN;
-    sim.app.world_mut().spawn((bad, Transform::from_xyz(0.25, 0.35, 0.25)));
+    sim.app
+        .world_mut()
+        .spawn((bad, Transform::from_xyz(0.25, 0.35, 0.25)));
     // advancing would stop on the error: step the app by hand instead
     for _ in 0..5 {
         sim.app.update();
     }
     let d = sim.diagnostics();
-    assert!(d.errors.iter().any(|e| e.contains("temperature")), "errors: {:?}", d.errors);
+    assert!(
+        d.errors.iter().any(|e| e.contains("temperature")),
+        "errors: {:?}",
+        d.errors
+    );
     let _ = FluidDomain::new(Vec3::ONE, 0.1, 10);
 }

@@ -13,7 +13,10 @@ use phasefluid::{
 };
 
 #[derive(Parser)]
-#[command(name = "phasefluid", about = "Heat-driven three-phase fluids on the GPU: headless runner")]
+#[command(
+    name = "phasefluid",
+    about = "Heat-driven three-phase fluids on the GPU: headless runner"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -62,9 +65,18 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scene, steps, out, dump_every } => run(scene, steps, out, dump_every),
+        Command::Run {
+            scene,
+            steps,
+            out,
+            dump_every,
+        } => run(scene, steps, out, dump_every),
         Command::Validate { cases, json, small } => return validate_cmd(cases, json, small),
-        Command::Bench { scenes, steps, warmup } => bench(scenes, steps, warmup),
+        Command::Bench {
+            scenes,
+            steps,
+            warmup,
+        } => bench(scenes, steps, warmup),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -86,9 +98,25 @@ fn csv_header() -> String {
 fn csv_row(r: &FluidStatsRow) -> String {
     let mut s = format!(
         "{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{}",
-        r.step, r.time, r.dt, r.substeps, r.liquid, r.solid, r.gas, r.outflow, r.rejected, r.volume,
-        r.occupied_cells, r.kinetic_energy, r.max_speed, r.front_x, r.pressure_iterations,
-        r.pressure_residual, r.density_iterations, r.density_residual, u8::from(r.cfl_clamped)
+        r.step,
+        r.time,
+        r.dt,
+        r.substeps,
+        r.liquid,
+        r.solid,
+        r.gas,
+        r.outflow,
+        r.rejected,
+        r.volume,
+        r.occupied_cells,
+        r.kinetic_energy,
+        r.max_speed,
+        r.front_x,
+        r.pressure_iterations,
+        r.pressure_residual,
+        r.density_iterations,
+        r.density_residual,
+        u8::from(r.cfl_clamped)
     );
     for i in 0..STAGES.len() {
         match r.stage_ms.get(i) {
@@ -106,7 +134,10 @@ fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result
     settings.dump_every = dump_every;
     let mut sim = HeadlessSim::new(&scene, Some(settings))?;
     let bar = ProgressBar::new(steps as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} steps {elapsed} ({eta})").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps {elapsed} ({eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     let start = sim.steps();
     sim.advance(steps, |s| bar.set_position((s - start) as u64))?;
     bar.finish();
@@ -117,7 +148,8 @@ fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result
     }
     for d in &sim.dumps {
         let path = out.join(format!("particles_{:06}.csv", d.step));
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&path).map_err(|e| e.to_string())?);
+        let mut f =
+            std::io::BufWriter::new(std::fs::File::create(&path).map_err(|e| e.to_string())?);
         writeln!(f, "phase,x,y,z,vx,vy,vz,temperature").map_err(|e| e.to_string())?;
         for p in &d.particles {
             let phase = match p[0] as u32 {
@@ -126,7 +158,12 @@ fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result
                 2 => "gas",
                 _ => "outflow",
             };
-            writeln!(f, "{phase},{},{},{},{},{},{},{}", p[1], p[2], p[3], p[4], p[5], p[6], p[7]).map_err(|e| e.to_string())?;
+            writeln!(
+                f,
+                "{phase},{},{},{},{},{},{},{}",
+                p[1], p[2], p[3], p[4], p[5], p[6], p[7]
+            )
+            .map_err(|e| e.to_string())?;
         }
     }
     let last = sim.rows.last();
@@ -141,7 +178,11 @@ fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result
 }
 
 fn validate_cmd(cases: Vec<String>, json: bool, small: bool) -> ExitCode {
-    let cases: Vec<String> = if cases.is_empty() { validate::CASES.iter().map(|s| s.to_string()).collect() } else { cases };
+    let cases: Vec<String> = if cases.is_empty() {
+        validate::CASES.iter().map(|s| s.to_string()).collect()
+    } else {
+        cases
+    };
     let size = if small { Size::Small } else { Size::Full };
     let mut ok = true;
     for c in cases {
@@ -152,10 +193,18 @@ fn validate_cmd(cases: Vec<String>, json: bool, small: bool) -> ExitCode {
                     if json {
                         println!("{}", serde_json::to_string(m).unwrap_or_default());
                     } else {
-                        let tol = m.tolerance.map(|t| format!("{t:.3e}")).unwrap_or_else(|| "-".into());
+                        let tol = m
+                            .tolerance
+                            .map(|t| format!("{t:.3e}"))
+                            .unwrap_or_else(|| "-".into());
                         println!(
                             "{:14} {:28} {:12.4e}  tol {:>10}  {}  [{}]",
-                            m.case, m.metric, m.value, tol, if m.pass { "PASS" } else { "FAIL" }, m.source
+                            m.case,
+                            m.metric,
+                            m.value,
+                            tol,
+                            if m.pass { "PASS" } else { "FAIL" },
+                            m.source
                         );
                     }
                 }
@@ -172,7 +221,11 @@ fn validate_cmd(cases: Vec<String>, json: bool, small: bool) -> ExitCode {
             }
         }
     }
-    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 fn median(mut v: Vec<f32>) -> f32 {
@@ -184,7 +237,11 @@ fn median(mut v: Vec<f32>) -> f32 {
 }
 
 fn bench(scenes: Vec<PathBuf>, steps: u32, warmup: u32) -> Result<(), String> {
-    let scenes = if scenes.is_empty() { vec![PathBuf::from("assets/scenes/dam_break.ron")] } else { scenes };
+    let scenes = if scenes.is_empty() {
+        vec![PathBuf::from("assets/scenes/dam_break.ron")]
+    } else {
+        scenes
+    };
     for path in scenes {
         let scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;
         let domain = scene.fluid_domain()?;
@@ -210,7 +267,11 @@ fn bench(scenes: Vec<PathBuf>, steps: u32, warmup: u32) -> Result<(), String> {
         println!("| stage | ms/step (median) |\n|---|---|");
         let mut total = 0.0;
         for (i, s) in STAGES.iter().enumerate() {
-            let m = median(rows.iter().filter_map(|r| r.stage_ms.get(i).copied()).collect());
+            let m = median(
+                rows.iter()
+                    .filter_map(|r| r.stage_ms.get(i).copied())
+                    .collect(),
+            );
             total += m;
             println!("| {s} | {m:.3} |");
         }

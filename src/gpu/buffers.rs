@@ -2,10 +2,7 @@
 
 use bevy::{
     prelude::*,
-    render::{
-        render_resource::*,
-        renderer::RenderDevice,
-    },
+    render::{render_resource::*, renderer::RenderDevice},
 };
 use bytemuck::{Pod, Zeroable};
 use wgpu::{QuerySet, QuerySetDescriptor, QueryType};
@@ -93,6 +90,12 @@ pub struct FluidBuffers {
     pub capacity: u32,
     /// Cells.
     pub cells: u32,
+    /// Particle positions (for renderers).
+    pub pos: Buffer,
+    /// Particle velocities (for renderers).
+    pub vel: Buffer,
+    /// Particle phases (for renderers).
+    pub phase: Buffer,
     /// MAC faces.
     pub faces: u32,
 }
@@ -215,6 +218,9 @@ impl FluidBuffers {
             groups: [g0, g1, g2],
             capacity: cap as u32,
             cells: cells as u32,
+            pos: pos.clone(),
+            vel: vel.clone(),
+            phase: phase.clone(),
             faces: faces as u32,
         }
     }

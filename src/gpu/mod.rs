@@ -99,6 +99,23 @@ pub struct FluidGpu {
     plan: FramePlan,
 }
 
+impl FluidGpu {
+    /// The domain's buffers, once created.
+    pub fn buffers(&self) -> Option<&FluidBuffers> {
+        self.buffers.as_ref()
+    }
+
+    /// Particles in the buffers (after this frame's spawns).
+    pub fn particle_count(&self) -> u32 {
+        self.params.counts[0]
+    }
+
+    /// Cell size, m.
+    pub fn cell_size(&self) -> f32 {
+        self.params.origin_h[3]
+    }
+}
+
 /// Decided in `Prepare`, recorded in `Dispatch`.
 #[derive(Clone, Debug, Default)]
 pub struct FramePlan {
@@ -236,7 +253,9 @@ fn prepare_fluid(
             return;
         }
         let layout = cache.get_bind_group_layout(&pipes.layouts[3]);
-        let dump_binding = dump.map(|d| d.buffer.as_entire_binding()).unwrap_or(stats.buffer.as_entire_binding());
+        let dump_binding = dump
+            .map(|d| d.buffer.as_entire_binding())
+            .unwrap_or(stats.buffer.as_entire_binding());
         gpu.group3 = Some(device.create_bind_group(
             "phasefluid/group3",
             &layout,

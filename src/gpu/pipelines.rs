@@ -1,10 +1,6 @@
 //! Every compute pipeline of the solver, queued once in `RenderStartup`.
 
-use bevy::{
-    prelude::*,
-    render::render_resource::*,
-    shader::ShaderDefVal,
-};
+use bevy::{prelude::*, render::render_resource::*, shader::ShaderDefVal};
 use std::borrow::Cow;
 
 use super::shaders::FluidShaders;
@@ -61,13 +57,46 @@ impl Kernel {
     pub const ALL: [Kernel; 40] = {
         use Kernel::*;
         [
-            FrameBegin, SubstepBegin, CgStartSubstep, CgStartFrame, CgAlpha, CgBeta,
-            CgFinishPressure, CgFinishDensity, SpawnBegin, Spawn, SortClear, SortCount, SortScan,
-            SortScatter, SortRecount, P2gSplat, P2gNormalize, Classify, Gravity,
-            PressureAssemble, PressureGradient, CgInit, CgApply, CgUpdateX, CgUpdateP,
-            Extrapolate1, Extrapolate2, Extrapolate3, G2p, Advect, Walls, DensitySplat,
-            DensityAssemble, DensityGradient, DensityShift, StatsBegin, StatsParticles,
-            StatsCells, StatsFinish, Dump,
+            FrameBegin,
+            SubstepBegin,
+            CgStartSubstep,
+            CgStartFrame,
+            CgAlpha,
+            CgBeta,
+            CgFinishPressure,
+            CgFinishDensity,
+            SpawnBegin,
+            Spawn,
+            SortClear,
+            SortCount,
+            SortScan,
+            SortScatter,
+            SortRecount,
+            P2gSplat,
+            P2gNormalize,
+            Classify,
+            Gravity,
+            PressureAssemble,
+            PressureGradient,
+            CgInit,
+            CgApply,
+            CgUpdateX,
+            CgUpdateP,
+            Extrapolate1,
+            Extrapolate2,
+            Extrapolate3,
+            G2p,
+            Advect,
+            Walls,
+            DensitySplat,
+            DensityAssemble,
+            DensityGradient,
+            DensityShift,
+            StatsBegin,
+            StatsParticles,
+            StatsCells,
+            StatsFinish,
+            Dump,
         ]
     };
 
@@ -154,7 +183,11 @@ pub const STORAGE_BUFFERS_PER_STAGE: u32 = 2 + 5 + 16 + 4;
 impl FluidPipelines {
     /// Pipeline id of a kernel.
     pub fn id(&self, k: Kernel) -> CachedComputePipelineId {
-        self.ids.iter().find(|(kk, _)| *kk == k).map(|(_, id)| *id).unwrap_or(self.ids[0].1)
+        self.ids
+            .iter()
+            .find(|(kk, _)| *kk == k)
+            .map(|(_, id)| *id)
+            .unwrap_or(self.ids[0].1)
     }
 
     /// Every (kernel, id).
@@ -164,7 +197,11 @@ impl FluidPipelines {
 }
 
 /// `RenderStartup`: queue every pipeline.
-pub fn queue_pipelines(mut commands: Commands, cache: Res<PipelineCache>, shaders: Res<FluidShaders>) {
+pub fn queue_pipelines(
+    mut commands: Commands,
+    cache: Res<PipelineCache>,
+    shaders: Res<FluidShaders>,
+) {
     let layouts = [
         BindGroupLayoutDescriptor::new("phasefluid/group0", &storage_entries(3, true)),
         BindGroupLayoutDescriptor::new("phasefluid/group1", &storage_entries(5, false)),

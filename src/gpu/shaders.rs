@@ -7,17 +7,47 @@ use bevy::prelude::*;
 pub const SOURCES: [(&str, &str); 13] = [
     ("common", include_str!("../../shaders/common.wgsl")),
     ("control", include_str!("../../shaders/control.wgsl")),
-    ("spawn_particles", include_str!("../../shaders/spawn_particles.wgsl")),
-    ("sort_particles", include_str!("../../shaders/sort_particles.wgsl")),
-    ("transfer_p2g", include_str!("../../shaders/transfer_p2g.wgsl")),
-    ("forces_apply", include_str!("../../shaders/forces_apply.wgsl")),
-    ("pressure_project", include_str!("../../shaders/pressure_project.wgsl")),
+    (
+        "spawn_particles",
+        include_str!("../../shaders/spawn_particles.wgsl"),
+    ),
+    (
+        "sort_particles",
+        include_str!("../../shaders/sort_particles.wgsl"),
+    ),
+    (
+        "transfer_p2g",
+        include_str!("../../shaders/transfer_p2g.wgsl"),
+    ),
+    (
+        "forces_apply",
+        include_str!("../../shaders/forces_apply.wgsl"),
+    ),
+    (
+        "pressure_project",
+        include_str!("../../shaders/pressure_project.wgsl"),
+    ),
     ("cg_solve", include_str!("../../shaders/cg_solve.wgsl")),
-    ("extrapolate_velocity", include_str!("../../shaders/extrapolate_velocity.wgsl")),
-    ("transfer_g2p", include_str!("../../shaders/transfer_g2p.wgsl")),
-    ("advect_particles", include_str!("../../shaders/advect_particles.wgsl")),
-    ("density_correct", include_str!("../../shaders/density_correct.wgsl")),
-    ("stats_reduce", include_str!("../../shaders/stats_reduce.wgsl")),
+    (
+        "extrapolate_velocity",
+        include_str!("../../shaders/extrapolate_velocity.wgsl"),
+    ),
+    (
+        "transfer_g2p",
+        include_str!("../../shaders/transfer_g2p.wgsl"),
+    ),
+    (
+        "advect_particles",
+        include_str!("../../shaders/advect_particles.wgsl"),
+    ),
+    (
+        "density_correct",
+        include_str!("../../shaders/density_correct.wgsl"),
+    ),
+    (
+        "stats_reduce",
+        include_str!("../../shaders/stats_reduce.wgsl"),
+    ),
 ];
 
 /// Strong handles to every shader, by file stem.
@@ -51,7 +81,9 @@ pub fn register(app: &mut App) -> FluidShaders {
 #[cfg(test)]
 mod tests {
     use super::SOURCES;
-    use naga_oil::compose::{ComposableModuleDescriptor, Composer, NagaModuleDescriptor, ShaderDefValue};
+    use naga_oil::compose::{
+        ComposableModuleDescriptor, Composer, NagaModuleDescriptor, ShaderDefValue,
+    };
     use std::collections::HashMap;
 
     /// Every WGSL file composes (imports resolved, shader defs substituted) and passes naga's
@@ -69,7 +101,8 @@ mod tests {
             panic!("common.wgsl: {}", e.emit_to_string(&composer));
         }
         for (stem, src) in SOURCES.iter().skip(1) {
-            let defs: HashMap<String, ShaderDefValue> = [("LAYER".to_string(), ShaderDefValue::UInt(1))].into();
+            let defs: HashMap<String, ShaderDefValue> =
+                [("LAYER".to_string(), ShaderDefValue::UInt(1))].into();
             let path = format!("shaders/{stem}.wgsl");
             let made = composer.make_naga_module(NagaModuleDescriptor {
                 source: src,
@@ -82,6 +115,15 @@ mod tests {
                 Err(e) => panic!("{path}: {}", e.emit_to_string(&composer)),
             };
             assert!(!module.entry_points.is_empty(), "{path} has no entry point");
+        }
+        let src = include_str!("../../shaders/render_particles.wgsl");
+        let made = composer.make_naga_module(NagaModuleDescriptor {
+            source: src,
+            file_path: "shaders/render_particles.wgsl",
+            ..Default::default()
+        });
+        if let Err(e) = made {
+            panic!("render_particles.wgsl: {}", e.emit_to_string(&composer));
         }
     }
 }

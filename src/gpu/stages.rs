@@ -16,7 +16,9 @@ use wgpu::ComputePassTimestampWrites;
 
 use super::{
     FluidFrame, FluidGpu, FluidRenderSystems,
-    buffers::{ARGS_CELLS, ARGS_CG, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES, FluidBuffers, args_offset},
+    buffers::{
+        ARGS_CELLS, ARGS_CG, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES, FluidBuffers, args_offset,
+    },
     pipelines::{FluidPipelines, Kernel},
 };
 use crate::stats::{STAGES, STATS_TIMESTAMP_OFFSET};
@@ -28,7 +30,10 @@ pub(crate) fn add_dispatch(render_app: &mut SubApp) {
             // command buffers recorded here are submitted by RenderGraphSystems::Submit
             FluidRenderSystems::Dispatch.in_set(RenderGraphSystems::Render),
         )
-        .add_systems(RenderGraph, dispatch_frame.in_set(FluidRenderSystems::Dispatch));
+        .add_systems(
+            RenderGraph,
+            dispatch_frame.in_set(FluidRenderSystems::Dispatch),
+        );
     render_app.configure_sets(
         RenderGraph,
         // simulate before cameras draw, so a frame shows the particles it just moved
@@ -148,7 +153,13 @@ fn stage_forces(ctx: &StageCtx, pass: &mut ComputePass) {
 }
 
 /// The shared PCG: `start` decides (on the GPU) whether the solve runs at all.
-fn record_cg(ctx: &StageCtx, pass: &mut ComputePass, start: Kernel, init_direct: Option<u32>, iterations: u32) {
+fn record_cg(
+    ctx: &StageCtx,
+    pass: &mut ComputePass,
+    start: Kernel,
+    init_direct: Option<u32>,
+    iterations: u32,
+) {
     match init_direct {
         Some(g) => ctx.direct(pass, Kernel::CgInit, g),
         None => ctx.indirect(pass, Kernel::CgInit, ARGS_CELLS),
@@ -173,7 +184,11 @@ fn stage_pressure(ctx: &StageCtx, pass: &mut ComputePass, iterations: u32) {
 
 /// Stage 6: velocity extrapolation.
 fn stage_extrapolate(ctx: &StageCtx, pass: &mut ComputePass, layers: u32) {
-    let ks = [Kernel::Extrapolate1, Kernel::Extrapolate2, Kernel::Extrapolate3];
+    let ks = [
+        Kernel::Extrapolate1,
+        Kernel::Extrapolate2,
+        Kernel::Extrapolate3,
+    ];
     for k in ks.iter().take(layers as usize) {
         ctx.indirect(pass, *k, ARGS_FACES);
     }
@@ -203,7 +218,13 @@ fn stage_correct(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32
     ctx.direct(pass, Kernel::DensitySplat, groups(n));
     if enabled && iterations > 0 {
         ctx.direct(pass, Kernel::DensityAssemble, groups(cells));
-        record_cg(ctx, pass, Kernel::CgStartFrame, Some(groups(cells)), iterations);
+        record_cg(
+            ctx,
+            pass,
+            Kernel::CgStartFrame,
+            Some(groups(cells)),
+            iterations,
+        );
         ctx.direct(pass, Kernel::CgFinishDensity, 1);
         ctx.direct(pass, Kernel::DensityGradient, groups(faces));
         ctx.direct(pass, Kernel::DensityShift, groups(n));
@@ -231,9 +252,12 @@ pub fn dispatch_frame(
     shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
 ) {
     let plan = &gpu.plan;
-    let (true, Some(pipes), Some(bufs), Some(group3)) =
-        (plan.run, pipes.as_ref(), gpu.buffers.as_ref(), gpu.group3.as_ref())
-    else {
+    let (true, Some(pipes), Some(bufs), Some(group3)) = (
+        plan.run,
+        pipes.as_ref(),
+        gpu.buffers.as_ref(),
+        gpu.group3.as_ref(),
+    ) else {
         return;
     };
     let n = gpu.params.counts[0];
@@ -277,17 +301,31 @@ pub fn dispatch_frame(
     }
     {
         let mut pass = ctx.begin(encoder, 10);
-        stage_correct(&ctx, &mut pass, n, plan.iterations.1, plan.density_correction);
+        stage_correct(
+            &ctx,
+            &mut pass,
+            n,
+            plan.iterations.1,
+            plan.density_correction,
+        );
     }
     {
         let mut pass = ctx.begin(encoder, 11);
         stage_stats(&ctx, &mut pass, n, plan.dump);
     }
     debug_assert_eq!(STAGES.len(), STAGE_LABELS.len());
-    if let (Some((set, resolve)), Some(stats)) = (bufs.timestamps.as_ref(), shader_buffers.get(&frame.stats)) {
+    if let (Some((set, resolve)), Some(stats)) =
+        (bufs.timestamps.as_ref(), shader_buffers.get(&frame.stats))
+    {
         let q = ctx.queries;
         encoder.resolve_query_set(set, 0..q, resolve, 0);
-        encoder.copy_buffer_to_buffer(resolve, 0, &stats.buffer, STATS_TIMESTAMP_OFFSET, 8 * q as u64);
+        encoder.copy_buffer_to_buffer(
+            resolve,
+            0,
+            &stats.buffer,
+            STATS_TIMESTAMP_OFFSET,
+            8 * q as u64,
+        );
     }
 }
 

@@ -1,0 +1,59 @@
+// Debug particle view: one camera-facing impostor sphere per particle, read straight from
+// the simulation's storage buffers (no copy, no CPU), coloured by speed.
+
+struct ParticleView {
+    clip_from_world: mat4x4<f32>,
+    // camera right (xyz), particle radius (w)
+    right: vec4<f32>,
+    // camera up (xyz), speed giving full colour (w)
+    up: vec4<f32>,
+    // camera forward (xyz), particle count (w, as float)
+    forward: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> pview: ParticleView;
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> phase: array<u32>;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+    @location(1) color: vec3<f32>,
+}
+
+@vertex
+fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> VsOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2(-1.0, -1.0), vec2(1.0, -1.0), vec2(1.0, 1.0),
+        vec2(-1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, 1.0),
+    );
+    let c = corners[v];
+    var out: VsOut;
+    out.uv = c;
+    if phase[i] == 15u {
+        // outflow particles are not drawn
+        out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
+        return out;
+    }
+    let r = pview.right.w;
+    let p = pos[i].xyz + (c.x * pview.right.xyz + c.y * pview.up.xyz) * r;
+    out.clip = pview.clip_from_world * vec4<f32>(p, 1.0);
+    let s = clamp(length(vel[i].xyz) / pview.up.w, 0.0, 1.0);
+    // deep blue at rest through cyan to white at speed
+    out.color = mix(vec3<f32>(0.05, 0.25, 0.8), vec3<f32>(0.2, 0.8, 1.0), min(2.0 * s, 1.0));
+    out.color = mix(out.color, vec3<f32>(1.0), max(2.0 * s - 1.0, 0.0));
+    return out;
+}
+
+@fragment
+fn fragment(in: VsOut) -> @location(0) vec4<f32> {
+    let d2 = dot(in.uv, in.uv);
+    if d2 > 1.0 {
+        discard;
+    }
+    let n = vec3<f32>(in.uv, sqrt(1.0 - d2));
+    let light = normalize(vec3<f32>(0.4, 0.7, 0.6));
+    let shade = 0.35 + 0.65 * max(dot(n, light), 0.0);
+    return vec4<f32>(in.color * shade, 1.0);
+}
