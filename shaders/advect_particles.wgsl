@@ -3,7 +3,7 @@
 // walls let it leave (it is then counted as outflow, never silently dropped).
 #import phasefluid::common::{
     params, state, counters, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face,
-    to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, C_MAX_SPEED,
+    to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, PHASE_SOLID, C_MAX_SPEED,
 }
 
 @compute @workgroup_size(64)
@@ -13,6 +13,9 @@ fn advect(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let i = p_sorted[t];
+    if p_phase[i] == PHASE_SOLID {
+        return;
+    }
     let h = cell_size();
     let x0 = p_pos[i].xyz;
     let dt = state.dt;
@@ -30,6 +33,9 @@ fn walls(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let i = p_sorted[t];
+    if p_phase[i] == PHASE_SOLID {
+        return;
+    }
     let g = to_grid(p_pos[i].xyz);
     let n = vec3<f32>(dims());
     if any(g < vec3<f32>(0.0)) || any(g > n) {

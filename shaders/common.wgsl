@@ -44,6 +44,8 @@ struct State {
     p_residual: f32,
     d_iters: u32,
     d_residual: f32,
+    h_iters: u32,
+    h_residual: f32,
 }
 
 const WG: u32 = 64u;
@@ -69,6 +71,8 @@ const PHASE_OUTFLOW: u32 = 15u;
 const CELL_AIR: u32 = 0u;
 const CELL_LIQUID: u32 = 1u;
 const CELL_SOLID: u32 = 2u;
+
+// The heat splat reuses face_acc (free after the frame's transfers) as 3 accumulators per cell.
 
 // Fixed-point scale of the deterministic particle-to-grid atomics: 2^16. A face receives at
 // most ~64 contributions of weight <= 1, so |v| up to 512 m/s fits in an i32.
@@ -102,6 +106,15 @@ const FIXED_SCALE: f32 = 65536.0;
 @group(2) @binding(13) var<storage, read_write> cg_p: array<f32>;
 @group(2) @binding(14) var<storage, read_write> cg_q: array<f32>;
 @group(2) @binding(15) var<storage, read_write> partials: array<vec4<f32>>;
+// solid particles per cell (static ice makes a cell SOLID for the flow)
+@group(2) @binding(16) var<storage, read_write> cell_solid: array<atomic<u32>>;
+// heat solve: (temperature, conductivity, rho*c, kind) per cell
+@group(2) @binding(17) var<storage, read_write> heat_cell: array<vec4<f32>>;
+
+// Latent heat per unit mass (J/kg) rides in the velocity's w component.
+fn latent_of(i: u32) -> f32 {
+    return p_vel[i].w;
+}
 
 fn dims() -> vec3<i32> {
     return vec3<i32>(params.dims.xyz);

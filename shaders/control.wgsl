@@ -31,6 +31,8 @@ fn frame_begin() {
     state.p_residual = 0.0;
     state.d_iters = 0u;
     state.d_residual = 0.0;
+    state.h_iters = 0u;
+    state.h_residual = 0.0;
     set_args(ARGS_PARTICLES, groups(particle_count()));
     set_args(ARGS_CELLS, groups(cell_total()));
     set_args(ARGS_FACES, groups(params.counts.z));
@@ -179,6 +181,12 @@ fn cg_finish_pressure() {
     }
     state.p_iters = max(state.p_iters, state.iters);
     state.p_residual = max(state.p_residual, relative_residual());
+}
+
+@compute @workgroup_size(1)
+fn cg_finish_heat() {
+    state.h_iters = state.iters;
+    state.h_residual = relative_residual();
 }
 
 @compute @workgroup_size(1)

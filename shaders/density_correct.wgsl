@@ -6,7 +6,7 @@
 #import phasefluid::common::{
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
     face_decode, flag_at, in_grid, unit, liquid_operator, p_pos, p_phase, particle_count, interp_face, to_grid,
-    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, PHASE_OUTFLOW,
+    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, PHASE_OUTFLOW, PHASE_SOLID,
 }
 
 @compute @workgroup_size(64)
@@ -59,7 +59,7 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn shift(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW || p_phase[i] == PHASE_SOLID {
         return;
     }
     let g = to_grid(p_pos[i].xyz);

@@ -16,6 +16,8 @@ fn gravity(@builtin(global_invocation_id) id: vec3<u32>) {
     let fl = flag_at(lo);
     let fh = flag_at(hi);
     if fl == CELL_SOLID || fh == CELL_SOLID {
+        // walls and static ice do not move
+        face_vel[f] = 0.0;
         return;
     }
     if fl == CELL_LIQUID || fh == CELL_LIQUID {

@@ -1,8 +1,8 @@
 // Stage 1: counting sort of particles by cell. `count` builds per-cell counts, `scan` turns
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
-    params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc,
-    to_grid, dims, cell_index, cell_total, particle_count, PHASE_OUTFLOW,
+    params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
+    to_grid, dims, cell_index, cell_total, particle_count, PHASE_OUTFLOW, PHASE_SOLID,
 }
 
 fn particle_cell(i: u32) -> u32 {
@@ -18,6 +18,7 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
     if i < cell_total() {
         atomicStore(&cell_count[i], 0u);
         atomicStore(&cell_weight[i], 0);
+        atomicStore(&cell_solid[i], 0u);
     }
     if i < params.counts.z {
         atomicStore(&face_acc[2u * i], 0);
@@ -31,7 +32,11 @@ fn count(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
         return;
     }
-    atomicAdd(&cell_count[particle_cell(i)], 1u);
+    let c = particle_cell(i);
+    atomicAdd(&cell_count[c], 1u);
+    if p_phase[i] == PHASE_SOLID {
+        atomicAdd(&cell_solid[c], 1u);
+    }
 }
 
 const SCAN_WG: u32 = 256u;

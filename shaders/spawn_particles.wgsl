@@ -2,7 +2,7 @@
 // random points in a box or sphere (continuous emitters). Slots beyond a command's clamp are
 // counted as rejected, never written.
 #import phasefluid::common::{
-    params, counters, p_pos, p_vel, p_temp, p_phase, PHASE_LIQUID, C_REJECTED, C_SPAWN_CURSOR,
+    params, counters, p_pos, p_vel, p_temp, p_phase, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR,
 }
 
 // Mirrors `GpuSpawn` in src/gpu/buffers.rs.
@@ -17,7 +17,18 @@ struct Spawn {
     info: vec4<u32>,
     // lattice dims, seed
     lat: vec4<u32>,
+    // phase (0 liquid, 1 solid), -, -, -
+    extra: vec4<u32>,
 }
+
+// Latent heat of fusion, J/kg (from the thermal uniform; see heat_transfer.wgsl).
+struct ThermalHead {
+    liquid: vec4<f32>,
+    solid: vec4<f32>,
+    phase: vec4<f32>,
+    misc: vec4<f32>,
+}
+@group(3) @binding(4) var<uniform> thermal: ThermalHead;
 
 const SHAPE_BOX: u32 = 0u;
 const SHAPE_SPHERE: u32 = 1u;
@@ -90,7 +101,9 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let i = s.info.y + slot;
     p_pos[i] = vec4<f32>(p, 0.0);
-    p_vel[i] = vec4<f32>(s.vel.xyz, 0.0);
+    let solid = s.extra.x == PHASE_SOLID;
+    // a liquid holds its full latent heat, a solid none (paper eq. 8)
+    p_vel[i] = vec4<f32>(select(s.vel.xyz, vec3<f32>(0.0), solid), select(thermal.phase.y, 0.0, solid));
     p_temp[i] = s.a.w;
-    p_phase[i] = PHASE_LIQUID;
+    p_phase[i] = select(PHASE_LIQUID, PHASE_SOLID, solid);
 }

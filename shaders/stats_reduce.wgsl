@@ -10,6 +10,23 @@
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
 @group(3) @binding(2) var<storage, read_write> dump_out: array<f32>;
 
+struct ThermalHead {
+    liquid: vec4<f32>,
+    solid: vec4<f32>,
+    phase: vec4<f32>,
+    misc: vec4<f32>,
+}
+@group(3) @binding(4) var<uniform> thermal: ThermalHead;
+
+var<workgroup> red2: array<vec4<f32>, 64>;
+
+// Specific enthalpy relative to solid at the melting point: e = l + c (T - T_m), J/kg.
+fn enthalpy(i: u32) -> f32 {
+    let tm = thermal.phase.x;
+    let t = p_temp[i];
+    return p_vel[i].w + select(thermal.solid.z, thermal.liquid.z, t > tm) * (t - tm);
+}
+
 var<workgroup> red: array<vec2<f32>, 64>;
 
 fn groups(n: u32) -> u32 {
@@ -24,11 +41,13 @@ fn stats_begin() {
     atomicStore(&counters[C_FRONT], 0u);
 }
 
-// partials[wg] = (kinetic energy, max speed)
+// partials[2 wg] = (kinetic energy, max speed, enthalpy), partials[2 wg + 1] = (sum T liquid,
+// sum T solid)
 @compute @workgroup_size(64)
 fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     let i = id.x;
-    var v = vec2<f32>(0.0);
+    var v = vec4<f32>(0.0);
+    var t = vec4<f32>(0.0);
     if i < particle_count() {
         let ph = p_phase[i];
         if ph == PHASE_OUTFLOW {
@@ -38,21 +57,30 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
             atomicAdd(&counters[c], 1u);
             if ph == PHASE_LIQUID {
                 atomicMax(&counters[C_FRONT], bitcast<u32>(max(p_pos[i].x - params.origin_h.x, 0.0)));
+                t.x = p_temp[i];
+            } else if ph == PHASE_SOLID {
+                t.y = p_temp[i];
             }
             let s = length(p_vel[i].xyz);
-            v = vec2<f32>(0.5 * params.material.y * s * s, s);
+            let m = params.material.y;
+            v = vec4<f32>(0.5 * m * s * s, s, m * enthalpy(i), 0.0);
         }
     }
-    red[lid] = v;
+    red2[lid] = v;
+    red[lid] = t.xy;
     workgroupBarrier();
     for (var off = 32u; off > 0u; off = off >> 1u) {
         if lid < off {
-            red[lid] = vec2<f32>(red[lid].x + red[lid + off].x, max(red[lid].y, red[lid + off].y));
+            let a = red2[lid];
+            let b = red2[lid + off];
+            red2[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), a.z + b.z, 0.0);
+            red[lid] += red[lid + off];
         }
         workgroupBarrier();
     }
     if lid == 0u {
-        partials[wg.x] = vec4<f32>(red[0], 0.0, 0.0);
+        partials[2u * wg.x] = red2[0];
+        partials[2u * wg.x + 1u] = vec4<f32>(red[0], 0.0, 0.0);
     }
 }
 
@@ -77,7 +105,7 @@ fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invo
         workgroupBarrier();
     }
     if lid == 0u {
-        partials[groups(particle_count()) + wg.x] = vec4<f32>(red[0], 0.0, 0.0);
+        partials[2u * groups(particle_count()) + wg.x] = vec4<f32>(red[0], 0.0, 0.0);
     }
 }
 
@@ -85,43 +113,49 @@ fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invo
 fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     let pg = groups(particle_count());
     let cg = groups(cell_total());
-    var s = vec2<f32>(0.0);
+    var a = vec4<f32>(0.0);
+    var b = vec4<f32>(0.0);
     for (var i = lid; i < pg; i += 64u) {
-        let p = partials[i];
-        s = vec2<f32>(s.x + p.x, max(s.y, p.y));
+        let p = partials[2u * i];
+        a = vec4<f32>(a.x + p.x, max(a.y, p.y), a.z + p.z, 0.0);
+        b += partials[2u * i + 1u];
     }
-    var vol = 0.0;
     for (var i = lid; i < cg; i += 64u) {
-        vol += partials[pg + i].x;
+        b.z += partials[2u * pg + i].x;
     }
-    red[lid] = s;
+    red2[lid] = a;
     workgroupBarrier();
     for (var off = 32u; off > 0u; off = off >> 1u) {
         if lid < off {
-            red[lid] = vec2<f32>(red[lid].x + red[lid + off].x, max(red[lid].y, red[lid + off].y));
+            let x = red2[lid];
+            let y = red2[lid + off];
+            red2[lid] = vec4<f32>(x.x + y.x, max(x.y, y.y), x.z + y.z, 0.0);
         }
         workgroupBarrier();
     }
-    let pr = red[0];
+    let pr = red2[0];
     workgroupBarrier();
-    red[lid] = vec2<f32>(vol, 0.0);
+    red2[lid] = b;
     workgroupBarrier();
     for (var off = 32u; off > 0u; off = off >> 1u) {
         if lid < off {
-            red[lid] += red[lid + off];
+            red2[lid] += red2[lid + off];
         }
         workgroupBarrier();
     }
     if lid != 0u {
         return;
     }
+    let sums = red2[0];
     let h = params.origin_h.w;
+    let n_liquid = atomicLoad(&counters[C_LIQUID]);
+    let n_solid = atomicLoad(&counters[C_SOLID]);
     state.step += 1u;
     stats_out[0] = state.step;
     stats_out[1] = state.substep;
     stats_out[2] = particle_count();
-    stats_out[3] = atomicLoad(&counters[C_LIQUID]);
-    stats_out[4] = atomicLoad(&counters[C_SOLID]);
+    stats_out[3] = n_liquid;
+    stats_out[4] = n_solid;
     stats_out[5] = atomicLoad(&counters[C_GAS]);
     stats_out[6] = atomicLoad(&counters[C_OUTFLOW]);
     stats_out[7] = atomicLoad(&counters[C_REJECTED]);
@@ -129,7 +163,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[9] = bitcast<u32>(params.gravity_dt.w);
     stats_out[10] = bitcast<u32>(pr.x);
     stats_out[11] = bitcast<u32>(pr.y);
-    stats_out[12] = bitcast<u32>(red[0].x * h * h * h);
+    stats_out[12] = bitcast<u32>(sums.z * h * h * h);
     stats_out[13] = atomicLoad(&counters[C_OCCUPIED]);
     stats_out[14] = state.p_iters;
     stats_out[15] = bitcast<u32>(state.p_residual);
@@ -138,6 +172,12 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[18] = state.cfl_clamped;
     stats_out[19] = params.walls.y;
     stats_out[20] = atomicLoad(&counters[C_FRONT]);
+    stats_out[21] = bitcast<u32>(pr.z);
+    stats_out[22] = bitcast<u32>(sums.x / max(f32(n_liquid), 1.0));
+    stats_out[23] = bitcast<u32>(sums.y / max(f32(n_solid), 1.0));
+    stats_out[24] = state.h_iters;
+    stats_out[25] = bitcast<u32>(state.h_residual);
+    stats_out[26] = bitcast<u32>(params.material.y);
 }
 
 // Pack particles as (phase, x, y, z, vx, vy, vz, T) after a 4-float header, for the

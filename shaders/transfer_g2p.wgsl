@@ -1,6 +1,8 @@
 // Stage 7: grid-to-particle transfer, v = alpha v_FLIP + (1 - alpha) v_PIC (paper eq. 3).
 // Particles are visited in cell order (from the counting sort) for memory coherence.
-#import phasefluid::common::{params, p_pos, p_vel, p_sorted, cell_start, cell_total, interp_face, to_grid}
+#import phasefluid::common::{
+    params, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face, to_grid, PHASE_SOLID,
+}
 
 @compute @workgroup_size(64)
 fn g2p(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -9,6 +11,9 @@ fn g2p(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let i = p_sorted[t];
+    if p_phase[i] == PHASE_SOLID {
+        return;
+    }
     let g = to_grid(p_pos[i].xyz);
     let v_new = interp_face(g, false);
     let v_old = interp_face(g, true);

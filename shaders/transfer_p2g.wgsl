@@ -2,9 +2,9 @@
 // sum does not depend on the order particles arrive in) and cell classification.
 #import phasefluid::common::{
     params, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, face_valid,
-    cell_count, cell_flag, cell_weight, to_grid, dims, face_dims, face_index, face_decode,
+    cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims, face_dims, face_index, face_decode,
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
-    FIXED_SCALE, PHASE_OUTFLOW, CELL_AIR, CELL_LIQUID, C_OCCUPIED,
+    FIXED_SCALE, PHASE_OUTFLOW, PHASE_SOLID, CELL_AIR, CELL_LIQUID, CELL_SOLID, C_OCCUPIED,
 }
 
 fn fixed(x: f32) -> i32 {
@@ -20,6 +20,11 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let g = to_grid(p_pos[i].xyz);
     let v = p_vel[i].xyz;
+    if p_phase[i] == PHASE_SOLID {
+        // static ice: a boundary for the flow, not a carrier of momentum
+        splat_density(g);
+        return;
+    }
     for (var a = 0u; a < 3u; a++) {
         let st = face_stencil(g, a);
         let d = face_dims(a);
@@ -82,7 +87,8 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     face_valid[f] = select(0u, 1u, w > 0);
 }
 
-// Stage 3: a cell holding any particle is liquid; otherwise air.
+// Stage 3: a cell holding a solid particle is solid, else one holding any particle is
+// liquid, else air.
 @compute @workgroup_size(64)
 fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
@@ -90,5 +96,9 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let n = atomicLoad(&cell_count[c]);
-    cell_flag[c] = select(CELL_AIR, CELL_LIQUID, n > 0u);
+    var flag = select(CELL_AIR, CELL_LIQUID, n > 0u);
+    if atomicLoad(&cell_solid[c]) > 0u {
+        flag = CELL_SOLID;
+    }
+    cell_flag[c] = flag;
 }

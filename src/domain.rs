@@ -59,12 +59,30 @@ impl Walls {
     }
 }
 
-/// Material constants of the liquid, SI units, defaults from `REFERENCE.md` §1 (water, 20 °C).
+/// Material constants, SI units, defaults from `REFERENCE.md` §1 (water at 20 °C, ice at
+/// 0 °C, air at 20 °C).
 #[derive(Reflect, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Materials {
-    /// Liquid density, kg/m³ (water at 20 °C: 998.2).
+    /// Liquid density, kg/m³ (water at 20 °C: 998.2). Particles of every phase carry the
+    /// liquid's mass (the volume change on freezing is not modelled).
     pub liquid_density: f32,
+    /// Liquid specific heat, J/(kg·K) (water: 4182 at 20 °C, 4218 at 0 °C).
+    pub liquid_specific_heat: f32,
+    /// Liquid conductivity, W/(m·K) (water: 0.598 at 20 °C, 0.561 at 0 °C).
+    pub liquid_conductivity: f32,
+    /// Solid density, kg/m³ (ice: 916.7), used for its heat capacity.
+    pub solid_density: f32,
+    /// Solid specific heat, J/(kg·K) (ice: 2101).
+    pub solid_specific_heat: f32,
+    /// Solid conductivity, W/(m·K) (ice: 2.24).
+    pub solid_conductivity: f32,
+    /// Air conductivity, W/(m·K) (0.0257).
+    pub air_conductivity: f32,
+    /// Melting point, K (273.15).
+    pub melting_point: f32,
+    /// Latent heat of fusion, J/kg (333.6e3; the paper rounds to 334e3).
+    pub latent_heat_fusion: f32,
     /// Temperature of free air cells, K.
     pub air_temperature: f32,
 }
@@ -73,9 +91,51 @@ impl Default for Materials {
     fn default() -> Self {
         Self {
             liquid_density: 998.2,
+            liquid_specific_heat: 4182.0,
+            liquid_conductivity: 0.598,
+            solid_density: 916.7,
+            solid_specific_heat: 2101.0,
+            solid_conductivity: 2.24,
+            air_conductivity: 0.0257,
+            melting_point: 273.15,
+            latent_heat_fusion: 333.6e3,
             air_temperature: 293.15,
         }
     }
+}
+
+impl Materials {
+    /// Check every constant is finite and positive; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let fields = [
+            ("liquid_density", self.liquid_density, "998.2 kg/m³"),
+            ("liquid_specific_heat", self.liquid_specific_heat, "4182 J/(kg·K)"),
+            ("liquid_conductivity", self.liquid_conductivity, "0.598 W/(m·K)"),
+            ("solid_density", self.solid_density, "916.7 kg/m³"),
+            ("solid_specific_heat", self.solid_specific_heat, "2101 J/(kg·K)"),
+            ("solid_conductivity", self.solid_conductivity, "2.24 W/(m·K)"),
+            ("air_conductivity", self.air_conductivity, "0.0257 W/(m·K)"),
+            ("melting_point", self.melting_point, "273.15 K"),
+            ("latent_heat_fusion", self.latent_heat_fusion, "333.6e3 J/kg"),
+            ("air_temperature", self.air_temperature, "293.15 K"),
+        ];
+        for (name, v, typical) in fields {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(format!("materials.{name} = {v}: must be finite and > 0 (water/ice: {typical})"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Phase of spawned matter.
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SpawnPhase {
+    /// Liquid water, holding its full latent heat.
+    #[default]
+    Liquid,
+    /// Static ice (fixed in place until it melts), holding no latent heat.
+    Solid,
 }
 
 /// The simulation box. Its `Transform` translation is the box's minimum corner.
@@ -155,20 +215,7 @@ impl FluidDomain {
                 65_535 * 64
             ));
         }
-        let m = &self.materials;
-        if !m.liquid_density.is_finite() || m.liquid_density <= 0.0 {
-            return Err(format!(
-                "materials.liquid_density = {}: must be > 0 kg/m³ (water: 998.2)",
-                m.liquid_density
-            ));
-        }
-        if !m.air_temperature.is_finite() || m.air_temperature <= 0.0 {
-            return Err(format!(
-                "materials.air_temperature = {}: must be > 0 K (20 °C = 293.15 K)",
-                m.air_temperature
-            ));
-        }
-        Ok(())
+        self.materials.validate()
     }
 }
 
@@ -213,6 +260,8 @@ pub struct FluidSpawner {
     pub velocity: Vec3,
     /// Once or continuous.
     pub mode: SpawnMode,
+    /// Liquid or (static) ice.
+    pub phase: SpawnPhase,
 }
 
 impl FluidSpawner {
@@ -223,6 +272,7 @@ impl FluidSpawner {
             temperature: 293.15,
             velocity: Vec3::ZERO,
             mode: SpawnMode::Once,
+            phase: SpawnPhase::Liquid,
         }
     }
 
@@ -418,5 +468,93 @@ mod tests {
         let mut s = FluidSpawner::liquid_box(Vec3::ONE);
         s.temperature = f32::NAN;
         assert!(s.validate().unwrap_err().contains("temperature"));
+    }
+}
+
+/// Where a [`HeatEmitter`] acts.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum EmitterRegion {
+    /// An axis-aligned box centred on the emitter's `Transform`.
+    Box {
+        /// Half extent, m.
+        half_extents: Vec3,
+    },
+    /// A sphere centred on the emitter's `Transform`.
+    Sphere {
+        /// Radius, m.
+        radius: f32,
+    },
+    /// A closed domain wall (its `Transform` is ignored).
+    Wall(WallSide),
+}
+
+/// One side of the domain box.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WallSide {
+    /// x minimum.
+    XMin,
+    /// x maximum.
+    XMax,
+    /// y minimum (the floor: a burner).
+    YMin,
+    /// y maximum.
+    YMax,
+    /// z minimum.
+    ZMin,
+    /// z maximum.
+    ZMax,
+}
+
+/// What a [`HeatEmitter`] does.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum HeatOutput {
+    /// Hold the region at a temperature, K (Dirichlet). Hot or cold.
+    Temperature(f32),
+    /// Deliver a power, W, spread evenly over the matter-filled cells of a box or sphere
+    /// region (negative cools).
+    Power(f32),
+}
+
+/// A heat source or sink: a burner under a pot, a hot plate, a freezer wall. Toggle
+/// `enabled` at run time; the emitter reaches the GPU every frame by extraction.
+#[derive(Component, Reflect, Clone, Debug, PartialEq)]
+#[reflect(Component)]
+#[require(Transform)]
+pub struct HeatEmitter {
+    /// Where it acts.
+    pub region: EmitterRegion,
+    /// Temperature held or power delivered.
+    pub output: HeatOutput,
+    /// Switched on.
+    pub enabled: bool,
+}
+
+impl HeatEmitter {
+    /// Hold a domain wall at a temperature (K).
+    pub fn wall(side: WallSide, temperature: f32) -> Self {
+        Self { region: EmitterRegion::Wall(side), output: HeatOutput::Temperature(temperature), enabled: true }
+    }
+
+    /// Check the fields.
+    pub fn validate(&self) -> Result<(), String> {
+        match self.output {
+            HeatOutput::Temperature(t) if !t.is_finite() || t <= 0.0 => {
+                return Err(format!("output = Temperature({t}): must be a finite temperature in kelvin (> 0 K)"));
+            }
+            HeatOutput::Power(p) if !p.is_finite() => return Err(format!("output = Power({p}): must be finite")),
+            HeatOutput::Power(_) if matches!(self.region, EmitterRegion::Wall(_)) => {
+                return Err("output = Power on a Wall region: walls take a Temperature".into());
+            }
+            _ => {}
+        }
+        match self.region {
+            EmitterRegion::Box { half_extents } if !half_extents.is_finite() || half_extents.min_element() <= 0.0 => {
+                Err(format!("region.half_extents = {half_extents}: must be > 0"))
+            }
+            EmitterRegion::Sphere { radius } if !radius.is_finite() || radius <= 0.0 => {
+                Err(format!("region.radius = {radius}: must be > 0"))
+            }
+            _ => Ok(()),
+        }
     }
 }

@@ -17,7 +17,7 @@ use bevy::{
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    domain::{FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnShape, Walls, shape_inside},
+    domain::{FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnPhase, SpawnShape, Walls, shape_inside},
     settings::PhaseFluidSettings,
 };
 
@@ -240,6 +240,7 @@ impl FluidScene {
                         temperature,
                         velocity,
                         mode: SpawnMode::Once,
+                        phase: SpawnPhase::Liquid,
                     },
                     Transform::from_translation(0.5 * (min + max)),
                 ),
@@ -254,6 +255,7 @@ impl FluidScene {
                         temperature,
                         velocity,
                         mode: SpawnMode::Once,
+                        phase: SpawnPhase::Liquid,
                     },
                     Transform::from_translation(center),
                 ),
@@ -271,6 +273,7 @@ impl FluidScene {
                         temperature,
                         velocity,
                         mode: SpawnMode::Rate { volume_per_second },
+                        phase: SpawnPhase::Liquid,
                     },
                     Transform::from_translation(0.5 * (min + max)),
                 ),

@@ -34,6 +34,13 @@ pub struct PhaseFluidSettings {
     pub density_relaxation: f32,
     /// Layers of face velocities extrapolated beyond the liquid (1..=3).
     pub extrapolation_layers: u32,
+    /// Heat-transfer time acceleration: heat diffuses `thermal_time_scale` times faster than
+    /// physical (the paper's Table 2 values are ~10⁶× physical). Validation runs at 1.
+    pub thermal_time_scale: f32,
+    /// CG iteration budget of the heat solve.
+    pub heat_iterations: u32,
+    /// Relative residual at which the heat solve stops.
+    pub heat_tolerance: f32,
     /// Stop advancing the simulation (stats keep coming).
     pub paused: bool,
     /// Dump every particle every `dump_every` steps through asynchronous readback
@@ -55,6 +62,9 @@ impl Default for PhaseFluidSettings {
             density_iterations: 30,
             density_relaxation: 0.5,
             extrapolation_layers: 3,
+            thermal_time_scale: 1.0,
+            heat_iterations: 60,
+            heat_tolerance: 1e-5,
             paused: false,
             dump_every: 0,
         }
@@ -79,6 +89,11 @@ impl PhaseFluidSettings {
             return Err(format!("gravity = {}: must be finite", self.gravity));
         }
         positive("pressure_tolerance", self.pressure_tolerance)?;
+        positive("thermal_time_scale", self.thermal_time_scale)?;
+        positive("heat_tolerance", self.heat_tolerance)?;
+        if !(1..=1000).contains(&self.heat_iterations) {
+            return Err(format!("heat_iterations = {}: must be 1..=1000", self.heat_iterations));
+        }
         if !(1..=MAX_SUBSTEPS).contains(&self.max_substeps) {
             return Err(format!(
                 "max_substeps = {}: must be 1..={MAX_SUBSTEPS}",

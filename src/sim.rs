@@ -12,10 +12,10 @@ use bevy::{
 };
 
 use crate::{
-    domain::{FluidDomain, FluidSpawner, SpawnMode, SpawnShape, plan_lattice, shape_inside},
+    domain::{EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, SpawnMode, SpawnShape, plan_lattice, shape_inside},
     gpu::{
         FluidFrame, FluidShared,
-        buffers::{GpuParams, GpuSpawn},
+        buffers::{GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS},
     },
     settings::PhaseFluidSettings,
     stats::{
@@ -33,6 +33,9 @@ pub struct ActiveDomain {
     pub domain: Option<(FluidDomain, Vec3)>,
     /// Bumped whenever the domain is rebuilt (particles are cleared).
     pub generation: u64,
+    /// Some matter was spawned at a temperature other than the air's, or as ice, so the
+    /// heat stage has work.
+    pub thermal_needed: bool,
 }
 
 /// Particle bookkeeping on the CPU, exact: the CPU decides every spawn's size.
@@ -153,6 +156,7 @@ pub(crate) fn configure_domain(
     }
     active.entity = Some(entity);
     active.generation += 1;
+    active.thermal_needed = false;
     *ledger = ParticleLedger::default();
     stats.latest = None;
     let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
@@ -225,7 +229,7 @@ pub(crate) fn plan_spawns(
         &Transform,
         Option<&mut FluidSpawnerState>,
     )>,
-    active: Res<ActiveDomain>,
+    mut active: ResMut<ActiveDomain>,
     settings: Res<PhaseFluidSettings>,
     mut ledger: ResMut<ParticleLedger>,
     mut diag: ResMut<FluidDiagnostics>,
@@ -233,9 +237,11 @@ pub(crate) fn plan_spawns(
     mut frame_counter: Local<u32>,
 ) {
     *frame_counter = frame_counter.wrapping_add(1);
-    let Some((domain, origin)) = active.domain.as_ref() else {
+    let Some((domain, origin)) = active.domain.clone() else {
         return;
     };
+    let (domain, origin) = (&domain, &origin);
+    let before = pending.0.len();
     for (entity, spawner, transform, state) in spawners.iter_mut() {
         let mut fresh = FluidSpawnerState {
             generation: active.generation,
@@ -276,6 +282,13 @@ pub(crate) fn plan_spawns(
             &mut pending,
             *frame_counter ^ entity.index_u32(),
         );
+    }
+    let air = domain.materials.air_temperature;
+    if pending.0[before..]
+        .iter()
+        .any(|c| c.extra[0] != 0 || (c.a[3] - air).abs() > 1e-3)
+    {
+        active.thermal_needed = true;
     }
 }
 
@@ -323,6 +336,7 @@ fn plan_one(
                     vel: [v.x, v.y, v.z, plan.spacing],
                     info: [shape, 0, 0, 0],
                     lat: [plan.dims.x, plan.dims.y, plan.dims.z, 0],
+                    extra: [0; 4],
                 },
                 plan.count,
             )
@@ -358,6 +372,7 @@ fn plan_one(
                     vel: [v.x, v.y, v.z, s],
                     info: [shape, 0, 0, 0],
                     lat: [k, 1, 1, seed.wrapping_mul(2_654_435_761)],
+                    extra: [0; 4],
                 },
                 k,
             )
@@ -382,13 +397,108 @@ fn plan_one(
     }
     cmd.info[1] = ledger.count;
     cmd.info[2] = count;
+    cmd.extra[0] = match spawner.phase {
+        crate::domain::SpawnPhase::Liquid => 0,
+        crate::domain::SpawnPhase::Solid => 1,
+    };
     ledger.count += count;
     state.emitted += count as u64;
     pending.0.push(cmd);
 }
 
+/// GPU form of the enabled, valid emitters (invalid ones are reported once and skipped).
+fn gather_emitters(
+    emitters: &Query<(Entity, &HeatEmitter, &Transform)>,
+    domain: &FluidDomain,
+    origin: Vec3,
+    diag: &mut FluidDiagnostics,
+    reported: &mut Vec<Entity>,
+) -> Vec<GpuEmitter> {
+    let h = domain.cell_size();
+    let mut out = Vec::new();
+    for (e, em, t) in emitters.iter() {
+        if let Err(m) = em.validate() {
+            if !reported.contains(&e) {
+                reported.push(e);
+                diag.error(format!("HeatEmitter: {m}; the emitter is ignored"));
+            }
+            continue;
+        }
+        if !em.enabled {
+            continue;
+        }
+        if out.len() >= MAX_EMITTERS {
+            if !reported.contains(&e) {
+                reported.push(e);
+                diag.warn(format!("more than {MAX_EMITTERS} heat emitters: the rest are ignored"));
+            }
+            continue;
+        }
+        let c = t.translation;
+        let (shape, a, b, side, inside) = match em.region {
+            EmitterRegion::Box { half_extents } => {
+                let (lo, hi) = (c - half_extents, c + half_extents);
+                (0, lo, hi, 0, move |x: Vec3| x.cmpge(lo).all() && x.cmple(hi).all())
+                    .into_region()
+            }
+            EmitterRegion::Sphere { radius } => {
+                (1, c, Vec3::new(radius, 0.0, 0.0), 0, Box::new(move |x: Vec3| x.distance(c) <= radius) as Box<dyn Fn(Vec3) -> bool>)
+            }
+            EmitterRegion::Wall(side) => (2, Vec3::ZERO, Vec3::ZERO, side as u32, Box::new(|_: Vec3| false) as Box<dyn Fn(Vec3) -> bool>),
+        };
+        let (mode, value) = match em.output {
+            HeatOutput::Temperature(t) => (0, t),
+            HeatOutput::Power(p) => {
+                // spread the power over the region's cells: W -> W/m³
+                let r = domain.resolution;
+                let mut n = 0u32;
+                for z in 0..r.z {
+                    for y in 0..r.y {
+                        for x in 0..r.x {
+                            if inside(origin + (UVec3::new(x, y, z).as_vec3() + 0.5) * h) {
+                                n += 1;
+                            }
+                        }
+                    }
+                }
+                (1, if n == 0 { 0.0 } else { p / (n as f32 * h * h * h) })
+            }
+        };
+        out.push(GpuEmitter {
+            a: [a.x, a.y, a.z, value],
+            b: [b.x, b.y, b.z, 0.0],
+            info: [shape, mode, side, 1],
+        });
+    }
+    out
+}
+
+trait IntoRegion {
+    fn into_region(self) -> (u32, Vec3, Vec3, u32, Box<dyn Fn(Vec3) -> bool>);
+}
+
+impl<F: Fn(Vec3) -> bool + 'static> IntoRegion for (u32, Vec3, Vec3, u32, F) {
+    fn into_region(self) -> (u32, Vec3, Vec3, u32, Box<dyn Fn(Vec3) -> bool>) {
+        (self.0, self.1, self.2, self.3, Box::new(self.4))
+    }
+}
+
+/// Thermal constants for the GPU.
+pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
+    let m = &d.materials;
+    GpuThermal {
+        liquid: [m.liquid_conductivity, m.liquid_density * m.liquid_specific_heat, m.liquid_specific_heat, m.liquid_density],
+        solid: [m.solid_conductivity, m.solid_density * m.solid_specific_heat, m.solid_specific_heat, m.solid_density],
+        phase: [m.melting_point, m.latent_heat_fusion, m.air_conductivity, s.frame_dt * s.thermal_time_scale],
+        misc: [m.air_temperature, 0.0, 0.0, 0.0],
+    }
+}
+
 /// Hand this frame to the render world.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn publish_frame(
+    emitters: Query<(Entity, &HeatEmitter, &Transform)>,
+    mut reported: Local<Vec<Entity>>,
     mut frame: ResMut<FluidFrame>,
     active: Res<ActiveDomain>,
     settings: Res<PhaseFluidSettings>,
@@ -423,6 +533,15 @@ pub(crate) fn publish_frame(
         .domain
         .as_ref()
         .map(|(d, origin)| gpu_params(d, *origin, &settings));
+    frame.emitters = match active.domain.as_ref() {
+        Some((d, origin)) => gather_emitters(&emitters, d, *origin, &mut diag, &mut reported),
+        None => Vec::new(),
+    };
+    if let Some((d, _)) = active.domain.as_ref() {
+        frame.thermal = gpu_thermal(d, &settings);
+    }
+    frame.heat = active.thermal_needed || !frame.emitters.is_empty();
+    frame.heat_iterations = settings.heat_iterations;
     frame.run = settings_ok && !settings.paused && ledger.count > 0;
     frame.density_correction = settings.density_correction;
     frame.iterations = (settings.pressure_iterations, settings.density_iterations);

@@ -4,7 +4,7 @@ use bevy::prelude::*;
 use std::sync::{Arc, Mutex};
 
 /// Names of the timed stages, in the order a frame records them.
-pub const STAGES: [&str; 12] = [
+pub const STAGES: [&str; 13] = [
     "spawn",
     "sort",
     "p2g",
@@ -16,6 +16,7 @@ pub const STAGES: [&str; 12] = [
     "advect",
     "walls",
     "correct",
+    "heat",
     "stats",
 ];
 
@@ -28,7 +29,7 @@ pub fn pass_layout(substeps: u32) -> Vec<usize> {
     for _ in 0..substeps {
         v.extend(SUBSTEP_STAGES);
     }
-    v.extend([10, 11]);
+    v.extend([10, 11, 12]);
     v
 }
 
@@ -82,12 +83,34 @@ pub struct FluidStatsRow {
     pub cfl_clamped: bool,
     /// Largest x of any liquid particle, measured from the domain's minimum corner, m.
     pub front_x: f32,
+    /// Total enthalpy Σ m (l + c (T − T_m)), J, relative to ice at the melting point.
+    pub enthalpy: f32,
+    /// Mean temperature of liquid particles, K (0 if none).
+    pub mean_temp_liquid: f32,
+    /// Mean temperature of solid particles, K (0 if none).
+    pub mean_temp_solid: f32,
+    /// Heat-solve CG iterations (0: the stage did not run).
+    pub heat_iterations: u32,
+    /// Relative residual of the heat solve.
+    pub heat_residual: f32,
+    /// Mass of one particle, kg (mass per phase = count × this).
+    pub particle_mass: f32,
     /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
 }
 
 impl FluidStatsRow {
+    /// Liquid mass, kg.
+    pub fn liquid_mass(&self) -> f32 {
+        self.liquid as f32 * self.particle_mass
+    }
+
+    /// Solid mass, kg.
+    pub fn solid_mass(&self) -> f32 {
+        self.solid as f32 * self.particle_mass
+    }
+
     /// Decode the statistics buffer (see `stats_reduce.wgsl`).
     pub fn decode(bytes: &[u8], timestamp_period_ns: Option<f32>) -> Option<Self> {
         if bytes.len() < STATS_BUFFER_SIZE as usize {
@@ -140,6 +163,12 @@ impl FluidStatsRow {
             density_residual: f(17),
             cfl_clamped: w(18) != 0,
             front_x: f(20),
+            enthalpy: f(21),
+            mean_temp_liquid: f(22),
+            mean_temp_solid: f(23),
+            heat_iterations: w(24),
+            heat_residual: f(25),
+            particle_mass: f(26),
             stage_ms,
         })
     }

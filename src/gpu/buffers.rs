@@ -41,7 +41,38 @@ pub struct GpuSpawn {
     pub info: [u32; 4],
     /// lattice dims, seed
     pub lat: [u32; 4],
+    /// phase (0 liquid, 1 solid)
+    pub extra: [u32; 4],
 }
+
+/// Mirrors `Thermal` in `shaders/heat_transfer.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuThermal {
+    /// liquid k, ρc, c, ρ
+    pub liquid: [f32; 4],
+    /// solid k, ρc, c, ρ
+    pub solid: [f32; 4],
+    /// melting point, latent heat, air k, heat time step
+    pub phase: [f32; 4],
+    /// splat reference temperature, emitter count
+    pub misc: [f32; 4],
+}
+
+/// Mirrors `Emitter` in `shaders/heat_transfer.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuEmitter {
+    /// box min or sphere centre; temperature (K) or power density (W/m³)
+    pub a: [f32; 4],
+    /// box max or (radius, ..)
+    pub b: [f32; 4],
+    /// shape (0 box, 1 sphere, 2 wall), mode (0 temperature, 1 power), wall side, enabled
+    pub info: [u32; 4],
+}
+
+/// Most heat emitters per domain.
+pub const MAX_EMITTERS: usize = 16;
 
 impl GpuSpawn {
     /// Threads the spawn dispatch needs for this command.
@@ -82,6 +113,10 @@ pub struct FluidBuffers {
     pub args: Buffer,
     /// Spawn commands of the current frame.
     pub spawns: Buffer,
+    /// Thermal constants (uniform).
+    pub thermal: Buffer,
+    /// Heat emitters.
+    pub emitters: Buffer,
     /// Timestamp queries and their resolve target.
     pub timestamps: Option<(QuerySet, Buffer)>,
     /// Bind groups 0..=2.
@@ -171,7 +206,9 @@ impl FluidBuffers {
             ("phasefluid/cg_z", 4 * cells),
             ("phasefluid/cg_p", 4 * cells),
             ("phasefluid/cg_q", 4 * cells),
-            ("phasefluid/partials", 16 * (groups_p + groups_c + 16)),
+            ("phasefluid/partials", 16 * (2 * groups_p + groups_c + 16)),
+            ("phasefluid/cell_solid", 4 * cells),
+            ("phasefluid/heat_cell", 16 * cells),
         ]
         .into_iter()
         .map(|(l, s)| storage(device, l, s))
@@ -196,6 +233,17 @@ impl FluidBuffers {
             "phasefluid/spawns",
             (std::mem::size_of::<GpuSpawn>() * MAX_SPAWNS_PER_FRAME) as u64,
         );
+        let thermal = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/thermal"),
+            size: std::mem::size_of::<GpuThermal>() as u64,
+            usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let emitters = storage(
+            device,
+            "phasefluid/emitters",
+            (std::mem::size_of::<GpuEmitter>() * MAX_EMITTERS) as u64,
+        );
         let timestamps = timestamps.then(|| {
             let set = device.wgpu_device().create_query_set(&QuerySetDescriptor {
                 label: Some("phasefluid/timestamps"),
@@ -214,6 +262,8 @@ impl FluidBuffers {
             params: uniform,
             args,
             spawns,
+            thermal,
+            emitters,
             timestamps,
             groups: [g0, g1, g2],
             capacity: cap as u32,

@@ -25,7 +25,7 @@ use bevy::{
 };
 use std::sync::{Arc, Mutex};
 
-use buffers::{FluidBuffers, GpuParams, GpuSpawn, MAX_SPAWNS_PER_FRAME};
+use buffers::{FluidBuffers, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS, MAX_SPAWNS_PER_FRAME};
 use pipelines::FluidPipelines;
 
 /// What the main world hands the render world each frame.
@@ -51,6 +51,14 @@ pub struct FluidFrame {
     pub stats: Handle<ShaderBuffer>,
     /// Read-back buffer for particle dumps.
     pub dump: Option<Handle<ShaderBuffer>>,
+    /// Thermal constants.
+    pub thermal: GpuThermal,
+    /// Enabled heat emitters.
+    pub emitters: Vec<GpuEmitter>,
+    /// Run the heat stage (some temperature differs, an emitter or ice exists).
+    pub heat: bool,
+    /// CG budget of the heat solve.
+    pub heat_iterations: u32,
 }
 
 /// State shared between the two worlds (adapter, timestamp support, GPU-side failures).
@@ -133,6 +141,8 @@ pub struct FramePlan {
     pub dump: bool,
     /// Extrapolation layers.
     pub layers: u32,
+    /// Heat stage with this CG budget (0: skipped).
+    pub heat_iterations: u32,
 }
 
 pub(crate) fn build_render(app: &mut App, shared: FluidShared) {
@@ -264,6 +274,8 @@ fn prepare_fluid(
                 stats.buffer.as_entire_binding(),
                 dump_binding,
                 bufs.spawns.as_entire_binding(),
+                bufs.thermal.as_entire_binding(),
+                bufs.emitters.as_entire_binding(),
             )),
         ));
         gpu.group3_has_dump = want_dump;
@@ -291,6 +303,13 @@ fn prepare_fluid(
     gpu.params.counts[0] = gpu.particles;
     gpu.params.counts[3] = spawns.len() as u32;
     queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&gpu.params));
+    let mut thermal = frame.thermal;
+    let n_emit = frame.emitters.len().min(MAX_EMITTERS);
+    thermal.misc[1] = n_emit as f32;
+    queue.write_buffer(&bufs.thermal, 0, bytemuck::bytes_of(&thermal));
+    if n_emit > 0 {
+        queue.write_buffer(&bufs.emitters, 0, bytemuck::cast_slice(&frame.emitters[..n_emit]));
+    }
     let steps_after = gpu.steps + u32::from(run);
     gpu.plan = FramePlan {
         run: run || !spawns.is_empty(),
@@ -300,6 +319,7 @@ fn prepare_fluid(
         density_correction: frame.density_correction,
         dump: run && want_dump && frame.dump_every > 0 && steps_after % frame.dump_every == 0,
         layers: params.walls[2],
+        heat_iterations: if run && frame.heat { frame.heat_iterations } else { 0 },
     };
     gpu.steps = steps_after;
     if let Ok(mut s) = shared.0.lock() {

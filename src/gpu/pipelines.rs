@@ -50,11 +50,17 @@ pub enum Kernel {
     StatsCells,
     StatsFinish,
     Dump,
+    HeatClear,
+    HeatSplat,
+    HeatCells,
+    HeatAssemble,
+    HeatUpdate,
+    CgFinishHeat,
 }
 
 impl Kernel {
     /// Every kernel.
-    pub const ALL: [Kernel; 40] = {
+    pub const ALL: [Kernel; 46] = {
         use Kernel::*;
         [
             FrameBegin,
@@ -97,6 +103,12 @@ impl Kernel {
             StatsCells,
             StatsFinish,
             Dump,
+            HeatClear,
+            HeatSplat,
+            HeatCells,
+            HeatAssemble,
+            HeatUpdate,
+            CgFinishHeat,
         ]
     };
 
@@ -145,17 +157,23 @@ impl Kernel {
             StatsCells => ("stats_reduce", "stats_cells", true, vec![]),
             StatsFinish => ("stats_reduce", "stats_finish", true, vec![]),
             Dump => ("stats_reduce", "dump", true, vec![]),
+            HeatClear => ("heat_transfer", "heat_clear", true, vec![]),
+            HeatSplat => ("heat_transfer", "heat_splat", true, vec![]),
+            HeatCells => ("heat_transfer", "heat_cells", true, vec![]),
+            HeatAssemble => ("heat_transfer", "heat_assemble", true, vec![]),
+            HeatUpdate => ("heat_transfer", "heat_update", true, vec![]),
+            CgFinishHeat => ("control", "cg_finish_heat", true, vec![]),
         }
     }
 }
 
-fn storage_entries(n: u32, first_uniform: bool) -> Vec<BindGroupLayoutEntry> {
+fn storage_entries(n: u32, uniform_at: Option<u32>) -> Vec<BindGroupLayoutEntry> {
     (0..n)
         .map(|i| BindGroupLayoutEntry {
             binding: i,
             visibility: ShaderStages::COMPUTE,
             ty: BindingType::Buffer {
-                ty: if first_uniform && i == 0 {
+                ty: if uniform_at == Some(i) {
                     BufferBindingType::Uniform
                 } else {
                     BufferBindingType::Storage { read_only: false }
@@ -178,7 +196,7 @@ pub struct FluidPipelines {
 }
 
 /// Storage buffers bound by the largest pipeline layout (checked against device limits).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 2 + 5 + 16 + 4;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 2 + 5 + 18 + 5;
 
 impl FluidPipelines {
     /// Pipeline id of a kernel.
@@ -203,10 +221,10 @@ pub fn queue_pipelines(
     shaders: Res<FluidShaders>,
 ) {
     let layouts = [
-        BindGroupLayoutDescriptor::new("phasefluid/group0", &storage_entries(3, true)),
-        BindGroupLayoutDescriptor::new("phasefluid/group1", &storage_entries(5, false)),
-        BindGroupLayoutDescriptor::new("phasefluid/group2", &storage_entries(16, false)),
-        BindGroupLayoutDescriptor::new("phasefluid/group3", &storage_entries(4, false)),
+        BindGroupLayoutDescriptor::new("phasefluid/group0", &storage_entries(3, Some(0))),
+        BindGroupLayoutDescriptor::new("phasefluid/group1", &storage_entries(5, None)),
+        BindGroupLayoutDescriptor::new("phasefluid/group2", &storage_entries(18, None)),
+        BindGroupLayoutDescriptor::new("phasefluid/group3", &storage_entries(6, Some(4))),
     ];
     let ids = Kernel::ALL
         .iter()

@@ -4,7 +4,7 @@
 use bevy::prelude::*;
 
 /// (file stem, source) of every WGSL file.
-pub const SOURCES: [(&str, &str); 13] = [
+pub const SOURCES: [(&str, &str); 14] = [
     ("common", include_str!("../../shaders/common.wgsl")),
     ("control", include_str!("../../shaders/control.wgsl")),
     (
@@ -47,6 +47,10 @@ pub const SOURCES: [(&str, &str); 13] = [
     (
         "stats_reduce",
         include_str!("../../shaders/stats_reduce.wgsl"),
+    ),
+    (
+        "heat_transfer",
+        include_str!("../../shaders/heat_transfer.wgsl"),
     ),
 ];
 

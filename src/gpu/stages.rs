@@ -100,7 +100,7 @@ impl StageCtx<'_> {
     }
 }
 
-const STAGE_LABELS: [&str; 12] = [
+const STAGE_LABELS: [&str; 13] = [
     "phasefluid/spawn",
     "phasefluid/sort",
     "phasefluid/p2g",
@@ -112,6 +112,7 @@ const STAGE_LABELS: [&str; 12] = [
     "phasefluid/advect",
     "phasefluid/walls",
     "phasefluid/correct",
+    "phasefluid/heat",
     "phasefluid/stats",
 ];
 
@@ -231,6 +232,18 @@ fn stage_correct(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32
     }
 }
 
+/// Heat transfer and latent heat, once per frame (paper §4.1-4.2).
+fn stage_heat(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32) {
+    let cells = ctx.bufs.cells;
+    ctx.direct(pass, Kernel::HeatClear, groups(cells));
+    ctx.direct(pass, Kernel::HeatSplat, groups(n));
+    ctx.direct(pass, Kernel::HeatCells, groups(cells));
+    ctx.direct(pass, Kernel::HeatAssemble, groups(cells));
+    record_cg(ctx, pass, Kernel::CgStartFrame, Some(groups(cells)), iterations);
+    ctx.direct(pass, Kernel::CgFinishHeat, 1);
+    ctx.direct(pass, Kernel::HeatUpdate, groups(n));
+}
+
 /// Statistics (and the particle dump when due).
 fn stage_stats(ctx: &StageCtx, pass: &mut ComputePass, n: u32, dump: bool) {
     ctx.direct(pass, Kernel::StatsBegin, 1);
@@ -311,6 +324,12 @@ pub fn dispatch_frame(
     }
     {
         let mut pass = ctx.begin(encoder, 11);
+        if plan.heat_iterations > 0 {
+            stage_heat(&ctx, &mut pass, n, plan.heat_iterations);
+        }
+    }
+    {
+        let mut pass = ctx.begin(encoder, 12);
         stage_stats(&ctx, &mut pass, n, plan.dump);
     }
     debug_assert_eq!(STAGES.len(), STAGE_LABELS.len());

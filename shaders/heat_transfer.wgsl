@@ -1,0 +1,261 @@
+// Heat transfer (paper eq. 4-6) and latent heat (eq. 7-8), once per frame:
+//  splat    - particle temperatures to cells with W(d, h) = max(0, 1 - d^2/h^2), mass-weighted
+//  cells    - per-cell temperature, conductivity k and heat capacity rho*c from the mix
+//  assemble - backward Euler for the change dT: (rho c h^2/dt) dT - sum_f k_f (dT_j - dT_i)
+//             = sum_f k_f (T_j - T_i) + Q h^2, harmonic-mean face conductivities, air cells
+//             and emitters Dirichlet, closed walls insulated unless an emitter holds them
+//  update   - FLIP-style: particles add the interpolated dT (no copy, no smoothing), then
+//             the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
+//             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
+#import phasefluid::common::{
+    params, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
+    cell_coord, cell_index, cell_total, particle_count, to_grid, dims, in_grid, unit,
+    PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
+}
+
+// Mirrors `GpuThermal` in src/gpu/buffers.rs.
+struct Thermal {
+    // liquid: k (W/m/K), rho*c (J/m^3/K), c (J/kg/K), density
+    liquid: vec4<f32>,
+    // solid (ice): k, rho*c, c, density
+    solid: vec4<f32>,
+    // melting point (K), latent heat L_f (J/kg), air k, dt * thermal_time_scale
+    phase: vec4<f32>,
+    // reference temperature of the fixed-point splat, emitter count, -, -
+    misc: vec4<f32>,
+}
+
+// Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
+struct Emitter {
+    // box min or sphere centre; temperature (K) or power density (W/m^3)
+    a: vec4<f32>,
+    // box max or (radius, -, -); -
+    b: vec4<f32>,
+    // shape (0 box, 1 sphere, 2 wall), mode (0 temperature, 1 power), wall side, enabled
+    info: vec4<u32>,
+}
+
+@group(3) @binding(4) var<uniform> thermal: Thermal;
+@group(3) @binding(5) var<storage, read_write> emitters: array<Emitter>;
+
+const T_SCALE: f32 = 1024.0;
+const W_SCALE: f32 = 65536.0;
+const HEAT_NONE: f32 = 0.0;
+const HEAT_MATTER: f32 = 1.0;
+const HEAT_FIXED: f32 = 2.0;
+
+fn kernel(d2: f32) -> f32 {
+    return max(0.0, 1.0 - d2);
+}
+
+@compute @workgroup_size(64)
+fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c < cell_total() {
+        atomicStore(&face_acc[3u * c], 0);
+        atomicStore(&face_acc[3u * c + 1u], 0);
+        atomicStore(&face_acc[3u * c + 2u], 0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+        return;
+    }
+    let g = to_grid(p_pos[i].xyz);
+    let base = vec3<i32>(floor(g));
+    let t = p_temp[i] - thermal.misc.x;
+    let solid = p_phase[i] == PHASE_SOLID;
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
+        let w = kernel(dot(d, d));
+        if w <= 0.0 {
+            continue;
+        }
+        let ci = cell_index(c);
+        atomicAdd(&face_acc[3u * ci], i32(round(w * t * T_SCALE)));
+        atomicAdd(&face_acc[3u * ci + 1u], i32(round(w * W_SCALE)));
+        if solid {
+            atomicAdd(&face_acc[3u * ci + 2u], i32(round(w * W_SCALE)));
+        }
+    }
+}
+
+fn world_center(c: vec3<i32>) -> vec3<f32> {
+    return params.origin_h.xyz + (vec3<f32>(c) + vec3<f32>(0.5)) * params.origin_h.w;
+}
+
+fn in_region(e: Emitter, x: vec3<f32>) -> bool {
+    if e.info.x == 0u {
+        return all(x >= e.a.xyz) && all(x <= e.b.xyz);
+    }
+    if e.info.x == 1u {
+        return distance(x, e.a.xyz) <= e.b.x;
+    }
+    return false;
+}
+
+fn emitter_count() -> u32 {
+    return min(u32(thermal.misc.y), arrayLength(&emitters));
+}
+
+@compute @workgroup_size(64)
+fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() {
+        return;
+    }
+    let w = f32(atomicLoad(&face_acc[3u * i + 1u])) / W_SCALE;
+    if w <= 0.0 {
+        heat_cell[i] = vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
+        return;
+    }
+    let t = thermal.misc.x + f32(atomicLoad(&face_acc[3u * i])) / T_SCALE / w;
+    let fs = clamp(f32(atomicLoad(&face_acc[3u * i + 2u])) / W_SCALE / w, 0.0, 1.0);
+    let k = mix(thermal.liquid.x, thermal.solid.x, fs);
+    let rc = mix(thermal.liquid.y, thermal.solid.y, fs);
+    var cell = vec4<f32>(t, k, rc, HEAT_MATTER);
+    let x = world_center(cell_coord(i));
+    for (var e = 0u; e < emitter_count(); e++) {
+        let em = emitters[e];
+        if em.info.w != 0u && em.info.y == 0u && in_region(em, x) {
+            // held at the emitter's temperature; its own change is solved exactly
+            cell = vec4<f32>(em.a.w, k, rc, HEAT_FIXED);
+            cg_x[i] = em.a.w - t;
+        }
+    }
+    heat_cell[i] = cell;
+}
+
+fn harmonic(a: f32, b: f32) -> f32 {
+    return 2.0 * a * b / max(a + b, 1e-30);
+}
+
+// Dirichlet temperature of closed-wall side `side` when an enabled wall emitter holds it.
+fn wall_temperature(side: u32) -> vec2<f32> {
+    for (var e = 0u; e < emitter_count(); e++) {
+        let em = emitters[e];
+        if em.info.w != 0u && em.info.x == 2u && em.info.y == 0u && em.info.z == side {
+            return vec2<f32>(em.a.w, 1.0);
+        }
+    }
+    return vec2<f32>(0.0, 0.0);
+}
+
+@compute @workgroup_size(64)
+fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() {
+        return;
+    }
+    let me = heat_cell[i];
+    if me.w != HEAT_MATTER {
+        cg_a[i] = vec4<f32>(1.0, 0.0, 0.0, 0.0);
+        cg_b[i] = select(0.0, cg_x[i], me.w == HEAT_FIXED);
+        return;
+    }
+    let h = params.origin_h.w;
+    let c = cell_coord(i);
+    var a = vec4<f32>(me.z * h * h / thermal.phase.w, 0.0, 0.0, 0.0);
+    var b = 0.0;
+    for (var ax = 0u; ax < 3u; ax++) {
+        for (var s = 0u; s < 2u; s++) {
+            let e = select(-unit(ax), unit(ax), s == 1u);
+            let n = c + e;
+            if !in_grid(n) {
+                let wt = wall_temperature(2u * ax + s);
+                if wt.y > 0.0 {
+                    // wall held at a temperature, half a cell away
+                    let kf = 2.0 * me.y;
+                    a.x += kf;
+                    b += kf * (wt.x - me.x);
+                }
+                continue;
+            }
+            let other = heat_cell[cell_index(n)];
+            let kf = harmonic(me.y, other.y);
+            a.x += kf;
+            b += kf * (other.x - me.x);
+            if other.w == HEAT_MATTER && s == 1u {
+                a[ax + 1u] = -kf;
+            }
+        }
+    }
+    // power emitters: a source Q (W/m^3) contributes Q h^2 per row
+    let x = world_center(c);
+    for (var e = 0u; e < emitter_count(); e++) {
+        let em = emitters[e];
+        if em.info.w != 0u && em.info.y == 1u && in_region(em, x) {
+            b += em.a.w * h * h;
+        }
+    }
+    cg_a[i] = a;
+    cg_b[i] = b;
+}
+
+@compute @workgroup_size(64)
+fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+        return;
+    }
+    let g = to_grid(p_pos[i].xyz);
+    let base = vec3<i32>(floor(g));
+    var sum = 0.0;
+    var wsum = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
+        let w = kernel(dot(d, d));
+        let ci = cell_index(c);
+        if w > 0.0 && heat_cell[ci].w != HEAT_NONE {
+            sum += w * cg_x[ci];
+            wsum += w;
+        }
+    }
+    if wsum <= 0.0 {
+        return;
+    }
+    let dt_p = sum / wsum;
+    let tm = thermal.phase.x;
+    let lf = thermal.phase.y;
+    let cl = thermal.liquid.z;
+    let cs = thermal.solid.z;
+    let solid = p_phase[i] == PHASE_SOLID;
+    // specific enthalpy relative to solid at the melting point
+    let t0 = p_temp[i];
+    var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
+    e += select(cl, cs, solid) * dt_p;
+    var t = tm;
+    var l = e;
+    if e < 0.0 {
+        t = tm + e / cs;
+        l = 0.0;
+    } else if e > lf {
+        t = tm + (e - lf) / cl;
+        l = lf;
+    }
+    var ph = p_phase[i];
+    if solid && e >= lf {
+        ph = PHASE_LIQUID;
+    } else if !solid && e <= 0.0 {
+        ph = PHASE_SOLID;
+    }
+    p_temp[i] = t;
+    var v = p_vel[i].xyz;
+    if ph == PHASE_SOLID {
+        // frozen liquid becomes static ice
+        v = vec3<f32>(0.0);
+    }
+    p_vel[i] = vec4<f32>(v, l);
+    p_phase[i] = ph;
+}
