@@ -27,7 +27,8 @@
 //! | position correction by implicit density projection | yes |
 //! | open and closed walls, GPU spawning, capacity clamping | yes |
 //! | RON scenes as Bevy assets, headless runner (`phasefluid run/validate/bench`) | yes |
-//! | heat transfer, melting/freezing, ice bodies | not yet |
+//! | heat transfer (implicit CG), latent-heat melting/freezing, heat emitters, static ice | yes |
+//! | dynamic ice rigid bodies (two-way coupling) | not yet |
 //! | boiling, bubbles, MultiFLIP gas | not yet |
 #![warn(missing_docs)]
 
@@ -52,7 +53,11 @@ use gpu::{FluidFrame, FluidShared, pipelines::STORAGE_BUFFERS_PER_STAGE};
 pub mod prelude {
     pub use crate::{
         FluidSystems, PhaseFluidPlugin,
-        domain::{FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnShape, WallKind, Walls},
+        domain::{
+            EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, Materials, SpawnMode,
+            SpawnPhase, SpawnShape, WallKind, WallSide, Walls,
+        },
+        render::{FluidParticleRenderPlugin, FluidParticleView},
         scene::{FluidScene, FluidSceneRoot},
         settings::PhaseFluidSettings,
         stats::{FluidDiagnostics, FluidStats},
@@ -90,6 +95,7 @@ impl Plugin for PhaseFluidPlugin {
         app.register_type::<settings::PhaseFluidSettings>()
             .register_type::<domain::FluidDomain>()
             .register_type::<domain::FluidSpawner>()
+            .register_type::<domain::HeatEmitter>()
             .register_type::<sim::FluidSpawnerState>()
             .register_type::<stats::FluidStats>()
             .insert_resource(shared.clone())

@@ -17,7 +17,10 @@ use bevy::{
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    domain::{FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnPhase, SpawnShape, Walls, shape_inside},
+    domain::{
+        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, Materials, SpawnMode,
+        SpawnPhase, SpawnShape, WallSide, Walls, shape_inside,
+    },
     settings::PhaseFluidSettings,
 };
 
@@ -100,6 +103,37 @@ pub enum SceneBody {
         #[serde(default, with = "vec3_serde")]
         velocity: Vec3,
     },
+    /// A box of static ice (fixed in place until it melts).
+    IceBox {
+        /// Minimum corner, m.
+        #[serde(with = "vec3_serde")]
+        min: Vec3,
+        /// Maximum corner, m.
+        #[serde(with = "vec3_serde")]
+        max: Vec3,
+        /// Temperature, K (at most the melting point).
+        temperature: f32,
+    },
+    /// A sphere of static ice.
+    IceSphere {
+        /// Centre, m.
+        #[serde(with = "vec3_serde")]
+        center: Vec3,
+        /// Radius, m.
+        radius: f32,
+        /// Temperature, K (at most the melting point).
+        temperature: f32,
+    },
+    /// A heat emitter: a region or wall held at a temperature or heating with a power.
+    HeatEmitter {
+        /// Where it acts.
+        region: SceneRegion,
+        /// `Temperature(K)` or `Power(W)`.
+        output: HeatOutput,
+        /// Switched on at the start.
+        #[serde(default = "enabled")]
+        enabled: bool,
+    },
     /// A continuous source emitting liquid in a box.
     LiquidSource {
         /// Minimum corner, m.
@@ -117,6 +151,34 @@ pub enum SceneBody {
         #[serde(default, with = "vec3_serde")]
         velocity: Vec3,
     },
+}
+
+/// Where a scene emitter acts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SceneRegion {
+    /// A box.
+    Box {
+        /// Minimum corner, m.
+        #[serde(with = "vec3_serde")]
+        min: Vec3,
+        /// Maximum corner, m.
+        #[serde(with = "vec3_serde")]
+        max: Vec3,
+    },
+    /// A sphere.
+    Sphere {
+        /// Centre, m.
+        #[serde(with = "vec3_serde")]
+        center: Vec3,
+        /// Radius, m.
+        radius: f32,
+    },
+    /// A domain wall.
+    Wall(WallSide),
+}
+
+fn enabled() -> bool {
+    true
 }
 
 /// A scene: domain, solver settings and bodies.
@@ -222,61 +284,70 @@ impl FluidScene {
         Ok(fd)
     }
 
-    /// Spawners for the bodies, with their transforms.
-    pub fn spawners(&self) -> Vec<(FluidSpawner, Transform)> {
+    /// Spawners for the bodies, with their transforms, by body index (emitters excluded).
+    pub fn spawners(&self) -> Vec<(usize, FluidSpawner, Transform)> {
+        let liquid = |shape, temperature, velocity, mode| FluidSpawner {
+            shape,
+            temperature,
+            velocity,
+            mode,
+            phase: SpawnPhase::Liquid,
+        };
+        let ice = |shape, temperature| FluidSpawner {
+            shape,
+            temperature,
+            velocity: Vec3::ZERO,
+            mode: SpawnMode::Once,
+            phase: SpawnPhase::Solid,
+        };
+        let boxed = |min: Vec3, max: Vec3| SpawnShape::Box { half_extents: 0.5 * (max - min) };
+        let at = Transform::from_translation;
         self.bodies
             .iter()
-            .map(|b| match *b {
-                SceneBody::LiquidBox {
-                    min,
-                    max,
-                    temperature,
-                    velocity,
-                } => (
-                    FluidSpawner {
-                        shape: SpawnShape::Box {
-                            half_extents: 0.5 * (max - min),
-                        },
-                        temperature,
-                        velocity,
-                        mode: SpawnMode::Once,
-                        phase: SpawnPhase::Liquid,
-                    },
-                    Transform::from_translation(0.5 * (min + max)),
-                ),
-                SceneBody::LiquidSphere {
-                    center,
-                    radius,
-                    temperature,
-                    velocity,
-                } => (
-                    FluidSpawner {
-                        shape: SpawnShape::Sphere { radius },
-                        temperature,
-                        velocity,
-                        mode: SpawnMode::Once,
-                        phase: SpawnPhase::Liquid,
-                    },
-                    Transform::from_translation(center),
-                ),
-                SceneBody::LiquidSource {
-                    min,
-                    max,
-                    volume_per_second,
-                    temperature,
-                    velocity,
-                } => (
-                    FluidSpawner {
-                        shape: SpawnShape::Box {
-                            half_extents: 0.5 * (max - min),
-                        },
-                        temperature,
-                        velocity,
-                        mode: SpawnMode::Rate { volume_per_second },
-                        phase: SpawnPhase::Liquid,
-                    },
-                    Transform::from_translation(0.5 * (min + max)),
-                ),
+            .enumerate()
+            .filter_map(|(i, b)| {
+                let (s, t) = match *b {
+                    SceneBody::LiquidBox { min, max, temperature, velocity } => {
+                        (liquid(boxed(min, max), temperature, velocity, SpawnMode::Once), at(0.5 * (min + max)))
+                    }
+                    SceneBody::LiquidSphere { center, radius, temperature, velocity } => {
+                        (liquid(SpawnShape::Sphere { radius }, temperature, velocity, SpawnMode::Once), at(center))
+                    }
+                    SceneBody::LiquidSource { min, max, volume_per_second, temperature, velocity } => (
+                        liquid(boxed(min, max), temperature, velocity, SpawnMode::Rate { volume_per_second }),
+                        at(0.5 * (min + max)),
+                    ),
+                    SceneBody::IceBox { min, max, temperature } => (ice(boxed(min, max), temperature), at(0.5 * (min + max))),
+                    SceneBody::IceSphere { center, radius, temperature } => {
+                        (ice(SpawnShape::Sphere { radius }, temperature), at(center))
+                    }
+                    SceneBody::HeatEmitter { .. } => return None,
+                };
+                Some((i, s, t))
+            })
+            .collect()
+    }
+
+    /// Heat emitters of the scene, with their transforms, by body index.
+    pub fn emitters(&self) -> Vec<(usize, HeatEmitter, Transform)> {
+        self.bodies
+            .iter()
+            .enumerate()
+            .filter_map(|(i, b)| match b {
+                SceneBody::HeatEmitter { region, output, enabled } => {
+                    let (region, t) = match *region {
+                        SceneRegion::Box { min, max } => (
+                            EmitterRegion::Box { half_extents: 0.5 * (max - min) },
+                            Transform::from_translation(0.5 * (min + max)),
+                        ),
+                        SceneRegion::Sphere { center, radius } => {
+                            (EmitterRegion::Sphere { radius }, Transform::from_translation(center))
+                        }
+                        SceneRegion::Wall(side) => (EmitterRegion::Wall(side), Transform::default()),
+                    };
+                    Some((i, HeatEmitter { region, output: *output, enabled: *enabled }, t))
+                }
+                _ => None,
             })
             .collect()
     }
@@ -300,7 +371,14 @@ impl FluidScene {
             let field = format!("solver.{}", m.split(&[' ', ':'][..]).next().unwrap_or(""));
             invalid(&field, m)
         })?;
-        for (i, (sp, tf)) in self.spawners().iter().enumerate() {
+        for (i, em, _) in self.emitters() {
+            em.validate().map_err(|m| {
+                let f = m.split(&[' ', ':', '.'][..]).next().unwrap_or("");
+                invalid(&format!("bodies[{i}].{f}"), m.clone())
+            })?;
+        }
+        for (i, sp, tf) in self.spawners().iter() {
+            let i = *i;
             if let SceneBody::LiquidBox { min, max, .. } | SceneBody::LiquidSource { min, max, .. } =
                 self.bodies[i]
                 && !(max - min).cmpgt(Vec3::ZERO).all()
@@ -339,8 +417,11 @@ impl FluidScene {
                 Transform::from_translation(self.domain.min),
             ))
             .id();
-        for (i, (s, t)) in self.spawners().into_iter().enumerate() {
+        for (i, s, t) in self.spawners() {
             commands.spawn((Name::new(format!("phasefluid/body{i}")), s, t));
+        }
+        for (i, e, t) in self.emitters() {
+            commands.spawn((Name::new(format!("phasefluid/emitter{i}")), e, t));
         }
         Ok(e)
     }

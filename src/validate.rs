@@ -62,13 +62,16 @@ pub enum Size {
 }
 
 /// Names of the cases, in order.
-pub const CASES: [&str; 2] = ["tank-at-rest", "dam-break"];
+pub const CASES: [&str; 5] = ["tank-at-rest", "dam-break", "heat-erf", "stefan-melt", "enthalpy-insulated"];
 
 /// Run a case by name.
 pub fn run_case(name: &str, size: Size) -> Result<CaseReport, String> {
     match name {
         "tank-at-rest" => tank_at_rest(size),
         "dam-break" => dam_break(size),
+        "heat-erf" => heat_erf(size),
+        "stefan-melt" => stefan_melt(size),
+        "enthalpy-insulated" => enthalpy_insulated(size),
         _ => Err(format!(
             "unknown case {name:?}; cases: {}",
             CASES.join(", ")
@@ -228,4 +231,245 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
         table,
         adapter: sim.adapter(),
     })
+}
+
+/// The error function, Abramowitz & Stegun 7.1.26 (|error| <= 1.5e-7).
+pub fn erf(x: f64) -> f64 {
+    let s = x.signum();
+    let x = x.abs();
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let y = 1.0
+        - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t + 0.254_829_592)
+            * t
+            * (-x * x).exp();
+    s * y
+}
+
+/// Root λ of the one-phase Stefan problem, λ e^{λ²} erf(λ) = St/√π (REFERENCE.md §2), by
+/// bisection.
+pub fn stefan_lambda(st: f64) -> f64 {
+    let f = |l: f64| l * (l * l).exp() * erf(l) - st / std::f64::consts::PI.sqrt();
+    let (mut lo, mut hi) = (0.0, 3.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+const HEAT_ERF: &str = "(
+    domain: (size: (0.032, 0.001, 0.001), resolution: (64, 2, 2), capacity: 2048),
+    solver: (frame_dt: 1.0, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+    bodies: [
+        LiquidBox(min: (0.0, 0.0, 0.0), max: (0.032, 0.001, 0.001), temperature: 293.15),
+        HeatEmitter(region: Wall(XMin), output: Temperature(303.15)),
+    ],
+)";
+
+/// heat-erf: a wall stepped from 20 °C to 30 °C against a water slab; the exact answer is
+/// T = T_s + (T_i − T_s) erf(x / 2√(a t)) (REFERENCE.md §2). Relative L2 error of the particle
+/// temperatures at t = 600 s, against the size of the change.
+pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
+    let mut scene = parse(HEAT_ERF, "heat-erf")?;
+    let steps = match size {
+        Size::Full => 600,
+        Size::Small => {
+            scene.domain.resolution = Some([32, 2, 2]);
+            scene.domain.size = bevy::math::Vec3::new(0.032, 0.002, 0.002);
+            scene.domain.capacity = 32 * 4 * 8;
+            if let Some(SceneBodyBox { max, .. }) = scene.bodies.first_mut().map(as_box) {
+                *max = scene.domain.size;
+            }
+            300
+        }
+    };
+    scene.solver.dump_every = steps;
+    let m = scene.domain.materials;
+    let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
+    let mut sim = HeadlessSim::new(&scene, None)?;
+    sim.advance(steps, |_| {})?;
+    let dump = sim.dumps.last().ok_or("no particle dump")?;
+    let t = sim.rows.last().map(|r| r.time as f64).ok_or("no statistics")?;
+    let (ts, ti) = (303.15f64, 293.15f64);
+    let (mut num, mut den) = (0.0, 0.0);
+    for p in &dump.particles {
+        let exact = ts + (ti - ts) * erf(p[1] as f64 / (2.0 * (a * t).sqrt()));
+        num += (p[7] as f64 - exact).powi(2);
+        den += (exact - ti).powi(2);
+    }
+    let rel = (num / den).sqrt();
+    let x_half = 0.954 * (a * t).sqrt();
+    let last = sim.rows.last().ok_or("no statistics")?;
+    Ok(CaseReport {
+        metrics: vec![Metric::new(
+            "heat-erf",
+            "relative_l2_error",
+            rel,
+            Some(0.01),
+            "issue #3: <= 1 % at 64 cells; exact erf solution, REFERENCE.md §2",
+        )],
+        table: vec![format!(
+            "t = {t:.0} s, a = {a:.4e} m^2/s, half-way point {:.2} mm, heat CG {} it (res {:.1e})",
+            x_half * 1e3,
+            last.heat_iterations,
+            last.heat_residual
+        )],
+        adapter: sim.adapter(),
+    })
+}
+
+struct SceneBodyBox<'a> {
+    max: &'a mut bevy::math::Vec3,
+}
+
+fn as_box(b: &mut crate::scene::SceneBody) -> SceneBodyBox<'_> {
+    match b {
+        crate::scene::SceneBody::LiquidBox { max, .. } | crate::scene::SceneBody::IceBox { max, .. } => SceneBodyBox { max },
+        _ => unreachable!("heat cases start with a box"),
+    }
+}
+
+const STEFAN_MELT: &str = "(
+    domain: (size: (0.016, 0.0005, 0.0005), resolution: (64, 2, 2), capacity: 2048,
+             materials: (liquid_density: 999.8, liquid_specific_heat: 4218.0, liquid_conductivity: 0.561,
+                         solid_density: 999.8, latent_heat_fusion: 334000.0)),
+    solver: (frame_dt: 5.0, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+    bodies: [
+        IceBox(min: (0.0, 0.0, 0.0), max: (0.016, 0.0005, 0.0005), temperature: 273.15),
+        HeatEmitter(region: Wall(XMin), output: Temperature(283.15)),
+    ],
+)";
+
+/// stefan-melt: ice at 0 °C melted from a wall at 10 °C; the front is s = 2λ√(a_l t) with
+/// λ from λ e^{λ²} erf λ = St/√π (REFERENCE.md §2: St = 0.12629, λ = 0.246236, s(1 h) =
+/// 10.777 mm). The front is the melted fraction of the slab times its length.
+pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
+    let mut scene = parse(STEFAN_MELT, "stefan-melt")?;
+    let seconds = match size {
+        Size::Full => 3600.0,
+        Size::Small => {
+            scene.domain.resolution = Some([32, 2, 2]);
+            scene.domain.size = bevy::math::Vec3::new(0.016, 0.001, 0.001);
+            if let Some(SceneBodyBox { max, .. }) = scene.bodies.first_mut().map(as_box) {
+                *max = scene.domain.size;
+            }
+            1800.0
+        }
+    };
+    let m = scene.domain.materials;
+    let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
+    let st = (m.liquid_specific_heat * 10.0 / m.latent_heat_fusion) as f64;
+    let lambda = stefan_lambda(st);
+    let len = scene.domain.size.x as f64;
+    let h = len / scene.domain.resolution.map(|r| r[0]).unwrap_or(64) as f64;
+    let steps = (seconds / scene.solver.frame_dt as f64).round() as u32;
+    let mut sim = HeadlessSim::new(&scene, None)?;
+    sim.advance(steps, |_| {})?;
+    let mut worst: f64 = 0.0;
+    let mut table = vec!["   t (s)   front (mm)   exact (mm)   rel. error".to_string()];
+    for (k, r) in sim.rows.iter().enumerate() {
+        let t = r.time as f64;
+        let exact = 2.0 * lambda * (a * t).sqrt();
+        let front = r.liquid as f64 / r.particles.max(1) as f64 * len;
+        let err = (front - exact).abs() / exact;
+        // the front is resolved once it has crossed 8 cells
+        if exact >= 8.0 * h {
+            worst = worst.max(err);
+        }
+        if k % (sim.rows.len() / 8).max(1) == 0 || k + 1 == sim.rows.len() {
+            table.push(format!("{t:8.0} {:12.3} {:12.3} {err:12.4}", front * 1e3, exact * 1e3));
+        }
+    }
+    let counts_constant = sim.rows.iter().all(|r| r.liquid + r.solid == r.particles);
+    Ok(CaseReport {
+        metrics: vec![
+            Metric::new(
+                "stefan-melt",
+                "max_front_relative_error",
+                worst,
+                Some(0.05),
+                "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
+            ),
+            Metric::new(
+                "stefan-melt",
+                "ice_plus_water_count_changes",
+                if counts_constant { 0.0 } else { 1.0 },
+                Some(0.0),
+                "mass of ice + water is conserved particle for particle",
+            ),
+        ],
+        table: {
+            table.insert(0, format!("St = {st:.5}, lambda = {lambda:.6}"));
+            table
+        },
+        adapter: sim.adapter(),
+    })
+}
+
+const ENTHALPY_INSULATED: &str = "(
+    domain: (size: (0.01, 0.01, 0.00125), resolution: (16, 16, 2), capacity: 4096),
+    solver: (frame_dt: 2.0, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+    bodies: [
+        IceBox(min: (0.0, 0.0, 0.0), max: (0.005, 0.01, 0.00125), temperature: 263.15),
+        LiquidBox(min: (0.005, 0.0, 0.0), max: (0.01, 0.01, 0.00125), temperature: 303.15),
+    ],
+)";
+
+/// enthalpy-insulated: ice at −10 °C beside water at 30 °C in a closed, insulated box. The
+/// enthalpy Σ m (l + c (T − T_m)) must stay constant while ice melts (REFERENCE.md §2,
+/// energy bookkeeping), and ice + water particles are conserved one for one.
+pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
+    let scene = parse(ENTHALPY_INSULATED, "enthalpy-insulated")?;
+    let steps = match size {
+        Size::Full => 600,
+        Size::Small => 150,
+    };
+    let mut sim = HeadlessSim::new(&scene, None)?;
+    sim.advance(steps, |_| {})?;
+    let first = sim.rows.first().ok_or("no statistics")?;
+    let last = sim.rows.last().ok_or("no statistics")?;
+    let drift = ((last.enthalpy - first.enthalpy) as f64 / first.enthalpy as f64).abs();
+    let counts_constant = sim.rows.iter().all(|r| r.liquid + r.solid == first.particles);
+    Ok(CaseReport {
+        metrics: vec![
+            Metric::new("enthalpy-insulated", "enthalpy_drift", drift, Some(0.005), "issue #3: <= 0.5 %; conservation of energy in an insulated box"),
+            Metric::new(
+                "enthalpy-insulated",
+                "ice_plus_water_count_changes",
+                if counts_constant { 0.0 } else { 1.0 },
+                Some(0.0),
+                "mass of ice + water is conserved particle for particle",
+            ),
+        ],
+        table: vec![format!(
+            "t = {:.0} s: solid {} -> {}, liquid {} -> {}, mean T liquid {:.2} K, solid {:.2} K, H {:.4} -> {:.4} J",
+            last.time, first.solid, last.solid, first.liquid, last.liquid, last.mean_temp_liquid, last.mean_temp_solid, first.enthalpy, last.enthalpy
+        )],
+        adapter: sim.adapter(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_matches_tables() {
+        // Abramowitz & Stegun table 7.1
+        assert!((erf(0.5) - 0.520_499_877_8).abs() < 2e-7);
+        assert!((erf(1.0) - 0.842_700_792_9).abs() < 2e-7);
+        assert!((erf(-1.0) + 0.842_700_792_9).abs() < 2e-7);
+    }
+
+    #[test]
+    fn stefan_root_matches_reference() {
+        // REFERENCE.md §2 table
+        for (st, lambda) in [(0.1, 0.220016), (1.0, 0.620063), (0.12629, 0.246236)] {
+            assert!((stefan_lambda(st) - lambda).abs() < 2e-5, "St {st}: {}", stefan_lambda(st));
+        }
+    }
 }
