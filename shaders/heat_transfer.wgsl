@@ -52,12 +52,34 @@ fn kernel(d2: f32) -> f32 {
 fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
     if c < cell_total() {
-        atomicStore(&face_acc[3u * c], 0);
-        atomicStore(&face_acc[3u * c + 1u], 0);
-        atomicStore(&face_acc[3u * c + 2u], 0);
+        for (var k = 0u; k < 4u; k++) {
+            atomicStore(&face_acc[4u * c + k], 0);
+        }
     }
 }
 
+// Heat capacity of a particle relative to a liquid particle's (m c_l).
+fn capacity(i: u32) -> f32 {
+    return select(1.0, thermal.solid.z / thermal.liquid.z, p_phase[i] == PHASE_SOLID);
+}
+
+// Kernel weights normalised per particle (w / sum of its in-grid weights), so that the
+// grid-to-particle update below is the exact transpose of this splat and heat is conserved:
+// sum_p C_p dT_p = sum_c C_c dT_c.
+fn particle_weight_sum(g: vec3<f32>) -> f32 {
+    let base = vec3<i32>(floor(g));
+    var ws = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if in_grid(c) {
+            let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
+            ws += kernel(dot(d, d));
+        }
+    }
+    return ws;
+}
+
+// Per cell: [sum w C (T - Tref)], [sum w C], [sum w solid], [sum w], fixed point.
 @compute @workgroup_size(64)
 fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -66,6 +88,11 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let g = to_grid(p_pos[i].xyz);
     let base = vec3<i32>(floor(g));
+    let ws = particle_weight_sum(g);
+    if ws <= 0.0 {
+        return;
+    }
+    let cap = capacity(i);
     let t = p_temp[i] - thermal.misc.x;
     let solid = p_phase[i] == PHASE_SOLID;
     for (var k = 0; k < 27; k++) {
@@ -74,16 +101,17 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
             continue;
         }
         let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
-        let w = kernel(dot(d, d));
+        let w = kernel(dot(d, d)) / ws;
         if w <= 0.0 {
             continue;
         }
         let ci = cell_index(c);
-        atomicAdd(&face_acc[3u * ci], i32(round(w * t * T_SCALE)));
-        atomicAdd(&face_acc[3u * ci + 1u], i32(round(w * W_SCALE)));
+        atomicAdd(&face_acc[4u * ci], i32(round(w * cap * t * T_SCALE)));
+        atomicAdd(&face_acc[4u * ci + 1u], i32(round(w * cap * W_SCALE)));
         if solid {
-            atomicAdd(&face_acc[3u * ci + 2u], i32(round(w * W_SCALE)));
+            atomicAdd(&face_acc[4u * ci + 2u], i32(round(w * W_SCALE)));
         }
+        atomicAdd(&face_acc[4u * ci + 3u], i32(round(w * W_SCALE)));
     }
 }
 
@@ -111,15 +139,18 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= cell_total() {
         return;
     }
-    let w = f32(atomicLoad(&face_acc[3u * i + 1u])) / W_SCALE;
-    if w <= 0.0 {
+    let cap = f32(atomicLoad(&face_acc[4u * i + 1u])) / W_SCALE;
+    let w = f32(atomicLoad(&face_acc[4u * i + 3u])) / W_SCALE;
+    if cap <= 0.0 || w <= 0.0 {
         heat_cell[i] = vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
         return;
     }
-    let t = thermal.misc.x + f32(atomicLoad(&face_acc[3u * i])) / T_SCALE / w;
-    let fs = clamp(f32(atomicLoad(&face_acc[3u * i + 2u])) / W_SCALE / w, 0.0, 1.0);
+    let t = thermal.misc.x + f32(atomicLoad(&face_acc[4u * i])) / T_SCALE / cap;
+    let fs = clamp(f32(atomicLoad(&face_acc[4u * i + 2u])) / W_SCALE / w, 0.0, 1.0);
     let k = mix(thermal.liquid.x, thermal.solid.x, fs);
-    let rc = mix(thermal.liquid.y, thermal.solid.y, fs);
+    // heat capacity per volume from the particles that splat here (exactly what they hold)
+    let h = params.origin_h.w;
+    let rc = cap * params.material.y * thermal.liquid.z / (h * h * h);
     var cell = vec4<f32>(t, k, rc, HEAT_MATTER);
     let x = world_center(cell_coord(i));
     for (var e = 0u; e < emitter_count(); e++) {
@@ -216,15 +247,15 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
         let w = kernel(dot(d, d));
-        let ci = cell_index(c);
-        if w > 0.0 && heat_cell[ci].w != HEAT_NONE {
-            sum += w * cg_x[ci];
+        if w > 0.0 {
+            sum += w * cg_x[cell_index(c)];
             wsum += w;
         }
     }
     if wsum <= 0.0 {
         return;
     }
+    // the transpose of the splat's normalised weights: heat is conserved exactly
     let dt_p = sum / wsum;
     let tm = thermal.phase.x;
     let lf = thermal.phase.y;
