@@ -21,7 +21,7 @@ struct Thermal {
     solid: vec4<f32>,
     // melting point (K), latent heat L_f (J/kg), air k, dt * thermal_time_scale
     phase: vec4<f32>,
-    // reference temperature of the fixed-point splat, emitter count, -, -
+    // reference temperature of the fixed-point splat, emitter count, kernel radius (cells), -
     misc: vec4<f32>,
 }
 
@@ -44,8 +44,10 @@ const HEAT_NONE: f32 = 0.0;
 const HEAT_MATTER: f32 = 1.0;
 const HEAT_FIXED: f32 = 2.0;
 
+// eq. 5 kernel with radius r (in cells, thermal.misc.z); d2 in cells^2
 fn kernel(d2: f32) -> f32 {
-    return max(0.0, 1.0 - d2);
+    let r = thermal.misc.z;
+    return max(0.0, 1.0 - d2 / (r * r));
 }
 
 @compute @workgroup_size(64)
@@ -79,7 +81,7 @@ fn particle_weight_sum(g: vec3<f32>) -> f32 {
     return ws;
 }
 
-// Per cell: [sum w C (T - Tref)], [sum w C], [sum w solid], [sum w], fixed point.
+// Per cell: [sum w C (T - Tref)], [sum w C], [sum w f_solid], [sum w], fixed point.
 @compute @workgroup_size(64)
 fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -94,7 +96,8 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let cap = capacity(i);
     let t = p_temp[i] - thermal.misc.x;
-    let solid = p_phase[i] == PHASE_SOLID;
+    // solid fraction by stored latent heat (enthalpy method): conductivity follows the melt
+    let fsolid = clamp(1.0 - p_vel[i].w / thermal.phase.y, 0.0, 1.0);
     for (var k = 0; k < 27; k++) {
         let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
         if !in_grid(c) {
@@ -108,9 +111,7 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
         let ci = cell_index(c);
         atomicAdd(&face_acc[4u * ci], i32(round(w * cap * t * T_SCALE)));
         atomicAdd(&face_acc[4u * ci + 1u], i32(round(w * cap * W_SCALE)));
-        if solid {
-            atomicAdd(&face_acc[4u * ci + 2u], i32(round(w * W_SCALE)));
-        }
+        atomicAdd(&face_acc[4u * ci + 2u], i32(round(w * fsolid * W_SCALE)));
         atomicAdd(&face_acc[4u * ci + 3u], i32(round(w * W_SCALE)));
     }
 }

@@ -19,6 +19,7 @@ struct ThermalHead {
 @group(3) @binding(4) var<uniform> thermal: ThermalHead;
 
 var<workgroup> red2: array<vec4<f32>, 64>;
+var<workgroup> red3: array<vec4<f32>, 64>;
 
 // Specific enthalpy relative to solid at the melting point: e = l + c (T - T_m), J/kg.
 fn enthalpy(i: u32) -> f32 {
@@ -61,26 +62,27 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
             } else if ph == PHASE_SOLID {
                 t.y = p_temp[i];
             }
+            t.z = p_vel[i].w / thermal.phase.y;
             let s = length(p_vel[i].xyz);
             let m = params.material.y;
             v = vec4<f32>(0.5 * m * s * s, s, m * enthalpy(i), 0.0);
         }
     }
     red2[lid] = v;
-    red[lid] = t.xy;
+    red3[lid] = t;
     workgroupBarrier();
     for (var off = 32u; off > 0u; off = off >> 1u) {
         if lid < off {
             let a = red2[lid];
             let b = red2[lid + off];
             red2[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), a.z + b.z, 0.0);
-            red[lid] += red[lid + off];
+            red3[lid] += red3[lid + off];
         }
         workgroupBarrier();
     }
     if lid == 0u {
         partials[2u * wg.x] = red2[0];
-        partials[2u * wg.x + 1u] = vec4<f32>(red[0], 0.0, 0.0);
+        partials[2u * wg.x + 1u] = red3[0];
     }
 }
 
@@ -121,7 +123,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
         b += partials[2u * i + 1u];
     }
     for (var i = lid; i < cg; i += 64u) {
-        b.z += partials[2u * pg + i].x;
+        b.w += partials[2u * pg + i].x;
     }
     red2[lid] = a;
     workgroupBarrier();
@@ -163,7 +165,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[9] = bitcast<u32>(params.gravity_dt.w);
     stats_out[10] = bitcast<u32>(pr.x);
     stats_out[11] = bitcast<u32>(pr.y);
-    stats_out[12] = bitcast<u32>(sums.z * h * h * h);
+    stats_out[12] = bitcast<u32>(sums.w * h * h * h);
     stats_out[13] = atomicLoad(&counters[C_OCCUPIED]);
     stats_out[14] = state.p_iters;
     stats_out[15] = bitcast<u32>(state.p_residual);
@@ -178,6 +180,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[24] = state.h_iters;
     stats_out[25] = bitcast<u32>(state.h_residual);
     stats_out[26] = bitcast<u32>(params.material.y);
+    stats_out[27] = bitcast<u32>(sums.z);
 }
 
 // Pack particles as (phase, x, y, z, vx, vy, vz, T) after a 4-float header, for the

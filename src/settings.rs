@@ -41,6 +41,10 @@ pub struct PhaseFluidSettings {
     pub heat_iterations: u32,
     /// Relative residual at which the heat solve stops.
     pub heat_tolerance: f32,
+    /// Radius r of the eq. 5 kernel W = max(0, 1 − d²/r²), in cells (0.5..=1.5). Every
+    /// particle reaches its own cell's centre from r ≥ √3/2; larger radii smooth the
+    /// temperature field and smear phase fronts.
+    pub heat_kernel_radius: f32,
     /// Stop advancing the simulation (stats keep coming).
     pub paused: bool,
     /// Dump every particle every `dump_every` steps through asynchronous readback
@@ -65,6 +69,7 @@ impl Default for PhaseFluidSettings {
             thermal_time_scale: 1.0,
             heat_iterations: 60,
             heat_tolerance: 1e-5,
+            heat_kernel_radius: 1.0,
             paused: false,
             dump_every: 0,
         }
@@ -91,6 +96,9 @@ impl PhaseFluidSettings {
         positive("pressure_tolerance", self.pressure_tolerance)?;
         positive("thermal_time_scale", self.thermal_time_scale)?;
         positive("heat_tolerance", self.heat_tolerance)?;
+        if !(0.5..=1.5).contains(&self.heat_kernel_radius) {
+            return Err(format!("heat_kernel_radius = {}: must be 0.5..=1.5 cells", self.heat_kernel_radius));
+        }
         if !(1..=1000).contains(&self.heat_iterations) {
             return Err(format!("heat_iterations = {}: must be 1..=1000", self.heat_iterations));
         }

@@ -490,7 +490,7 @@ pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
         liquid: [m.liquid_conductivity, m.liquid_density * m.liquid_specific_heat, m.liquid_specific_heat, m.liquid_density],
         solid: [m.solid_conductivity, m.solid_density * m.solid_specific_heat, m.solid_specific_heat, m.solid_density],
         phase: [m.melting_point, m.latent_heat_fusion, m.air_conductivity, s.frame_dt * s.thermal_time_scale],
-        misc: [m.air_temperature, 0.0, 0.0, 0.0],
+        misc: [m.air_temperature, 0.0, s.heat_kernel_radius, 0.0],
     }
 }
 

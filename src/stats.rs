@@ -95,6 +95,9 @@ pub struct FluidStatsRow {
     pub heat_residual: f32,
     /// Mass of one particle, kg (mass per phase = count × this).
     pub particle_mass: f32,
+    /// Σ over particles of stored latent heat / L_f: the liquid fraction in particle units
+    /// (a liquid particle counts 1, a half-melted one ½).
+    pub latent_particles: f32,
     /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
@@ -169,6 +172,7 @@ impl FluidStatsRow {
             heat_iterations: w(24),
             heat_residual: f(25),
             particle_mass: f(26),
+            latent_particles: f(27),
             stage_ms,
         })
     }

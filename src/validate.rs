@@ -346,7 +346,8 @@ const STEFAN_MELT: &str = "(
 
 /// stefan-melt: ice at 0 °C melted from a wall at 10 °C; the front is s = 2λ√(a_l t) with
 /// λ from λ e^{λ²} erf λ = St/√π (REFERENCE.md §2: St = 0.12629, λ = 0.246236, s(1 h) =
-/// 10.777 mm). The front is the melted fraction of the slab times its length.
+/// 10.777 mm). The front is the slab's liquid fraction (stored latent heat over L_f, the
+/// enthalpy method's front) times its length.
 pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(STEFAN_MELT, "stefan-melt")?;
     let seconds = match size {
@@ -374,7 +375,8 @@ pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
     for (k, r) in sim.rows.iter().enumerate() {
         let t = r.time as f64;
         let exact = 2.0 * lambda * (a * t).sqrt();
-        let front = r.liquid as f64 / r.particles.max(1) as f64 * len;
+        // enthalpy-method front: the liquid fraction (stored latent heat / L_f) of the slab
+        let front = r.latent_particles as f64 / r.particles.max(1) as f64 * len;
         let err = (front - exact).abs() / exact;
         // the front is resolved once it has crossed 8 cells
         if exact >= 8.0 * h {
