@@ -109,19 +109,41 @@ impl Materials {
     pub fn validate(&self) -> Result<(), String> {
         let fields = [
             ("liquid_density", self.liquid_density, "998.2 kg/m³"),
-            ("liquid_specific_heat", self.liquid_specific_heat, "4182 J/(kg·K)"),
-            ("liquid_conductivity", self.liquid_conductivity, "0.598 W/(m·K)"),
+            (
+                "liquid_specific_heat",
+                self.liquid_specific_heat,
+                "4182 J/(kg·K)",
+            ),
+            (
+                "liquid_conductivity",
+                self.liquid_conductivity,
+                "0.598 W/(m·K)",
+            ),
             ("solid_density", self.solid_density, "916.7 kg/m³"),
-            ("solid_specific_heat", self.solid_specific_heat, "2101 J/(kg·K)"),
-            ("solid_conductivity", self.solid_conductivity, "2.24 W/(m·K)"),
+            (
+                "solid_specific_heat",
+                self.solid_specific_heat,
+                "2101 J/(kg·K)",
+            ),
+            (
+                "solid_conductivity",
+                self.solid_conductivity,
+                "2.24 W/(m·K)",
+            ),
             ("air_conductivity", self.air_conductivity, "0.0257 W/(m·K)"),
             ("melting_point", self.melting_point, "273.15 K"),
-            ("latent_heat_fusion", self.latent_heat_fusion, "333.6e3 J/kg"),
+            (
+                "latent_heat_fusion",
+                self.latent_heat_fusion,
+                "333.6e3 J/kg",
+            ),
             ("air_temperature", self.air_temperature, "293.15 K"),
         ];
         for (name, v, typical) in fields {
             if !v.is_finite() || v <= 0.0 {
-                return Err(format!("materials.{name} = {v}: must be finite and > 0 (water/ice: {typical})"));
+                return Err(format!(
+                    "materials.{name} = {v}: must be finite and > 0 (water/ice: {typical})"
+                ));
             }
         }
         Ok(())
@@ -532,23 +554,33 @@ pub struct HeatEmitter {
 impl HeatEmitter {
     /// Hold a domain wall at a temperature (K).
     pub fn wall(side: WallSide, temperature: f32) -> Self {
-        Self { region: EmitterRegion::Wall(side), output: HeatOutput::Temperature(temperature), enabled: true }
+        Self {
+            region: EmitterRegion::Wall(side),
+            output: HeatOutput::Temperature(temperature),
+            enabled: true,
+        }
     }
 
     /// Check the fields.
     pub fn validate(&self) -> Result<(), String> {
         match self.output {
             HeatOutput::Temperature(t) if !t.is_finite() || t <= 0.0 => {
-                return Err(format!("output = Temperature({t}): must be a finite temperature in kelvin (> 0 K)"));
+                return Err(format!(
+                    "output = Temperature({t}): must be a finite temperature in kelvin (> 0 K)"
+                ));
             }
-            HeatOutput::Power(p) if !p.is_finite() => return Err(format!("output = Power({p}): must be finite")),
+            HeatOutput::Power(p) if !p.is_finite() => {
+                return Err(format!("output = Power({p}): must be finite"));
+            }
             HeatOutput::Power(_) if matches!(self.region, EmitterRegion::Wall(_)) => {
                 return Err("output = Power on a Wall region: walls take a Temperature".into());
             }
             _ => {}
         }
         match self.region {
-            EmitterRegion::Box { half_extents } if !half_extents.is_finite() || half_extents.min_element() <= 0.0 => {
+            EmitterRegion::Box { half_extents }
+                if !half_extents.is_finite() || half_extents.min_element() <= 0.0 =>
+            {
                 Err(format!("region.half_extents = {half_extents}: must be > 0"))
             }
             EmitterRegion::Sphere { radius } if !radius.is_finite() || radius <= 0.0 => {

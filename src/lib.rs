@@ -54,8 +54,8 @@ pub mod prelude {
     pub use crate::{
         FluidSystems, PhaseFluidPlugin,
         domain::{
-            EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, Materials, SpawnMode,
-            SpawnPhase, SpawnShape, WallKind, WallSide, Walls,
+            EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, Materials,
+            SpawnMode, SpawnPhase, SpawnShape, WallKind, WallSide, Walls,
         },
         render::{FluidParticleRenderPlugin, FluidParticleView},
         scene::{FluidScene, FluidSceneRoot},

@@ -300,27 +300,63 @@ impl FluidScene {
             mode: SpawnMode::Once,
             phase: SpawnPhase::Solid,
         };
-        let boxed = |min: Vec3, max: Vec3| SpawnShape::Box { half_extents: 0.5 * (max - min) };
+        let boxed = |min: Vec3, max: Vec3| SpawnShape::Box {
+            half_extents: 0.5 * (max - min),
+        };
         let at = Transform::from_translation;
         self.bodies
             .iter()
             .enumerate()
             .filter_map(|(i, b)| {
                 let (s, t) = match *b {
-                    SceneBody::LiquidBox { min, max, temperature, velocity } => {
-                        (liquid(boxed(min, max), temperature, velocity, SpawnMode::Once), at(0.5 * (min + max)))
-                    }
-                    SceneBody::LiquidSphere { center, radius, temperature, velocity } => {
-                        (liquid(SpawnShape::Sphere { radius }, temperature, velocity, SpawnMode::Once), at(center))
-                    }
-                    SceneBody::LiquidSource { min, max, volume_per_second, temperature, velocity } => (
-                        liquid(boxed(min, max), temperature, velocity, SpawnMode::Rate { volume_per_second }),
+                    SceneBody::LiquidBox {
+                        min,
+                        max,
+                        temperature,
+                        velocity,
+                    } => (
+                        liquid(boxed(min, max), temperature, velocity, SpawnMode::Once),
                         at(0.5 * (min + max)),
                     ),
-                    SceneBody::IceBox { min, max, temperature } => (ice(boxed(min, max), temperature), at(0.5 * (min + max))),
-                    SceneBody::IceSphere { center, radius, temperature } => {
-                        (ice(SpawnShape::Sphere { radius }, temperature), at(center))
-                    }
+                    SceneBody::LiquidSphere {
+                        center,
+                        radius,
+                        temperature,
+                        velocity,
+                    } => (
+                        liquid(
+                            SpawnShape::Sphere { radius },
+                            temperature,
+                            velocity,
+                            SpawnMode::Once,
+                        ),
+                        at(center),
+                    ),
+                    SceneBody::LiquidSource {
+                        min,
+                        max,
+                        volume_per_second,
+                        temperature,
+                        velocity,
+                    } => (
+                        liquid(
+                            boxed(min, max),
+                            temperature,
+                            velocity,
+                            SpawnMode::Rate { volume_per_second },
+                        ),
+                        at(0.5 * (min + max)),
+                    ),
+                    SceneBody::IceBox {
+                        min,
+                        max,
+                        temperature,
+                    } => (ice(boxed(min, max), temperature), at(0.5 * (min + max))),
+                    SceneBody::IceSphere {
+                        center,
+                        radius,
+                        temperature,
+                    } => (ice(SpawnShape::Sphere { radius }, temperature), at(center)),
                     SceneBody::HeatEmitter { .. } => return None,
                 };
                 Some((i, s, t))
@@ -334,18 +370,35 @@ impl FluidScene {
             .iter()
             .enumerate()
             .filter_map(|(i, b)| match b {
-                SceneBody::HeatEmitter { region, output, enabled } => {
+                SceneBody::HeatEmitter {
+                    region,
+                    output,
+                    enabled,
+                } => {
                     let (region, t) = match *region {
                         SceneRegion::Box { min, max } => (
-                            EmitterRegion::Box { half_extents: 0.5 * (max - min) },
+                            EmitterRegion::Box {
+                                half_extents: 0.5 * (max - min),
+                            },
                             Transform::from_translation(0.5 * (min + max)),
                         ),
-                        SceneRegion::Sphere { center, radius } => {
-                            (EmitterRegion::Sphere { radius }, Transform::from_translation(center))
+                        SceneRegion::Sphere { center, radius } => (
+                            EmitterRegion::Sphere { radius },
+                            Transform::from_translation(center),
+                        ),
+                        SceneRegion::Wall(side) => {
+                            (EmitterRegion::Wall(side), Transform::default())
                         }
-                        SceneRegion::Wall(side) => (EmitterRegion::Wall(side), Transform::default()),
                     };
-                    Some((i, HeatEmitter { region, output: *output, enabled: *enabled }, t))
+                    Some((
+                        i,
+                        HeatEmitter {
+                            region,
+                            output: *output,
+                            enabled: *enabled,
+                        },
+                        t,
+                    ))
                 }
                 _ => None,
             })

@@ -97,10 +97,16 @@ impl PhaseFluidSettings {
         positive("thermal_time_scale", self.thermal_time_scale)?;
         positive("heat_tolerance", self.heat_tolerance)?;
         if !(0.5..=1.5).contains(&self.heat_kernel_radius) {
-            return Err(format!("heat_kernel_radius = {}: must be 0.5..=1.5 cells", self.heat_kernel_radius));
+            return Err(format!(
+                "heat_kernel_radius = {}: must be 0.5..=1.5 cells",
+                self.heat_kernel_radius
+            ));
         }
         if !(1..=1000).contains(&self.heat_iterations) {
-            return Err(format!("heat_iterations = {}: must be 1..=1000", self.heat_iterations));
+            return Err(format!(
+                "heat_iterations = {}: must be 1..=1000",
+                self.heat_iterations
+            ));
         }
         if !(1..=MAX_SUBSTEPS).contains(&self.max_substeps) {
             return Err(format!(

@@ -12,7 +12,10 @@ use bevy::{
 };
 
 use crate::{
-    domain::{EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, SpawnMode, SpawnShape, plan_lattice, shape_inside},
+    domain::{
+        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, SpawnMode, SpawnShape,
+        plan_lattice, shape_inside,
+    },
     gpu::{
         FluidFrame, FluidShared,
         buffers::{GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS},
@@ -430,7 +433,9 @@ fn gather_emitters(
         if out.len() >= MAX_EMITTERS {
             if !reported.contains(&e) {
                 reported.push(e);
-                diag.warn(format!("more than {MAX_EMITTERS} heat emitters: the rest are ignored"));
+                diag.warn(format!(
+                    "more than {MAX_EMITTERS} heat emitters: the rest are ignored"
+                ));
             }
             continue;
         }
@@ -438,13 +443,25 @@ fn gather_emitters(
         let (shape, a, b, side, inside) = match em.region {
             EmitterRegion::Box { half_extents } => {
                 let (lo, hi) = (c - half_extents, c + half_extents);
-                (0, lo, hi, 0, move |x: Vec3| x.cmpge(lo).all() && x.cmple(hi).all())
+                (0, lo, hi, 0, move |x: Vec3| {
+                    x.cmpge(lo).all() && x.cmple(hi).all()
+                })
                     .into_region()
             }
-            EmitterRegion::Sphere { radius } => {
-                (1, c, Vec3::new(radius, 0.0, 0.0), 0, Box::new(move |x: Vec3| x.distance(c) <= radius) as Box<dyn Fn(Vec3) -> bool>)
-            }
-            EmitterRegion::Wall(side) => (2, Vec3::ZERO, Vec3::ZERO, side as u32, Box::new(|_: Vec3| false) as Box<dyn Fn(Vec3) -> bool>),
+            EmitterRegion::Sphere { radius } => (
+                1,
+                c,
+                Vec3::new(radius, 0.0, 0.0),
+                0,
+                Box::new(move |x: Vec3| x.distance(c) <= radius) as Box<dyn Fn(Vec3) -> bool>,
+            ),
+            EmitterRegion::Wall(side) => (
+                2,
+                Vec3::ZERO,
+                Vec3::ZERO,
+                side as u32,
+                Box::new(|_: Vec3| false) as Box<dyn Fn(Vec3) -> bool>,
+            ),
         };
         let (mode, value) = match em.output {
             HeatOutput::Temperature(t) => (0, t),
@@ -461,7 +478,14 @@ fn gather_emitters(
                         }
                     }
                 }
-                (1, if n == 0 { 0.0 } else { p / (n as f32 * h * h * h) })
+                (
+                    1,
+                    if n == 0 {
+                        0.0
+                    } else {
+                        p / (n as f32 * h * h * h)
+                    },
+                )
             }
         };
         out.push(GpuEmitter {
@@ -487,9 +511,24 @@ impl<F: Fn(Vec3) -> bool + 'static> IntoRegion for (u32, Vec3, Vec3, u32, F) {
 pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
     let m = &d.materials;
     GpuThermal {
-        liquid: [m.liquid_conductivity, m.liquid_density * m.liquid_specific_heat, m.liquid_specific_heat, m.liquid_density],
-        solid: [m.solid_conductivity, m.solid_density * m.solid_specific_heat, m.solid_specific_heat, m.solid_density],
-        phase: [m.melting_point, m.latent_heat_fusion, m.air_conductivity, s.frame_dt * s.thermal_time_scale],
+        liquid: [
+            m.liquid_conductivity,
+            m.liquid_density * m.liquid_specific_heat,
+            m.liquid_specific_heat,
+            m.liquid_density,
+        ],
+        solid: [
+            m.solid_conductivity,
+            m.solid_density * m.solid_specific_heat,
+            m.solid_specific_heat,
+            m.solid_density,
+        ],
+        phase: [
+            m.melting_point,
+            m.latent_heat_fusion,
+            m.air_conductivity,
+            s.frame_dt * s.thermal_time_scale,
+        ],
         misc: [m.air_temperature, 0.0, s.heat_kernel_radius, 0.0],
     }
 }

@@ -62,7 +62,13 @@ pub enum Size {
 }
 
 /// Names of the cases, in order.
-pub const CASES: [&str; 5] = ["tank-at-rest", "dam-break", "heat-erf", "stefan-melt", "enthalpy-insulated"];
+pub const CASES: [&str; 5] = [
+    "tank-at-rest",
+    "dam-break",
+    "heat-erf",
+    "stefan-melt",
+    "enthalpy-insulated",
+];
 
 /// Run a case by name.
 pub fn run_case(name: &str, size: Size) -> Result<CaseReport, String> {
@@ -239,7 +245,8 @@ pub fn erf(x: f64) -> f64 {
     let x = x.abs();
     let t = 1.0 / (1.0 + 0.327_591_1 * x);
     let y = 1.0
-        - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t + 0.254_829_592)
+        - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t
+            + 0.254_829_592)
             * t
             * (-x * x).exp();
     s * y
@@ -293,7 +300,11 @@ pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
     let mut sim = HeadlessSim::new(&scene, None)?;
     sim.advance(steps, |_| {})?;
     let dump = sim.dumps.last().ok_or("no particle dump")?;
-    let t = sim.rows.last().map(|r| r.time as f64).ok_or("no statistics")?;
+    let t = sim
+        .rows
+        .last()
+        .map(|r| r.time as f64)
+        .ok_or("no statistics")?;
     let (ts, ti) = (303.15f64, 293.15f64);
     let (mut num, mut den) = (0.0, 0.0);
     for p in &dump.particles {
@@ -328,7 +339,8 @@ struct SceneBodyBox<'a> {
 
 fn as_box(b: &mut crate::scene::SceneBody) -> SceneBodyBox<'_> {
     match b {
-        crate::scene::SceneBody::LiquidBox { max, .. } | crate::scene::SceneBody::IceBox { max, .. } => SceneBodyBox { max },
+        crate::scene::SceneBody::LiquidBox { max, .. }
+        | crate::scene::SceneBody::IceBox { max, .. } => SceneBodyBox { max },
         _ => unreachable!("heat cases start with a box"),
     }
 }
@@ -383,7 +395,11 @@ pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
             worst = worst.max(err);
         }
         if k % (sim.rows.len() / 8).max(1) == 0 || k + 1 == sim.rows.len() {
-            table.push(format!("{t:8.0} {:12.3} {:12.3} {err:12.4}", front * 1e3, exact * 1e3));
+            table.push(format!(
+                "{t:8.0} {:12.3} {:12.3} {err:12.4}",
+                front * 1e3,
+                exact * 1e3
+            ));
         }
     }
     let counts_constant = sim.rows.iter().all(|r| r.liquid + r.solid == r.particles);
@@ -435,10 +451,19 @@ pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
     let first = sim.rows.first().ok_or("no statistics")?;
     let last = sim.rows.last().ok_or("no statistics")?;
     let drift = ((last.enthalpy - first.enthalpy) as f64 / first.enthalpy as f64).abs();
-    let counts_constant = sim.rows.iter().all(|r| r.liquid + r.solid == first.particles);
+    let counts_constant = sim
+        .rows
+        .iter()
+        .all(|r| r.liquid + r.solid == first.particles);
     Ok(CaseReport {
         metrics: vec![
-            Metric::new("enthalpy-insulated", "enthalpy_drift", drift, Some(0.005), "issue #3: <= 0.5 %; conservation of energy in an insulated box"),
+            Metric::new(
+                "enthalpy-insulated",
+                "enthalpy_drift",
+                drift,
+                Some(0.005),
+                "issue #3: <= 0.5 %; conservation of energy in an insulated box",
+            ),
             Metric::new(
                 "enthalpy-insulated",
                 "ice_plus_water_count_changes",
@@ -449,7 +474,15 @@ pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
         ],
         table: vec![format!(
             "t = {:.0} s: solid {} -> {}, liquid {} -> {}, mean T liquid {:.2} K, solid {:.2} K, H {:.4} -> {:.4} J",
-            last.time, first.solid, last.solid, first.liquid, last.liquid, last.mean_temp_liquid, last.mean_temp_solid, first.enthalpy, last.enthalpy
+            last.time,
+            first.solid,
+            last.solid,
+            first.liquid,
+            last.liquid,
+            last.mean_temp_liquid,
+            last.mean_temp_solid,
+            first.enthalpy,
+            last.enthalpy
         )],
         adapter: sim.adapter(),
     })
@@ -471,7 +504,11 @@ mod tests {
     fn stefan_root_matches_reference() {
         // REFERENCE.md §2 table
         for (st, lambda) in [(0.1, 0.220016), (1.0, 0.620063), (0.12629, 0.246236)] {
-            assert!((stefan_lambda(st) - lambda).abs() < 2e-5, "St {st}: {}", stefan_lambda(st));
+            assert!(
+                (stefan_lambda(st) - lambda).abs() < 2e-5,
+                "St {st}: {}",
+                stefan_lambda(st)
+            );
         }
     }
 }

@@ -159,3 +159,64 @@ fn nan_spawner_is_refused_with_a_clear_error() {
     );
     let _ = FluidDomain::new(Vec3::ONE, 0.1, 10);
 }
+
+/// Heat diffusion from a wall into water matches the erf solution (REFERENCE.md §2) within
+/// issue #3's 1 % relative L2 error, here at 32 cells and 300 s.
+#[test]
+fn heat_erf_matches_the_analytic_solution() {
+    let _g = gpu();
+    let rep = validate::heat_erf(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    for m in &rep.metrics {
+        assert!(
+            m.pass,
+            "{} = {} exceeds {:?} ({})",
+            m.metric, m.value, m.tolerance, m.source
+        );
+    }
+}
+
+/// Ice beside warm water in an insulated box: enthalpy is conserved within 0.5 % and ice +
+/// water particles one for one (REFERENCE.md §2, energy bookkeeping).
+#[test]
+fn insulated_box_conserves_enthalpy_and_mass() {
+    let _g = gpu();
+    let rep = validate::enthalpy_insulated(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    for m in &rep.metrics {
+        assert!(
+            m.pass,
+            "{} = {} exceeds {:?} ({})",
+            m.metric, m.value, m.tolerance, m.source
+        );
+    }
+}
+
+/// A 1000 °C emitter against −20 °C ice (REFERENCE.md §5 hard case): no NaN, no particle
+/// lost, and the ice melts (latent heat absorbs the stiff input).
+#[test]
+fn hot_emitter_against_cold_ice_stays_finite() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.02, 0.02, 0.0025), resolution: (16, 16, 2), capacity: 5000),
+          solver: (frame_dt: 0.05, thermal_time_scale: 1000.0),
+          bodies: [
+            IceBox(min: (0.0, 0.0, 0.0), max: (0.02, 0.01, 0.0025), temperature: 253.15),
+            HeatEmitter(region: Box(min: (0.0, 0.0, 0.0), max: (0.0025, 0.02, 0.0025)), output: Temperature(1273.15)),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(200, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let n0 = sim.rows[0].particles;
+    for r in &sim.rows {
+        assert_eq!(r.liquid + r.solid, n0, "step {}", r.step);
+        assert!(r.enthalpy.is_finite() && r.max_speed.is_finite() && r.mean_temp_solid.is_finite());
+    }
+    let last = sim.rows.last().expect("rows");
+    assert!(
+        last.liquid > 0,
+        "some ice melted next to the 1000 °C emitter"
+    );
+    assert!(
+        last.mean_temp_solid <= 273.16,
+        "ice stays at or below its melting point"
+    );
+}

@@ -25,7 +25,9 @@ use bevy::{
 };
 use std::sync::{Arc, Mutex};
 
-use buffers::{FluidBuffers, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS, MAX_SPAWNS_PER_FRAME};
+use buffers::{
+    FluidBuffers, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS, MAX_SPAWNS_PER_FRAME,
+};
 use pipelines::FluidPipelines;
 
 /// What the main world hands the render world each frame.
@@ -308,7 +310,11 @@ fn prepare_fluid(
     thermal.misc[1] = n_emit as f32;
     queue.write_buffer(&bufs.thermal, 0, bytemuck::bytes_of(&thermal));
     if n_emit > 0 {
-        queue.write_buffer(&bufs.emitters, 0, bytemuck::cast_slice(&frame.emitters[..n_emit]));
+        queue.write_buffer(
+            &bufs.emitters,
+            0,
+            bytemuck::cast_slice(&frame.emitters[..n_emit]),
+        );
     }
     let steps_after = gpu.steps + u32::from(run);
     gpu.plan = FramePlan {
@@ -319,7 +325,11 @@ fn prepare_fluid(
         density_correction: frame.density_correction,
         dump: run && want_dump && frame.dump_every > 0 && steps_after % frame.dump_every == 0,
         layers: params.walls[2],
-        heat_iterations: if run && frame.heat { frame.heat_iterations } else { 0 },
+        heat_iterations: if run && frame.heat {
+            frame.heat_iterations
+        } else {
+            0
+        },
     };
     gpu.steps = steps_after;
     if let Ok(mut s) = shared.0.lock() {

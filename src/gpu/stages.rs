@@ -239,7 +239,13 @@ fn stage_heat(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32) {
     ctx.direct(pass, Kernel::HeatSplat, groups(n));
     ctx.direct(pass, Kernel::HeatCells, groups(cells));
     ctx.direct(pass, Kernel::HeatAssemble, groups(cells));
-    record_cg(ctx, pass, Kernel::CgStartFrame, Some(groups(cells)), iterations);
+    record_cg(
+        ctx,
+        pass,
+        Kernel::CgStartFrame,
+        Some(groups(cells)),
+        iterations,
+    );
     ctx.direct(pass, Kernel::CgFinishHeat, 1);
     ctx.direct(pass, Kernel::HeatUpdate, groups(n));
 }
