@@ -621,6 +621,8 @@ mod tests {
         for f in [
             "assets/scenes/dam_break.ron",
             "assets/scenes/tank_at_rest.ron",
+            "assets/scenes/melting.ron",
+            "assets/scenes/freezing.ron",
         ] {
             FluidScene::from_file(f).unwrap_or_else(|e| panic!("{e}"));
         }

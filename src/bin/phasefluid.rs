@@ -88,7 +88,7 @@ fn main() -> ExitCode {
 }
 
 fn csv_header() -> String {
-    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,cfl_clamped".to_string();
+    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped".to_string();
     for s in STAGES {
         h.push_str(&format!(",ms_{s}"));
     }
@@ -97,7 +97,7 @@ fn csv_header() -> String {
 
 fn csv_row(r: &FluidStatsRow) -> String {
     let mut s = format!(
-        "{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{}",
+        "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e},{}",
         r.step,
         r.time,
         r.dt,
@@ -107,6 +107,11 @@ fn csv_row(r: &FluidStatsRow) -> String {
         r.gas,
         r.outflow,
         r.rejected,
+        r.liquid_mass(),
+        r.solid_mass(),
+        r.enthalpy,
+        r.mean_temp_liquid,
+        r.mean_temp_solid,
         r.volume,
         r.occupied_cells,
         r.kinetic_energy,
@@ -116,6 +121,8 @@ fn csv_row(r: &FluidStatsRow) -> String {
         r.pressure_residual,
         r.density_iterations,
         r.density_residual,
+        r.heat_iterations,
+        r.heat_residual,
         u8::from(r.cfl_clamped)
     );
     for i in 0..STAGES.len() {
