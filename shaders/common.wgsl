@@ -111,6 +111,21 @@ const FIXED_SCALE: f32 = 65536.0;
 // heat solve: (temperature, conductivity, rho*c, kind) per cell
 @group(2) @binding(17) var<storage, read_write> heat_cell: array<vec4<f32>>;
 
+// Thermal constants, mirrors `GpuThermal` in src/gpu/buffers.rs. Bound (group 3) only by the
+// kernels dispatched directly: spawning, heat, statistics.
+struct Thermal {
+    // liquid: k (W/m/K), rho*c (J/m^3/K), c (J/kg/K), density
+    liquid: vec4<f32>,
+    // solid (ice): k, rho*c, c, density
+    solid: vec4<f32>,
+    // melting point (K), latent heat L_f (J/kg), air k, dt * thermal_time_scale
+    phase: vec4<f32>,
+    // reference temperature of the fixed-point splat, emitter count, kernel radius (cells), -
+    misc: vec4<f32>,
+}
+
+@group(3) @binding(4) var<uniform> thermal: Thermal;
+
 // Latent heat per unit mass (J/kg) rides in the velocity's w component.
 fn latent_of(i: u32) -> f32 {
     return p_vel[i].w;

@@ -8,21 +8,9 @@
 //             the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
 //             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
 #import phasefluid::common::{
-    params, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
+    params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, to_grid, dims, in_grid, unit,
     PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
-}
-
-// Mirrors `GpuThermal` in src/gpu/buffers.rs.
-struct Thermal {
-    // liquid: k (W/m/K), rho*c (J/m^3/K), c (J/kg/K), density
-    liquid: vec4<f32>,
-    // solid (ice): k, rho*c, c, density
-    solid: vec4<f32>,
-    // melting point (K), latent heat L_f (J/kg), air k, dt * thermal_time_scale
-    phase: vec4<f32>,
-    // reference temperature of the fixed-point splat, emitter count, kernel radius (cells), -
-    misc: vec4<f32>,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -35,7 +23,6 @@ struct Emitter {
     info: vec4<u32>,
 }
 
-@group(3) @binding(4) var<uniform> thermal: Thermal;
 @group(3) @binding(5) var<storage, read_write> emitters: array<Emitter>;
 
 const T_SCALE: f32 = 1024.0;

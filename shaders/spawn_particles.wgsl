@@ -2,7 +2,7 @@
 // random points in a box or sphere (continuous emitters). Slots beyond a command's clamp are
 // counted as rejected, never written.
 #import phasefluid::common::{
-    params, counters, p_pos, p_vel, p_temp, p_phase, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR,
+    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR,
 }
 
 // Mirrors `GpuSpawn` in src/gpu/buffers.rs.
@@ -21,14 +21,6 @@ struct Spawn {
     extra: vec4<u32>,
 }
 
-// Latent heat of fusion, J/kg (from the thermal uniform; see heat_transfer.wgsl).
-struct ThermalHead {
-    liquid: vec4<f32>,
-    solid: vec4<f32>,
-    phase: vec4<f32>,
-    misc: vec4<f32>,
-}
-@group(3) @binding(4) var<uniform> thermal: ThermalHead;
 
 const SHAPE_BOX: u32 = 0u;
 const SHAPE_SPHERE: u32 = 1u;

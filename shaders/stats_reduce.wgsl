@@ -2,7 +2,7 @@
 // volume from the cell fill fraction; written to the read-back buffer with the step number,
 // so the CPU may receive it frames later without confusion. Also the particle dump.
 #import phasefluid::common::{
-    params, state, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
+    params, thermal, state, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
     C_OCCUPIED, C_REJECTED, C_FRONT, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
 }
@@ -10,13 +10,6 @@
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
 @group(3) @binding(2) var<storage, read_write> dump_out: array<f32>;
 
-struct ThermalHead {
-    liquid: vec4<f32>,
-    solid: vec4<f32>,
-    phase: vec4<f32>,
-    misc: vec4<f32>,
-}
-@group(3) @binding(4) var<uniform> thermal: ThermalHead;
 
 var<workgroup> red2: array<vec4<f32>, 64>;
 var<workgroup> red3: array<vec4<f32>, 64>;
