@@ -120,7 +120,8 @@ pub(crate) fn setup_readback(
                 }
                 if let Ok(mut v) = log.0.lock() {
                     if v.len() >= FluidStatsLog::CAPACITY {
-                        v.remove(0);
+                        // nobody drains the log (a game): keep the newer half
+                        v.drain(..FluidStatsLog::CAPACITY / 2);
                     }
                     v.push(row.clone());
                 }
@@ -466,13 +467,26 @@ fn gather_emitters(
         let (mode, value) = match em.output {
             HeatOutput::Temperature(t) => (0, t),
             HeatOutput::Power(p) => {
-                // spread the power over the region's cells: W -> W/m³
-                let r = domain.resolution;
+                // spread the power over the region's cells: W -> W/m³ (only the cells of the
+                // region's bounding box are visited)
+                let r = domain.resolution.as_ivec3();
+                let (blo, bhi) = match em.region {
+                    EmitterRegion::Box { half_extents } => (c - half_extents, c + half_extents),
+                    EmitterRegion::Sphere { radius } => {
+                        (c - Vec3::splat(radius), c + Vec3::splat(radius))
+                    }
+                    EmitterRegion::Wall(_) => (Vec3::ZERO, Vec3::ZERO),
+                };
+                let i0 = ((blo - origin) / h)
+                    .floor()
+                    .as_ivec3()
+                    .clamp(IVec3::ZERO, r);
+                let i1 = ((bhi - origin) / h).ceil().as_ivec3().clamp(IVec3::ZERO, r);
                 let mut n = 0u32;
-                for z in 0..r.z {
-                    for y in 0..r.y {
-                        for x in 0..r.x {
-                            if inside(origin + (UVec3::new(x, y, z).as_vec3() + 0.5) * h) {
+                for z in i0.z..i1.z {
+                    for y in i0.y..i1.y {
+                        for x in i0.x..i1.x {
+                            if inside(origin + (IVec3::new(x, y, z).as_vec3() + 0.5) * h) {
                                 n += 1;
                             }
                         }

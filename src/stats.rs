@@ -191,13 +191,13 @@ pub struct FluidStats {
 }
 
 /// Every statistics row since it was last drained (the runner writes them to CSV). Holds at
-/// most [`FluidStatsLog::CAPACITY`] rows; older rows are dropped first.
+/// most [`FluidStatsLog::CAPACITY`] rows; when full, the older half is dropped.
 #[derive(Resource, Clone, Default)]
 pub struct FluidStatsLog(pub Arc<Mutex<Vec<FluidStatsRow>>>);
 
 impl FluidStatsLog {
     /// Rows kept before the oldest are dropped.
-    pub const CAPACITY: usize = 100_000;
+    pub const CAPACITY: usize = 16_384;
 
     /// Take every row collected so far.
     pub fn drain(&self) -> Vec<FluidStatsRow> {
