@@ -441,28 +441,10 @@ fn gather_emitters(
             continue;
         }
         let c = t.translation;
-        let (shape, a, b, side, inside) = match em.region {
-            EmitterRegion::Box { half_extents } => {
-                let (lo, hi) = (c - half_extents, c + half_extents);
-                (0, lo, hi, 0, move |x: Vec3| {
-                    x.cmpge(lo).all() && x.cmple(hi).all()
-                })
-                    .into_region()
-            }
-            EmitterRegion::Sphere { radius } => (
-                1,
-                c,
-                Vec3::new(radius, 0.0, 0.0),
-                0,
-                Box::new(move |x: Vec3| x.distance(c) <= radius) as Box<dyn Fn(Vec3) -> bool>,
-            ),
-            EmitterRegion::Wall(side) => (
-                2,
-                Vec3::ZERO,
-                Vec3::ZERO,
-                side as u32,
-                Box::new(|_: Vec3| false) as Box<dyn Fn(Vec3) -> bool>,
-            ),
+        let (shape, a, b, side) = match em.region {
+            EmitterRegion::Box { half_extents } => (0, c - half_extents, c + half_extents, 0),
+            EmitterRegion::Sphere { radius } => (1, c, Vec3::new(radius, 0.0, 0.0), 0),
+            EmitterRegion::Wall(side) => (2, Vec3::ZERO, Vec3::ZERO, side as u32),
         };
         let (mode, value) = match em.output {
             HeatOutput::Temperature(t) => (0, t),
@@ -471,11 +453,10 @@ fn gather_emitters(
                 // region's bounding box are visited)
                 let r = domain.resolution.as_ivec3();
                 let (blo, bhi) = match em.region {
-                    EmitterRegion::Box { half_extents } => (c - half_extents, c + half_extents),
                     EmitterRegion::Sphere { radius } => {
                         (c - Vec3::splat(radius), c + Vec3::splat(radius))
                     }
-                    EmitterRegion::Wall(_) => (Vec3::ZERO, Vec3::ZERO),
+                    _ => (a, b),
                 };
                 let i0 = ((blo - origin) / h)
                     .floor()
@@ -486,7 +467,11 @@ fn gather_emitters(
                 for z in i0.z..i1.z {
                     for y in i0.y..i1.y {
                         for x in i0.x..i1.x {
-                            if inside(origin + (IVec3::new(x, y, z).as_vec3() + 0.5) * h) {
+                            if region_contains(
+                                &em.region,
+                                c,
+                                origin + (IVec3::new(x, y, z).as_vec3() + 0.5) * h,
+                            ) {
                                 n += 1;
                             }
                         }
@@ -511,13 +496,12 @@ fn gather_emitters(
     out
 }
 
-trait IntoRegion {
-    fn into_region(self) -> (u32, Vec3, Vec3, u32, Box<dyn Fn(Vec3) -> bool>);
-}
-
-impl<F: Fn(Vec3) -> bool + 'static> IntoRegion for (u32, Vec3, Vec3, u32, F) {
-    fn into_region(self) -> (u32, Vec3, Vec3, u32, Box<dyn Fn(Vec3) -> bool>) {
-        (self.0, self.1, self.2, self.3, Box::new(self.4))
+/// Does a box or sphere region centred at `c` contain `x`? (Walls contain no cell centre.)
+fn region_contains(region: &EmitterRegion, c: Vec3, x: Vec3) -> bool {
+    match *region {
+        EmitterRegion::Box { half_extents } => (x - c).abs().cmple(half_extents).all(),
+        EmitterRegion::Sphere { radius } => x.distance(c) <= radius,
+        EmitterRegion::Wall(_) => false,
     }
 }
 

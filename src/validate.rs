@@ -40,6 +40,23 @@ impl Metric {
     }
 }
 
+/// Conservation of particles (or of ice + water, particle for particle): 0 when the counts
+/// never changed, 1 otherwise; the tolerance is 0.
+fn count_metric(case: &str, metric: &str, constant: bool) -> Metric {
+    let source = if metric == "particle_count_changes" {
+        "conservation: particles are never created or lost"
+    } else {
+        "mass of ice + water is conserved particle for particle"
+    };
+    Metric::new(
+        case,
+        metric,
+        if constant { 0.0 } else { 1.0 },
+        Some(0.0),
+        source,
+    )
+}
+
 /// What a case produced: metrics and an optional table for people.
 #[derive(Clone, Debug, Default)]
 pub struct CaseReport {
@@ -147,13 +164,7 @@ pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
                 Some(0.02),
                 "geometric volume of the spawned box",
             ),
-            Metric::new(
-                case,
-                "particle_count_changes",
-                if counts_constant { 0.0 } else { 1.0 },
-                Some(0.0),
-                "conservation: particles are never created or lost",
-            ),
+            count_metric(case, "particle_count_changes", counts_constant),
         ],
         table: vec![format!(
             "steps {} ({} s), particles {}, volume {:.5} -> {:.5} m^3, max speed {:.3e} m/s, pressure CG {} it (res {:.1e})",
@@ -226,13 +237,7 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
                 None,
                 "reported; FLIP volume loss",
             ),
-            Metric::new(
-                case,
-                "particle_count_changes",
-                if counts_constant { 0.0 } else { 1.0 },
-                Some(0.0),
-                "conservation: particles are never created or lost",
-            ),
+            count_metric(case, "particle_count_changes", counts_constant),
         ],
         table,
         adapter: sim.adapter(),
@@ -412,12 +417,10 @@ pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
                 Some(0.05),
                 "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
             ),
-            Metric::new(
+            count_metric(
                 "stefan-melt",
                 "ice_plus_water_count_changes",
-                if counts_constant { 0.0 } else { 1.0 },
-                Some(0.0),
-                "mass of ice + water is conserved particle for particle",
+                counts_constant,
             ),
         ],
         table: {
@@ -464,12 +467,10 @@ pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
                 Some(0.005),
                 "issue #3: <= 0.5 %; conservation of energy in an insulated box",
             ),
-            Metric::new(
+            count_metric(
                 "enthalpy-insulated",
                 "ice_plus_water_count_changes",
-                if counts_constant { 0.0 } else { 1.0 },
-                Some(0.0),
-                "mass of ice + water is conserved particle for particle",
+                counts_constant,
             ),
         ],
         table: vec![format!(

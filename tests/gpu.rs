@@ -19,6 +19,17 @@ fn gpu() -> std::sync::MutexGuard<'static, ()> {
     GPU.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// Every metric of a validation case is within its tolerance.
+fn assert_all_pass(rep: &validate::CaseReport) {
+    for m in &rep.metrics {
+        assert!(
+            m.pass,
+            "{} = {} exceeds {:?} ({})",
+            m.metric, m.value, m.tolerance, m.source
+        );
+    }
+}
+
 fn scene(text: &str) -> FluidScene {
     FluidScene::from_ron(text, "test.ron").unwrap_or_else(|e| panic!("{e}"))
 }
@@ -29,13 +40,7 @@ fn scene(text: &str) -> FluidScene {
 fn tank_at_rest_stays_at_rest() {
     let _g = gpu();
     let rep = validate::tank_at_rest(Size::Small).unwrap_or_else(|e| panic!("{e}"));
-    for m in &rep.metrics {
-        assert!(
-            m.pass,
-            "{} = {} exceeds {:?} ({})",
-            m.metric, m.value, m.tolerance, m.source
-        );
-    }
+    assert_all_pass(&rep);
 }
 
 /// A released column flows and spreads; particles are conserved exactly at every step and
@@ -166,13 +171,7 @@ fn nan_spawner_is_refused_with_a_clear_error() {
 fn heat_erf_matches_the_analytic_solution() {
     let _g = gpu();
     let rep = validate::heat_erf(Size::Small).unwrap_or_else(|e| panic!("{e}"));
-    for m in &rep.metrics {
-        assert!(
-            m.pass,
-            "{} = {} exceeds {:?} ({})",
-            m.metric, m.value, m.tolerance, m.source
-        );
-    }
+    assert_all_pass(&rep);
 }
 
 /// Ice beside warm water in an insulated box: enthalpy is conserved within 0.5 % and ice +
@@ -181,13 +180,7 @@ fn heat_erf_matches_the_analytic_solution() {
 fn insulated_box_conserves_enthalpy_and_mass() {
     let _g = gpu();
     let rep = validate::enthalpy_insulated(Size::Small).unwrap_or_else(|e| panic!("{e}"));
-    for m in &rep.metrics {
-        assert!(
-            m.pass,
-            "{} = {} exceeds {:?} ({})",
-            m.metric, m.value, m.tolerance, m.source
-        );
-    }
+    assert_all_pass(&rep);
 }
 
 /// A 1000 °C emitter against −20 °C ice (REFERENCE.md §5 hard case): no NaN, no particle

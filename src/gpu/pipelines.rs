@@ -5,166 +5,87 @@ use std::borrow::Cow;
 
 use super::shaders::FluidShaders;
 
-/// One compute kernel: WGSL file (by role), entry point, and whether it binds group 3
-/// (indirect args, stats, spawns) — such kernels are dispatched directly, never indirectly.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[allow(missing_docs)]
-pub enum Kernel {
-    FrameBegin,
-    SubstepBegin,
-    CgStartSubstep,
-    CgStartFrame,
-    CgAlpha,
-    CgBeta,
-    CgFinishPressure,
-    CgFinishDensity,
-    SpawnBegin,
-    Spawn,
-    SortClear,
-    SortCount,
-    SortScan,
-    SortScatter,
-    SortRecount,
-    P2gSplat,
-    P2gNormalize,
-    Classify,
-    Gravity,
-    PressureAssemble,
-    PressureGradient,
-    CgInit,
-    CgApply,
-    CgUpdateX,
-    CgUpdateP,
-    Extrapolate1,
-    Extrapolate2,
-    Extrapolate3,
-    G2p,
-    Advect,
-    Walls,
-    DensitySplat,
-    DensityAssemble,
-    DensityGradient,
-    DensityShift,
-    StatsBegin,
-    StatsParticles,
-    StatsCells,
-    StatsFinish,
-    Dump,
-    HeatClear,
-    HeatSplat,
-    HeatCells,
-    HeatAssemble,
-    HeatUpdate,
-    CgFinishHeat,
+/// Declares [`Kernel`] once: variant => (shader file, entry point, binds group 3, LAYER def;
+/// 0 = none). Group-3 kernels (indirect args, stats, spawns, thermal) are dispatched directly,
+/// never indirectly.
+macro_rules! kernels {
+    ($($k:ident => ($file:literal, $entry:literal, $g3:literal, $layer:literal)),* $(,)?) => {
+        /// One compute kernel of the solver.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        #[allow(missing_docs)]
+        pub enum Kernel {
+            $($k),*
+        }
+
+        impl Kernel {
+            /// Every kernel.
+            pub const ALL: &[Kernel] = &[$(Kernel::$k),*];
+
+            /// (shader file, entry point, binds group 3, shader defs)
+            pub fn source(self) -> (&'static str, &'static str, bool, Vec<ShaderDefVal>) {
+                match self {
+                    $(Kernel::$k => ($file, $entry, $g3, layer_def($layer))),*
+                }
+            }
+        }
+    };
 }
 
-impl Kernel {
-    /// Every kernel.
-    pub const ALL: [Kernel; 46] = {
-        use Kernel::*;
-        [
-            FrameBegin,
-            SubstepBegin,
-            CgStartSubstep,
-            CgStartFrame,
-            CgAlpha,
-            CgBeta,
-            CgFinishPressure,
-            CgFinishDensity,
-            SpawnBegin,
-            Spawn,
-            SortClear,
-            SortCount,
-            SortScan,
-            SortScatter,
-            SortRecount,
-            P2gSplat,
-            P2gNormalize,
-            Classify,
-            Gravity,
-            PressureAssemble,
-            PressureGradient,
-            CgInit,
-            CgApply,
-            CgUpdateX,
-            CgUpdateP,
-            Extrapolate1,
-            Extrapolate2,
-            Extrapolate3,
-            G2p,
-            Advect,
-            Walls,
-            DensitySplat,
-            DensityAssemble,
-            DensityGradient,
-            DensityShift,
-            StatsBegin,
-            StatsParticles,
-            StatsCells,
-            StatsFinish,
-            Dump,
-            HeatClear,
-            HeatSplat,
-            HeatCells,
-            HeatAssemble,
-            HeatUpdate,
-            CgFinishHeat,
-        ]
-    };
-
-    /// (shader file, entry point, binds group 3, shader defs)
-    pub fn source(self) -> (&'static str, &'static str, bool, Vec<ShaderDefVal>) {
-        use Kernel::*;
-        let layer = |l: u32| vec![ShaderDefVal::UInt("LAYER".into(), l)];
-        match self {
-            FrameBegin => ("control", "frame_begin", true, vec![]),
-            SubstepBegin => ("control", "substep_begin", true, vec![]),
-            CgStartSubstep => ("control", "cg_start_substep", true, vec![]),
-            CgStartFrame => ("control", "cg_start_frame", true, vec![]),
-            CgAlpha => ("control", "cg_alpha", true, vec![]),
-            CgBeta => ("control", "cg_beta", true, vec![]),
-            CgFinishPressure => ("control", "cg_finish_pressure", true, vec![]),
-            CgFinishDensity => ("control", "cg_finish_density", true, vec![]),
-            SpawnBegin => ("spawn_particles", "spawn_begin", true, vec![]),
-            Spawn => ("spawn_particles", "spawn", true, vec![]),
-            SortClear => ("sort_particles", "clear", false, vec![]),
-            SortCount => ("sort_particles", "count", false, vec![]),
-            SortScan => ("sort_particles", "scan", false, vec![]),
-            SortScatter => ("sort_particles", "scatter", false, vec![]),
-            SortRecount => ("sort_particles", "recount", false, vec![]),
-            P2gSplat => ("transfer_p2g", "splat", false, vec![]),
-            P2gNormalize => ("transfer_p2g", "normalize", false, vec![]),
-            Classify => ("transfer_p2g", "classify", false, vec![]),
-            Gravity => ("forces_apply", "gravity", false, vec![]),
-            PressureAssemble => ("pressure_project", "assemble", false, vec![]),
-            PressureGradient => ("pressure_project", "gradient", false, vec![]),
-            CgInit => ("cg_solve", "init", false, vec![]),
-            CgApply => ("cg_solve", "apply", false, vec![]),
-            CgUpdateX => ("cg_solve", "update_x", false, vec![]),
-            CgUpdateP => ("cg_solve", "update_p", false, vec![]),
-            Extrapolate1 => ("extrapolate_velocity", "extrapolate", false, layer(1)),
-            Extrapolate2 => ("extrapolate_velocity", "extrapolate", false, layer(2)),
-            Extrapolate3 => ("extrapolate_velocity", "extrapolate", false, layer(3)),
-            G2p => ("transfer_g2p", "g2p", false, vec![]),
-            Advect => ("advect_particles", "advect", false, vec![]),
-            Walls => ("advect_particles", "walls", false, vec![]),
-            DensitySplat => ("transfer_p2g", "splat_density_only", false, vec![]),
-            DensityAssemble => ("density_correct", "assemble", false, vec![]),
-            DensityGradient => ("density_correct", "gradient", false, vec![]),
-            DensityShift => ("density_correct", "shift", false, vec![]),
-            StatsBegin => ("stats_reduce", "stats_begin", true, vec![]),
-            StatsParticles => ("stats_reduce", "stats_particles", true, vec![]),
-            StatsCells => ("stats_reduce", "stats_cells", true, vec![]),
-            StatsFinish => ("stats_reduce", "stats_finish", true, vec![]),
-            Dump => ("stats_reduce", "dump", true, vec![]),
-            HeatClear => ("heat_transfer", "heat_clear", true, vec![]),
-            HeatSplat => ("heat_transfer", "heat_splat", true, vec![]),
-            HeatCells => ("heat_transfer", "heat_cells", true, vec![]),
-            HeatAssemble => ("heat_transfer", "heat_assemble", true, vec![]),
-            HeatUpdate => ("heat_transfer", "heat_update", true, vec![]),
-            CgFinishHeat => ("control", "cg_finish_heat", true, vec![]),
-        }
+fn layer_def(layer: u32) -> Vec<ShaderDefVal> {
+    if layer == 0 {
+        vec![]
+    } else {
+        vec![ShaderDefVal::UInt("LAYER".into(), layer)]
     }
+}
+
+kernels! {
+    FrameBegin => ("control", "frame_begin", true, 0),
+    SubstepBegin => ("control", "substep_begin", true, 0),
+    CgStartSubstep => ("control", "cg_start_substep", true, 0),
+    CgStartFrame => ("control", "cg_start_frame", true, 0),
+    CgAlpha => ("control", "cg_alpha", true, 0),
+    CgBeta => ("control", "cg_beta", true, 0),
+    CgFinishPressure => ("control", "cg_finish_pressure", true, 0),
+    CgFinishDensity => ("control", "cg_finish_density", true, 0),
+    SpawnBegin => ("spawn_particles", "spawn_begin", true, 0),
+    Spawn => ("spawn_particles", "spawn", true, 0),
+    SortClear => ("sort_particles", "clear", false, 0),
+    SortCount => ("sort_particles", "count", false, 0),
+    SortScan => ("sort_particles", "scan", false, 0),
+    SortScatter => ("sort_particles", "scatter", false, 0),
+    SortRecount => ("sort_particles", "recount", false, 0),
+    P2gSplat => ("transfer_p2g", "splat", false, 0),
+    P2gNormalize => ("transfer_p2g", "normalize", false, 0),
+    Classify => ("transfer_p2g", "classify", false, 0),
+    Gravity => ("forces_apply", "gravity", false, 0),
+    PressureAssemble => ("pressure_project", "assemble", false, 0),
+    PressureGradient => ("pressure_project", "gradient", false, 0),
+    CgInit => ("cg_solve", "init", false, 0),
+    CgApply => ("cg_solve", "apply", false, 0),
+    CgUpdateX => ("cg_solve", "update_x", false, 0),
+    CgUpdateP => ("cg_solve", "update_p", false, 0),
+    Extrapolate1 => ("extrapolate_velocity", "extrapolate", false, 1),
+    Extrapolate2 => ("extrapolate_velocity", "extrapolate", false, 2),
+    Extrapolate3 => ("extrapolate_velocity", "extrapolate", false, 3),
+    G2p => ("transfer_g2p", "g2p", false, 0),
+    Advect => ("advect_particles", "advect", false, 0),
+    Walls => ("advect_particles", "walls", false, 0),
+    DensitySplat => ("transfer_p2g", "splat_density_only", false, 0),
+    DensityAssemble => ("density_correct", "assemble", false, 0),
+    DensityGradient => ("density_correct", "gradient", false, 0),
+    DensityShift => ("density_correct", "shift", false, 0),
+    StatsBegin => ("stats_reduce", "stats_begin", true, 0),
+    StatsParticles => ("stats_reduce", "stats_particles", true, 0),
+    StatsCells => ("stats_reduce", "stats_cells", true, 0),
+    StatsFinish => ("stats_reduce", "stats_finish", true, 0),
+    Dump => ("stats_reduce", "dump", true, 0),
+    HeatClear => ("heat_transfer", "heat_clear", true, 0),
+    HeatSplat => ("heat_transfer", "heat_splat", true, 0),
+    HeatCells => ("heat_transfer", "heat_cells", true, 0),
+    HeatAssemble => ("heat_transfer", "heat_assemble", true, 0),
+    HeatUpdate => ("heat_transfer", "heat_update", true, 0),
+    CgFinishHeat => ("control", "cg_finish_heat", true, 0),
 }
 
 fn storage_entries(n: u32, uniform_at: Option<u32>) -> Vec<BindGroupLayoutEntry> {
