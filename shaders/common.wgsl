@@ -14,10 +14,20 @@ struct Params {
     counts: vec4<u32>,
     // FLIP ratio alpha, CFL number, CG tolerance (relative residual), density-correction relax
     solver: vec4<f32>,
-    // open-wall bitmask (-x,+x,-y,+y,-z,+z), max substeps, extrapolation layers, flags
+    // open-wall bitmask (-x,+x,-y,+y,-z,+z), max substeps, extrapolation layers, FLAG_ bits
     walls: vec4<u32>,
     // liquid density (kg/m^3), particle mass (kg), rest weight per cell, air temperature (K)
     material: vec4<f32>,
+    // ice density / liquid density, -, -, -
+    rigid: vec4<f32>,
+}
+
+// params.walls.w bits
+const FLAG_KEEP_REAL_TIME: u32 = 1u;
+
+// Simulated seconds this frame advanced (less than frame_dt when substeps ran out).
+fn frame_advanced() -> f32 {
+    return params.gravity_dt.w - state.remaining;
 }
 
 // GPU-owned dynamic state; only control kernels write it.
@@ -60,6 +70,8 @@ const C_OCCUPIED: u32 = 5u;
 const C_REJECTED: u32 = 6u;
 const C_FRONT: u32 = 7u; // largest liquid x - origin.x (float bits)
 const C_SPAWN_CURSOR: u32 = 8u; // 8 per-command cursors follow
+const C_T_MIN: u32 = 16u; // coldest particle this frame (float bits; T > 0 orders as u32)
+const C_T_MAX: u32 = 17u; // hottest particle this frame
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;
@@ -110,6 +122,48 @@ const FIXED_SCALE: f32 = 65536.0;
 @group(2) @binding(16) var<storage, read_write> cell_solid: array<atomic<u32>>;
 // heat solve: (temperature, conductivity, rho*c, kind) per cell
 @group(2) @binding(17) var<storage, read_write> heat_cell: array<vec4<f32>>;
+// rho_liquid / rho_face per MAC face (1 in pure liquid, > 1 where dynamic ice is lighter)
+@group(2) @binding(18) var<storage, read_write> face_beta: array<f32>;
+
+// Mirrors `GpuBody` in src/gpu/buffers.rs: one ice body. The CPU writes a slot once when the
+// body is created; the GPU owns it after that.
+struct Body {
+    // centre of mass (world, m), mass (kg)
+    com: vec4<f32>,
+    // linear velocity (m/s), kind (BODY_*)
+    vel: vec4<f32>,
+    // angular velocity (rad/s), particle count
+    omega: vec4<f32>,
+    // orientation quaternion (x, y, z, w) since creation
+    rot: vec4<f32>,
+    // wall push-back of the last step (m), -
+    shift: vec4<f32>,
+}
+
+@group(2) @binding(19) var<storage, read_write> bodies: array<Body>;
+
+const BODY_FREE: f32 = 0.0;
+const BODY_FIXED: f32 = 1.0;
+const BODY_DYNAMIC: f32 = 2.0;
+
+// Body slot of particle i (-1: none); stored as slot + 1 in p_pos.w.
+fn body_of(i: u32) -> i32 {
+    return i32(round(p_pos[i].w)) - 1;
+}
+
+// Body slots in use (params.walls.w >> 8).
+fn body_slots() -> u32 {
+    return min(params.walls.w >> 8u, arrayLength(&bodies));
+}
+
+// Is particle i ice of a dynamic body (moves rigidly, takes part in the pressure solve)?
+fn dynamic_ice(i: u32) -> bool {
+    if p_phase[i] != PHASE_SOLID {
+        return false;
+    }
+    let b = body_of(i);
+    return b >= 0 && u32(b) < body_slots() && bodies[u32(b)].vel.w == BODY_DYNAMIC;
+}
 
 // Thermal constants, mirrors `GpuThermal` in src/gpu/buffers.rs. Bound (group 3) only by the
 // kernels dispatched directly: spawning, heat, statistics.
@@ -120,7 +174,8 @@ struct Thermal {
     solid: vec4<f32>,
     // melting point (K), latent heat L_f (J/kg), air k, dt * thermal_time_scale
     phase: vec4<f32>,
-    // reference temperature of the fixed-point splat, emitter count, kernel radius (cells), -
+    // reference temperature of the fixed-point splat, emitter count, kernel radius (cells),
+    // PIC/FLIP alpha of the heat update
     misc: vec4<f32>,
 }
 

@@ -1,7 +1,9 @@
 // GPU-side control: CFL substep sizing, indirect dispatch arguments, and the scalar steps of
 // CG with its convergence test. Nothing here is read back to decide what runs next: a
 // finished substep or a converged solve zeroes the indirect arguments of what follows.
-#import phasefluid::common::{params, state, counters, partials, cell_total, particle_count, C_MAX_SPEED}
+#import phasefluid::common::{
+    params, state, counters, partials, cell_total, particle_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
+}
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
@@ -58,10 +60,14 @@ fn substep_begin() {
     let dt_cfl = params.solver.y * h / umax;
     var dt = dt_cfl;
     let last = state.substep + 1u >= params.walls.y;
-    if last || state.remaining <= dt_cfl {
+    if state.remaining <= dt_cfl {
         dt = state.remaining;
-        if dt > dt_cfl * 1.0001 {
-            state.cfl_clamped = 1u;
+    } else if last {
+        // out of substeps: keep the CFL step and drop the rest of the frame (the simulation
+        // runs slower than real time but stays stable), unless the scene asks to keep time
+        state.cfl_clamped = 1u;
+        if (params.walls.w & FLAG_KEEP_REAL_TIME) != 0u {
+            dt = state.remaining;
         }
     } else if state.remaining < 2.0 * dt_cfl {
         dt = 0.5 * state.remaining;

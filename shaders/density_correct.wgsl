@@ -6,7 +6,7 @@
 #import phasefluid::common::{
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
     face_decode, flag_at, in_grid, unit, liquid_operator, p_pos, p_phase, particle_count, interp_face, to_grid,
-    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, PHASE_OUTFLOW, PHASE_SOLID,
+    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, PHASE_OUTFLOW, PHASE_SOLID,
 }
 
 @compute @workgroup_size(64)
@@ -22,11 +22,29 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
         if op.x > 0.0 {
             a = op;
             let rho = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
-            b = -clamp(rho - 1.0, 0.0, 1.0);
+            // over-dense cells push particles apart; under-dense cells pull them together
+            // only away from the free surface (where a partly filled cell is the surface),
+            // so FLIP neither clumps nor opens holes that would raise the liquid's level
+            var lo = 0.0;
+            if interior(cell_coord(i)) {
+                lo = -0.5;
+            }
+            b = -clamp(rho - 1.0, lo, 1.0);
         }
     }
     cg_a[i] = a;
     cg_b[i] = b;
+}
+
+// No air among the cell's 18 face and edge neighbours.
+fn interior(c: vec3<i32>) -> bool {
+    for (var k = 0; k < 27; k++) {
+        let o = vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if abs(o.x) + abs(o.y) + abs(o.z) <= 2 && flag_at(c + o) == CELL_AIR {
+            return false;
+        }
+    }
+    return true;
 }
 
 fn psi_at(c: vec3<i32>) -> f32 {

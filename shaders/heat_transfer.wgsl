@@ -4,13 +4,14 @@
 //  assemble - backward Euler for the change dT: (rho c h^2/dt) dT - sum_f k_f (dT_j - dT_i)
 //             = sum_f k_f (T_j - T_i) + Q h^2, harmonic-mean face conductivities, air cells
 //             and emitters Dirichlet, closed walls insulated unless an emitter holds them
-//  update   - FLIP-style: particles add the interpolated dT (no copy, no smoothing), then
-//             the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
+//  update   - mostly FLIP: particles add the interpolated dT (heat_flip_alpha, default 0.95)
+//             and take the rest from the grid's new T, clamped to the physical range;
+//             then the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
 //             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
-    cell_coord, cell_index, cell_total, particle_count, to_grid, dims, in_grid, unit,
-    PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
+    cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
+    counters, C_T_MIN, C_T_MAX, cell_start, p_sorted, bodies, body_of, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -40,6 +41,10 @@ fn kernel(d2: f32) -> f32 {
 @compute @workgroup_size(64)
 fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
+    if c == 0u {
+        atomicStore(&counters[C_T_MIN], 0x7f7fffffu);
+        atomicStore(&counters[C_T_MAX], 0u);
+    }
     if c < cell_total() {
         for (var k = 0u; k < 4u; k++) {
             atomicStore(&face_acc[4u * c + k], 0);
@@ -82,6 +87,8 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let cap = capacity(i);
+    atomicMin(&counters[C_T_MIN], bitcast<u32>(max(p_temp[i], 0.0)));
+    atomicMax(&counters[C_T_MAX], bitcast<u32>(max(p_temp[i], 0.0)));
     let t = p_temp[i] - thermal.misc.x;
     // solid fraction by stored latent heat (enthalpy method): conductivity follows the melt
     let fsolid = clamp(1.0 - p_vel[i].w / thermal.phase.y, 0.0, 1.0);
@@ -181,7 +188,10 @@ fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let h = params.origin_h.w;
     let c = cell_coord(i);
-    var a = vec4<f32>(me.z * h * h / thermal.phase.w, 0.0, 0.0, 0.0);
+    // the heat step follows the time the flow advanced (less than the frame if it ran out of
+    // substeps), times the thermal time scale
+    let heat_dt = thermal.phase.w * frame_advanced() / params.gravity_dt.w;
+    var a = vec4<f32>(me.z * h * h / max(heat_dt, 1e-30), 0.0, 0.0, 0.0);
     var b = 0.0;
     for (var ax = 0u; ax < 3u; ax++) {
         for (var s = 0u; s < 2u; s++) {
@@ -218,6 +228,37 @@ fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     cg_b[i] = b;
 }
 
+// Maximum principle: with no power source, no temperature leaves the range of this frame's
+// particles, the held regions and walls, and the air. Returns (lowest, highest).
+fn physical_bounds() -> vec2<f32> {
+    var lo = min(bitcast<f32>(atomicLoad(&counters[C_T_MIN])), params.material.w);
+    var hi = max(bitcast<f32>(atomicLoad(&counters[C_T_MAX])), params.material.w);
+    for (var e = 0u; e < emitter_count(); e++) {
+        let em = emitters[e];
+        if em.info.w == 0u {
+            continue;
+        }
+        if em.info.y == 0u {
+            lo = min(lo, em.a.w);
+            hi = max(hi, em.a.w);
+        } else if em.a.w > 0.0 {
+            hi = 1e30;
+        } else if em.a.w < 0.0 {
+            lo = 0.0;
+        }
+    }
+    return vec2<f32>(lo, hi);
+}
+
+// Old and new temperature of cell `ci` in this solve (a held cell's new value is its hold).
+fn cell_temperatures(ci: u32) -> vec2<f32> {
+    let cell = heat_cell[ci];
+    if cell.w == HEAT_FIXED {
+        return vec2<f32>(cell.x - cg_x[ci], cell.x);
+    }
+    return vec2<f32>(cell.x, cell.x + cg_x[ci]);
+}
+
 @compute @workgroup_size(64)
 fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -226,7 +267,8 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let g = to_grid(p_pos[i].xyz);
     let base = vec3<i32>(floor(g));
-    var sum = 0.0;
+    var flip = 0.0;
+    var pic = 0.0;
     var wsum = 0.0;
     for (var k = 0; k < 27; k++) {
         let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
@@ -236,24 +278,31 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
         let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
         let w = kernel(dot(d, d));
         if w > 0.0 {
-            sum += w * cg_x[cell_index(c)];
+            let ci = cell_index(c);
+            let tc = cell_temperatures(ci);
+            flip += w * (tc.y - tc.x);
+            pic += w * tc.y;
             wsum += w;
         }
     }
     if wsum <= 0.0 {
         return;
     }
-    // the transpose of the splat's normalised weights: heat is conserved exactly
-    let dt_p = sum / wsum;
     let tm = thermal.phase.x;
     let lf = thermal.phase.y;
     let cl = thermal.liquid.z;
     let cs = thermal.solid.z;
     let solid = p_phase[i] == PHASE_SOLID;
-    // specific enthalpy relative to solid at the melting point
     let t0 = p_temp[i];
+    // The transpose of the splat's normalised weights: both the FLIP part (t0 + dT) and the
+    // PIC part (the grid's new T) hand the particles exactly the heat the grid gained. A
+    // FLIP particle far from its cell's mean can overshoot a stiff change (a cold particle
+    // in a cell that a 1000 °C emitter heats); the clamp to the physical range only acts then.
+    let bounds = physical_bounds();
+    let target_t = clamp(mix(pic / wsum, t0 + flip / wsum, thermal.misc.w), bounds.x, bounds.y);
+    // specific enthalpy relative to solid at the melting point
     var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
-    e += select(cl, cs, solid) * dt_p;
+    e += select(cl, cs, solid) * (target_t - t0);
     var t = tm;
     var l = e;
     if e < 0.0 {
@@ -271,10 +320,53 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     p_temp[i] = t;
     var v = p_vel[i].xyz;
-    if ph == PHASE_SOLID {
-        // frozen liquid becomes static ice
+    var body = p_pos[i].w;
+    if solid && ph == PHASE_LIQUID {
+        // melted: the particle leaves its body (whose mass, centre and inertia the next
+        // rigid solve recomputes from the particles left) and keeps the body's velocity
+        body = 0.0;
+    } else if !solid && ph == PHASE_SOLID {
+        // frozen: it joins the body of the nearest ice within one cell (the ice grows,
+        // paper Fig. 8), moving with it; away from any body it becomes static ice
+        let b = nearest_body(i, g);
+        body = f32(b + 1);
         v = vec3<f32>(0.0);
+        if b >= 0 && bodies[u32(b)].vel.w == BODY_DYNAMIC {
+            let bd = bodies[u32(b)];
+            v = bd.vel.xyz + cross(bd.omega.xyz, p_pos[i].xyz - bd.com.xyz);
+        }
     }
+    p_pos[i] = vec4<f32>(p_pos[i].xyz, body);
     p_vel[i] = vec4<f32>(v, l);
     p_phase[i] = ph;
+}
+
+// Body of the nearest ice particle within one cell of grid point g (-1: none), from the
+// cell lists of the last sort.
+fn nearest_body(i: u32, g: vec3<f32>) -> i32 {
+    let base = vec3<i32>(floor(g));
+    let h = params.origin_h.w;
+    var best = h * h;
+    var found = -1;
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let ci = cell_index(c);
+        for (var t = cell_start[ci]; t < cell_start[ci + 1u]; t++) {
+            let j = p_sorted[t];
+            if j == i || p_phase[j] != PHASE_SOLID {
+                continue;
+            }
+            let d = p_pos[j].xyz - p_pos[i].xyz;
+            let d2 = dot(d, d);
+            let b = body_of(j);
+            if d2 < best && b >= 0 {
+                best = d2;
+                found = b;
+            }
+        }
+    }
+    return found;
 }

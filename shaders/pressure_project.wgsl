@@ -1,9 +1,41 @@
 // Stage 5: pressure projection. `assemble` writes the 7-point Poisson operator and the
 // divergence right-hand side for the shared CG solver; `gradient` subtracts the pressure
-// gradient from the face velocities. Pressure is scaled: s = p dt / (rho h).
+// gradient from the face velocities. Pressure is scaled: s = p dt / (rho_liquid h), and each
+// face weighs the gradient by beta = rho_liquid / rho_face, so lighter dynamic ice is pushed
+// up by the liquid around it (buoyancy emerges; Carlson et al. 2004, "Rigid fluid").
+// The free surface is a ghost-fluid Dirichlet condition (Gibou et al. 2002; Enright et al.
+// 2003): p = 0 where the level set phi = 1/2 - rho/rho0 (from the particle density) crosses
+// zero between a liquid cell and an air cell, not at the air cell's centre, so a thin or
+// half-filled surface cell does not shift the hydrostatic pressure by a cell.
 #import phasefluid::common::{
-    params, face_vel, face_valid, cg_a, cg_b, cg_x, cell_coord, cell_total, cell_flag,
-    face_index, face_decode, flag_at, in_grid, cell_index, unit, liquid_operator, CELL_LIQUID, CELL_SOLID,
+    params, face_vel, face_valid, face_beta, cg_a, cg_b, cg_x, cell_coord, cell_total, cell_flag,
+    cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit, FIXED_SCALE,
+    CELL_LIQUID, CELL_SOLID, CELL_AIR,
+}
+
+// Smallest interface fraction: keeps the operator's diagonal bounded.
+const THETA_MIN: f32 = 0.1;
+
+// Level set from the particle density at cell centres (negative inside the liquid).
+fn phi(c: vec3<i32>) -> f32 {
+    if !in_grid(c) {
+        return 0.5;
+    }
+    let rho = f32(atomicLoad(&cell_weight[cell_index(c)])) / FIXED_SCALE / params.material.z;
+    return 0.5 - min(rho, 1.0);
+}
+
+// Fraction of the way from liquid cell `l` to air cell `a` at which the surface lies.
+fn theta(l: vec3<i32>, a: vec3<i32>) -> f32 {
+    let pl = phi(l);
+    let pa = phi(a);
+    if pl >= 0.0 {
+        return THETA_MIN;
+    }
+    if pa <= 0.0 {
+        return 1.0;
+    }
+    return clamp(pl / (pl - pa), THETA_MIN, 1.0);
 }
 
 fn divergence(c: vec3<i32>) -> f32 {
@@ -24,7 +56,7 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     if cell_flag[i] == CELL_LIQUID {
-        let op = liquid_operator(c);
+        let op = beta_operator(c);
         if op.x > 0.0 {
             a = op;
             b = -divergence(c);
@@ -32,6 +64,32 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     cg_a[i] = a;
     cg_b[i] = b;
+}
+
+// The 7-point operator of liquid_operator, each face weighted by its beta.
+fn beta_operator(c: vec3<i32>) -> vec4<f32> {
+    var a = vec4<f32>(0.0);
+    for (var ax = 0u; ax < 3u; ax++) {
+        let e = unit(ax);
+        let fm = flag_at(c - e);
+        let bm = face_beta[face_index(ax, c)];
+        if fm == CELL_AIR {
+            a.x += bm / theta(c, c - e);
+        } else if fm != CELL_SOLID {
+            a.x += bm;
+        }
+        let fp = flag_at(c + e);
+        let bp = face_beta[face_index(ax, c + e)];
+        if fp == CELL_AIR {
+            a.x += bp / theta(c, c + e);
+        } else if fp != CELL_SOLID {
+            a.x += bp;
+        }
+        if fp == CELL_LIQUID {
+            a[ax + 1u] = -bp;
+        }
+    }
+    return a;
 }
 
 fn solution_at(c: vec3<i32>) -> f32 {
@@ -58,7 +116,15 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     if fl == CELL_LIQUID || fh == CELL_LIQUID {
-        face_vel[f] -= solution_at(hi) - solution_at(lo);
+        var s_hi = solution_at(hi);
+        var s_lo = solution_at(lo);
+        // ghost pressure of the air side: zero at the interface, linear from the liquid
+        if fh == CELL_AIR {
+            s_hi = s_lo * (1.0 - 1.0 / theta(lo, hi));
+        } else if fl == CELL_AIR {
+            s_lo = s_hi * (1.0 - 1.0 / theta(hi, lo));
+        }
+        face_vel[f] -= face_beta[f] * (s_hi - s_lo);
         face_valid[f] = 0u;
     } else {
         face_valid[f] = 0xffffu;

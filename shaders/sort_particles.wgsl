@@ -2,6 +2,7 @@
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
     params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
+    dynamic_ice,
     to_grid, dims, cell_index, cell_total, particle_count, PHASE_OUTFLOW, PHASE_SOLID,
 }
 
@@ -21,13 +22,30 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicStore(&cell_solid[i], 0u);
     }
     if i < params.counts.z {
-        atomicStore(&face_acc[2u * i], 0);
-        atomicStore(&face_acc[2u * i + 1u], 0);
+        atomicStore(&face_acc[3u * i], 0);
+        atomicStore(&face_acc[3u * i + 1u], 0);
+        atomicStore(&face_acc[3u * i + 2u], 0);
     }
 }
 
 @compute @workgroup_size(64)
 fn count(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+        return;
+    }
+    let c = particle_cell(i);
+    atomicAdd(&cell_count[c], 1u);
+    if p_phase[i] == PHASE_SOLID && !dynamic_ice(i) {
+        // static ice blocks the flow; dynamic ice is part of it
+        atomicAdd(&cell_solid[c], 1u);
+    }
+}
+
+// The position correction's count: dynamic ice is a wall there too, so over-dense liquid is
+// spread away from the ice rather than into it.
+@compute @workgroup_size(64)
+fn count_frame(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
         return;

@@ -92,7 +92,8 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let i = s.info.y + slot;
-    p_pos[i] = vec4<f32>(p, 0.0);
+    // body slot + 1 (0: no body)
+    p_pos[i] = vec4<f32>(p, f32(s.extra.y));
     let solid = s.extra.x == PHASE_SOLID;
     // a liquid holds its full latent heat, a solid none (paper eq. 8)
     p_vel[i] = vec4<f32>(select(s.vel.xyz, vec3<f32>(0.0), solid), select(thermal.phase.y, 0.0, solid));

@@ -2,7 +2,7 @@
 // volume from the cell fill fraction; written to the read-back buffer with the step number,
 // so the CPU may receive it frames later without confusion. Also the particle dump.
 #import phasefluid::common::{
-    params, thermal, state, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
+    params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
     C_OCCUPIED, C_REJECTED, C_FRONT, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
 }
@@ -155,7 +155,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[6] = atomicLoad(&counters[C_OUTFLOW]);
     stats_out[7] = atomicLoad(&counters[C_REJECTED]);
     stats_out[8] = bitcast<u32>(state.time);
-    stats_out[9] = bitcast<u32>(params.gravity_dt.w);
+    stats_out[9] = bitcast<u32>(frame_advanced());
     stats_out[10] = bitcast<u32>(pr.x);
     stats_out[11] = bitcast<u32>(pr.y);
     stats_out[12] = bitcast<u32>(sums.w * h * h * h);
@@ -174,7 +174,21 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[25] = bitcast<u32>(state.h_residual);
     stats_out[26] = bitcast<u32>(params.material.y);
     stats_out[27] = bitcast<u32>(sums.z);
+    stats_out[28] = body_slots();
+    for (var b = 0u; b < body_slots(); b++) {
+        let o = STATS_BODY_WORD + 20u * b;
+        let bd = bodies[b];
+        let words = array<vec4<f32>, 5>(bd.com, bd.vel, bd.omega, bd.rot, bd.shift);
+        for (var k = 0u; k < 5u; k++) {
+            for (var c = 0u; c < 4u; c++) {
+                stats_out[o + 4u * k + c] = bitcast<u32>(words[k][c]);
+            }
+        }
+    }
 }
+
+// Word offset of the body states in stats_out (STATS_BODY_OFFSET / 4 in src/stats.rs).
+const STATS_BODY_WORD: u32 = 64u + 2u * 2u * (1u + 8u * 10u + 3u);
 
 // Pack particles as (phase, x, y, z, vx, vy, vz, T) after a 4-float header, for the
 // runner's CSV dump.

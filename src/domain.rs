@@ -192,6 +192,19 @@ impl FluidDomain {
         }
     }
 
+    /// Particle spacing of spawned matter, m: half a cell for liquid (8 per cell).
+    pub fn particle_spacing(&self, phase: SpawnPhase) -> f32 {
+        let s = self.cell_size() / PARTICLES_PER_CELL_AXIS as f32;
+        match phase {
+            SpawnPhase::Liquid => s,
+            // every particle has the same mass m; ice is less dense, so its lattice is
+            // (ρ_liquid/ρ_ice)^(1/3) wider and holds ρ_ice per volume
+            SpawnPhase::Solid => {
+                s * (self.materials.liquid_density / self.materials.solid_density).cbrt()
+            }
+        }
+    }
+
     /// Cell edge length, m.
     pub fn cell_size(&self) -> f32 {
         self.size.x / self.resolution.x.max(1) as f32
@@ -339,6 +352,98 @@ impl FluidSpawner {
     }
 }
 
+/// How an [`IceBody`] moves.
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum IceMotion {
+    /// Held in place (the paper's ice bunny); it melts or grows where it stands.
+    #[default]
+    Fixed,
+    /// A rigid body in two-way coupling with the liquid: it floats, drifts and turns, and
+    /// pushes the liquid back. Its `Transform` follows the simulation.
+    Dynamic,
+}
+
+/// A body of ice: a box or sphere of solid particles at a temperature, fixed or dynamic.
+/// Spawn it with a `Transform` (the shape's centre; the lattice is axis-aligned). Its solid
+/// particles carry the body's id: they melt off it one by one, and liquid that freezes next
+/// to it joins it. For a dynamic body the plugin writes the simulated position and rotation
+/// back to the entity's `Transform` (one or two frames late, by asynchronous readback), and
+/// keeps [`IceBodyState`] up to date.
+#[derive(Component, Reflect, Clone, Debug, PartialEq)]
+#[reflect(Component)]
+#[require(Transform)]
+pub struct IceBody {
+    /// Region filled with ice.
+    pub shape: SpawnShape,
+    /// Temperature of the ice, K (at most the melting point).
+    pub temperature: f32,
+    /// Fixed or dynamic.
+    pub motion: IceMotion,
+}
+
+impl IceBody {
+    /// A fixed box of ice at −10 °C.
+    pub fn ice_box(half_extents: Vec3) -> Self {
+        Self {
+            shape: SpawnShape::Box { half_extents },
+            temperature: 263.15,
+            motion: IceMotion::Fixed,
+        }
+    }
+
+    /// A fixed sphere of ice at −10 °C.
+    pub fn ice_sphere(radius: f32) -> Self {
+        Self {
+            shape: SpawnShape::Sphere { radius },
+            ..Self::ice_box(Vec3::ZERO)
+        }
+    }
+
+    /// The same body, dynamic.
+    pub fn dynamic(mut self) -> Self {
+        self.motion = IceMotion::Dynamic;
+        self
+    }
+
+    /// The equivalent one-off solid spawner (validation and lattice planning).
+    pub fn spawner(&self) -> FluidSpawner {
+        FluidSpawner {
+            shape: self.shape,
+            temperature: self.temperature,
+            velocity: Vec3::ZERO,
+            mode: SpawnMode::Once,
+            phase: SpawnPhase::Solid,
+        }
+    }
+}
+
+/// What the simulation says about an [`IceBody`] (inserted by the plugin; one or two frames
+/// late).
+#[derive(Component, Reflect, Clone, Debug, Default, PartialEq)]
+#[reflect(Component)]
+pub struct IceBodyState {
+    /// GPU body slot.
+    pub slot: u32,
+    /// Domain generation the body was spawned in.
+    pub generation: u64,
+    /// Centre of mass when spawned, m.
+    pub spawn_center: Vec3,
+    /// The entity's transform when spawned.
+    pub spawn_transform: Transform,
+    /// Mass still frozen, kg.
+    pub mass: f32,
+    /// Solid particles still in the body.
+    pub particles: u32,
+    /// Centre of mass, m.
+    pub center: Vec3,
+    /// Rotation since spawning.
+    pub rotation: Quat,
+    /// Linear velocity, m/s.
+    pub linear_velocity: Vec3,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vec3,
+}
+
 /// A spawn lattice planned on the CPU: what the GPU will fill, and exactly how many.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LatticePlan {
@@ -363,7 +468,18 @@ pub fn plan_lattice(
     center: Vec3,
     shape: SpawnShape,
 ) -> LatticePlan {
-    let s = domain.cell_size() / PARTICLES_PER_CELL_AXIS as f32;
+    plan_lattice_spaced(origin, domain, center, shape, domain.particle_spacing(SpawnPhase::Liquid))
+}
+
+/// [`plan_lattice`] with a given spacing (ice uses a wider one, see
+/// [`FluidDomain::particle_spacing`]).
+pub fn plan_lattice_spaced(
+    origin: Vec3,
+    domain: &FluidDomain,
+    center: Vec3,
+    shape: SpawnShape,
+    s: f32,
+) -> LatticePlan {
     let half = match shape {
         SpawnShape::Box { half_extents } => half_extents,
         SpawnShape::Sphere { radius } => Vec3::splat(radius),

@@ -54,7 +54,8 @@ pub mod prelude {
     pub use crate::{
         FluidSystems, PhaseFluidPlugin,
         domain::{
-            EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, Materials,
+            EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody,
+            IceBodyState, IceMotion, Materials,
             SpawnMode, SpawnPhase, SpawnShape, WallKind, WallSide, Walls,
         },
         render::{FluidParticleRenderPlugin, FluidParticleView},
@@ -96,12 +97,15 @@ impl Plugin for PhaseFluidPlugin {
             .register_type::<domain::FluidDomain>()
             .register_type::<domain::FluidSpawner>()
             .register_type::<domain::HeatEmitter>()
+            .register_type::<domain::IceBody>()
+            .register_type::<domain::IceBodyState>()
             .register_type::<sim::FluidSpawnerState>()
             .register_type::<stats::FluidStats>()
             .insert_resource(shared.clone())
             .init_resource::<sim::ActiveDomain>()
             .init_resource::<sim::ParticleLedger>()
             .init_resource::<sim::PendingSpawns>()
+            .init_resource::<sim::PendingBodies>()
             .init_resource::<sim::ReadbackBuffers>()
             .init_resource::<stats::FluidStats>()
             .init_resource::<stats::FluidStatsLog>()
@@ -124,7 +128,11 @@ impl Plugin for PhaseFluidPlugin {
                 (
                     sim::configure_domain.in_set(FluidSystems::Configure),
                     // spawns need the validated domain and its generation
-                    sim::plan_spawns.in_set(FluidSystems::Spawn),
+                    (sim::plan_spawns, sim::plan_ice_bodies)
+                        .chain()
+                        .in_set(FluidSystems::Spawn),
+                    // bodies follow the latest readback
+                    sim::write_back_bodies.in_set(FluidSystems::Configure),
                     // the frame carries this frame's spawns
                     sim::publish_frame.in_set(FluidSystems::Publish),
                 ),

@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::{
     domain::{
-        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, Materials, SpawnMode,
+        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody, IceMotion, Materials,
+        SpawnMode,
         SpawnPhase, SpawnShape, WallSide, Walls, shape_inside,
     },
     settings::PhaseFluidSettings,
@@ -103,7 +104,7 @@ pub enum SceneBody {
         #[serde(default, with = "vec3_serde")]
         velocity: Vec3,
     },
-    /// A box of static ice (fixed in place until it melts).
+    /// A box of ice: an [`IceBody`], fixed unless `dynamic: true`.
     IceBox {
         /// Minimum corner, m.
         #[serde(with = "vec3_serde")]
@@ -113,8 +114,11 @@ pub enum SceneBody {
         max: Vec3,
         /// Temperature, K (at most the melting point).
         temperature: f32,
+        /// A rigid body coupled with the liquid (floats, drifts) rather than fixed.
+        #[serde(default)]
+        dynamic: bool,
     },
-    /// A sphere of static ice.
+    /// A sphere of ice: an [`IceBody`], fixed unless `dynamic: true`.
     IceSphere {
         /// Centre, m.
         #[serde(with = "vec3_serde")]
@@ -123,6 +127,9 @@ pub enum SceneBody {
         radius: f32,
         /// Temperature, K (at most the melting point).
         temperature: f32,
+        /// A rigid body coupled with the liquid rather than fixed.
+        #[serde(default)]
+        dynamic: bool,
     },
     /// A heat emitter: a region or wall held at a temperature or heating with a power.
     HeatEmitter {
@@ -351,11 +358,13 @@ impl FluidScene {
                         min,
                         max,
                         temperature,
+                        ..
                     } => (ice(boxed(min, max), temperature), at(0.5 * (min + max))),
                     SceneBody::IceSphere {
                         center,
                         radius,
                         temperature,
+                        ..
                     } => (ice(SpawnShape::Sphere { radius }, temperature), at(center)),
                     SceneBody::HeatEmitter { .. } => return None,
                 };
@@ -445,6 +454,16 @@ impl FluidScene {
                 let f = m.split(&[' ', ':', '.'][..]).next().unwrap_or("");
                 invalid(&format!("bodies[{i}].{f}"), m.clone())
             })?;
+            let melting = domain.materials.melting_point;
+            if sp.phase == SpawnPhase::Solid && sp.temperature > melting + 1e-3 {
+                return Err(invalid(
+                    &format!("bodies[{i}].temperature"),
+                    format!(
+                        "temperature = {} K: ice must be at or below the melting point {melting} K",
+                        sp.temperature
+                    ),
+                ));
+            }
             if !shape_inside(self.domain.min, &domain, tf.translation, sp.shape) {
                 return Err(invalid(
                     &format!("bodies[{i}]"),
@@ -471,7 +490,28 @@ impl FluidScene {
             ))
             .id();
         for (i, s, t) in self.spawners() {
-            commands.spawn((Name::new(format!("phasefluid/body{i}")), s, t));
+            let name = Name::new(format!("phasefluid/body{i}"));
+            match self.bodies[i] {
+                SceneBody::IceBox { dynamic, .. } | SceneBody::IceSphere { dynamic, .. } => {
+                    let motion = if dynamic {
+                        IceMotion::Dynamic
+                    } else {
+                        IceMotion::Fixed
+                    };
+                    commands.spawn((
+                        name,
+                        IceBody {
+                            shape: s.shape,
+                            temperature: s.temperature,
+                            motion,
+                        },
+                        t,
+                    ));
+                }
+                _ => {
+                    commands.spawn((name, s, t));
+                }
+            }
         }
         for (i, e, t) in self.emitters() {
             commands.spawn((Name::new(format!("phasefluid/emitter{i}")), e, t));

@@ -19,6 +19,12 @@ pub struct PhaseFluidSettings {
     /// Most substeps per frame. The last substep takes what is left of the frame, and the
     /// frame is flagged `cfl_clamped` if that breaks the CFL bound.
     pub max_substeps: u32,
+    /// What a frame does when it needs more than `max_substeps` CFL substeps. `false` (the
+    /// default) takes `max_substeps` steps of the CFL size and drops the rest of the frame:
+    /// the simulation runs slower than real time and stays stable (`cfl_clamped` and the
+    /// stats' `dt` say so). `true` stretches the last substep over the rest of the frame,
+    /// keeping real time at the price of CFL > `cfl`, which FLIP does not survive for long.
+    pub keep_real_time: bool,
     /// PIC/FLIP blend α of paper eq. 3 (1 = pure FLIP, 0 = pure PIC).
     pub flip_alpha: f32,
     /// CG iteration budget of the pressure solve (recorded each substep; converged
@@ -45,6 +51,13 @@ pub struct PhaseFluidSettings {
     /// particle reaches its own cell's centre from r ≥ √3/2; larger radii smooth the
     /// temperature field and smear phase fronts.
     pub heat_kernel_radius: f32,
+    /// PIC/FLIP blend of the heat update back to particles (1, the default = pure FLIP: add
+    /// the grid's ΔT, no numerical smoothing; 0 = pure PIC: copy the grid's T). Both parts
+    /// conserve heat exactly; a PIC share damps sub-cell deviations but smooths fronts
+    /// (heat-erf: 0.94 % error at 1.0, 1.23 % at 0.95). Either way each particle is clamped
+    /// to the physical range (the coldest and hottest particle, held region, wall or the
+    /// air), which only acts when a stiff change would overshoot it.
+    pub heat_flip_alpha: f32,
     /// Stop advancing the simulation (stats keep coming).
     pub paused: bool,
     /// Dump every particle every `dump_every` steps through asynchronous readback
@@ -59,6 +72,7 @@ impl Default for PhaseFluidSettings {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             cfl: 1.0,
             max_substeps: 4,
+            keep_real_time: false,
             flip_alpha: 0.95,
             pressure_iterations: 120,
             pressure_tolerance: 1e-4,
@@ -70,6 +84,7 @@ impl Default for PhaseFluidSettings {
             heat_iterations: 60,
             heat_tolerance: 1e-5,
             heat_kernel_radius: 1.0,
+            heat_flip_alpha: 1.0,
             paused: false,
             dump_every: 0,
         }
@@ -118,6 +133,12 @@ impl PhaseFluidSettings {
             return Err(format!(
                 "flip_alpha = {}: must be in 0..=1",
                 self.flip_alpha
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.heat_flip_alpha) {
+            return Err(format!(
+                "heat_flip_alpha = {}: must be in 0..=1",
+                self.heat_flip_alpha
             ));
         }
         if !(0.0..=1.0).contains(&self.density_relaxation) {

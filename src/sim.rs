@@ -13,12 +13,12 @@ use bevy::{
 
 use crate::{
     domain::{
-        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, SpawnMode, SpawnShape,
-        plan_lattice, shape_inside,
+        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody, IceBodyState,
+        IceMotion, SpawnMode, SpawnPhase, SpawnShape, plan_lattice_spaced, shape_inside,
     },
     gpu::{
         FluidFrame, FluidShared,
-        buffers::{GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS},
+        buffers::{GpuBody, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_BODIES, MAX_EMITTERS},
     },
     settings::PhaseFluidSettings,
     stats::{
@@ -39,7 +39,13 @@ pub struct ActiveDomain {
     /// Some matter was spawned at a temperature other than the air's, or as ice, so the
     /// heat stage has work.
     pub thermal_needed: bool,
+    /// Ice bodies by GPU slot: the entity and whether it is dynamic.
+    pub bodies: Vec<(Entity, bool)>,
 }
+
+/// Initial states of bodies created this frame, by slot.
+#[derive(Resource, Default)]
+pub(crate) struct PendingBodies(pub Vec<(u32, GpuBody)>);
 
 /// Particle bookkeeping on the CPU, exact: the CPU decides every spawn's size.
 #[derive(Resource, Default, Debug, Clone, Copy, Reflect)]
@@ -161,6 +167,7 @@ pub(crate) fn configure_domain(
     active.entity = Some(entity);
     active.generation += 1;
     active.thermal_needed = false;
+    active.bodies.clear();
     *ledger = ParticleLedger::default();
     stats.latest = None;
     let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
@@ -296,6 +303,149 @@ pub(crate) fn plan_spawns(
     }
 }
 
+/// Turn new [`IceBody`] entities into a GPU body slot and a solid spawn whose particles carry
+/// the slot.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn plan_ice_bodies(
+    mut commands: Commands,
+    bodies: Query<(Entity, &IceBody, &Transform, Option<&IceBodyState>)>,
+    mut active: ResMut<ActiveDomain>,
+    settings: Res<PhaseFluidSettings>,
+    mut ledger: ResMut<ParticleLedger>,
+    mut diag: ResMut<FluidDiagnostics>,
+    mut pending: ResMut<PendingSpawns>,
+    mut pending_bodies: ResMut<PendingBodies>,
+    mut refused: Local<Vec<Entity>>,
+) {
+    let Some((domain, origin)) = active.domain.clone() else {
+        return;
+    };
+    for (entity, body, transform, state) in bodies.iter() {
+        if state.is_some_and(|s| s.generation == active.generation) || refused.contains(&entity)
+        {
+            continue;
+        }
+        let spawner = body.spawner();
+        let melting = domain.materials.melting_point;
+        if let Err(msg) = spawner.validate() {
+            diag.error(format!("IceBody: {msg}; the body is skipped"));
+            refused.push(entity);
+            continue;
+        }
+        if body.temperature > melting + 1e-3 {
+            diag.error(format!(
+                "IceBody: temperature = {} K is above the melting point {melting} K;                  give the ice a temperature <= the melting point (or spawn liquid instead)",
+                body.temperature
+            ));
+            refused.push(entity);
+            continue;
+        }
+        if active.bodies.len() >= MAX_BODIES {
+            diag.error(format!(
+                "IceBody: at most {MAX_BODIES} ice bodies per domain; this one is skipped \
+                 (merge bodies or despawn melted ones)"
+            ));
+            refused.push(entity);
+            continue;
+        }
+        let slot = active.bodies.len() as u32;
+        let plan = plan_lattice_spaced(
+            origin,
+            &domain,
+            transform.translation,
+            body.shape,
+            domain.particle_spacing(SpawnPhase::Solid),
+        );
+        let center = match plan.sphere {
+            Some(_) => transform.translation,
+            None => {
+                plan.first + 0.5 * (plan.dims.as_vec3() - Vec3::ONE) * plan.spacing
+            }
+        };
+        let before = pending.0.len();
+        let mut st = FluidSpawnerState {
+            generation: active.generation,
+            ..default()
+        };
+        plan_one(
+            &spawner,
+            transform.translation,
+            &domain,
+            origin,
+            &settings,
+            &mut st,
+            &mut ledger,
+            &mut diag,
+            &mut pending,
+            slot,
+        );
+        if pending.0.len() == before {
+            // nothing fitted (capacity): the body is not created
+            refused.push(entity);
+            continue;
+        }
+        for cmd in &mut pending.0[before..] {
+            cmd.extra[1] = slot + 1;
+        }
+        let dynamic = body.motion == IceMotion::Dynamic;
+        active.bodies.push((entity, dynamic));
+        active.thermal_needed = true;
+        pending_bodies.0.push((
+            slot,
+            GpuBody {
+                com: [center.x, center.y, center.z, 0.0],
+                vel: [0.0, 0.0, 0.0, if dynamic { 2.0 } else { 1.0 }],
+                omega: [0.0; 4],
+                rot: [0.0, 0.0, 0.0, 1.0],
+                shift: [0.0; 4],
+            },
+        ));
+        commands.entity(entity).insert(IceBodyState {
+            slot,
+            generation: active.generation,
+            spawn_center: center,
+            spawn_transform: *transform,
+            center,
+            rotation: Quat::IDENTITY,
+            ..default()
+        });
+    }
+}
+
+/// Copy the latest body states into [`IceBodyState`] and, for dynamic bodies, the entity's
+/// `Transform`: x = c + R (x₀ − c₀), rotation R · rotation₀.
+pub(crate) fn write_back_bodies(
+    stats: Res<FluidStats>,
+    active: Res<ActiveDomain>,
+    mut bodies: Query<(&IceBody, &mut IceBodyState, &mut Transform)>,
+) {
+    let Some(row) = stats.latest.as_ref() else {
+        return;
+    };
+    for b in &row.bodies {
+        let Some(&(entity, _)) = active.bodies.get(b.slot as usize) else {
+            continue;
+        };
+        let Ok((body, mut state, mut transform)) = bodies.get_mut(entity) else {
+            continue;
+        };
+        if state.generation != active.generation || b.particles == 0 && state.particles == 0 {
+            continue;
+        }
+        state.mass = b.mass;
+        state.particles = b.particles;
+        state.center = b.center;
+        state.rotation = b.rotation;
+        state.linear_velocity = b.linear_velocity;
+        state.angular_velocity = b.angular_velocity;
+        if body.motion == IceMotion::Dynamic && b.particles > 0 {
+            let t0 = state.spawn_transform;
+            transform.translation = b.center + b.rotation * (t0.translation - state.spawn_center);
+            transform.rotation = b.rotation * t0.rotation;
+        }
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn plan_one(
     spawner: &FluidSpawner,
@@ -328,7 +478,13 @@ fn plan_one(
     let (mut cmd, want) = match spawner.mode {
         SpawnMode::Once => {
             state.done = true;
-            let plan = plan_lattice(origin, domain, center, spawner.shape);
+            let plan = plan_lattice_spaced(
+                origin,
+                domain,
+                center,
+                spawner.shape,
+                domain.particle_spacing(spawner.phase),
+            );
             let (b, shape) = match plan.sphere {
                 Some((c, r2)) => ([c.x, c.y, c.z, r2], 1),
                 None => ([0.0; 4], 0),
@@ -527,7 +683,7 @@ pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
             m.air_conductivity,
             s.frame_dt * s.thermal_time_scale,
         ],
-        misc: [m.air_temperature, 0.0, s.heat_kernel_radius, 0.0],
+        misc: [m.air_temperature, 0.0, s.heat_kernel_radius, s.heat_flip_alpha],
     }
 }
 
@@ -541,6 +697,7 @@ pub(crate) fn publish_frame(
     settings: Res<PhaseFluidSettings>,
     ledger: Res<ParticleLedger>,
     mut pending: ResMut<PendingSpawns>,
+    mut pending_bodies: ResMut<PendingBodies>,
     mut diag: ResMut<FluidDiagnostics>,
     mut rb: ResMut<ReadbackBuffers>,
     mut last_settings_error: Local<Option<String>>,
@@ -551,6 +708,8 @@ pub(crate) fn publish_frame(
     frame.stats = rb.stats.clone();
     frame.dump = rb.dump.as_ref().map(|(h, _, _)| h.clone());
     frame.spawns = std::mem::take(&mut pending.0);
+    frame.body_writes = std::mem::take(&mut pending_bodies.0);
+    frame.rigid = active.bodies.iter().any(|(_, dynamic)| *dynamic);
     let settings_ok = match settings.validate() {
         Ok(()) => {
             *last_settings_error = None;
@@ -566,10 +725,11 @@ pub(crate) fn publish_frame(
             false
         }
     };
-    frame.params = active
-        .domain
-        .as_ref()
-        .map(|(d, origin)| gpu_params(d, *origin, &settings));
+    frame.params = active.domain.as_ref().map(|(d, origin)| {
+        let mut p = gpu_params(d, *origin, &settings);
+        p.walls[3] |= (active.bodies.len() as u32) << 8;
+        p
+    });
     frame.emitters = match active.domain.as_ref() {
         Some((d, origin)) => gather_emitters(&emitters, d, *origin, &mut diag, &mut reported),
         None => Vec::new(),
@@ -606,13 +766,19 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             d.walls.open_mask(),
             s.max_substeps,
             s.extrapolation_layers,
-            0,
+            u32::from(s.keep_real_time),
         ],
         material: [
             d.materials.liquid_density,
             d.particle_mass(),
             ppc,
             d.materials.air_temperature,
+        ],
+        rigid: [
+            d.materials.solid_density / d.materials.liquid_density,
+            0.0,
+            0.0,
+            0.0,
         ],
     }
 }

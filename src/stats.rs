@@ -4,7 +4,7 @@ use bevy::prelude::*;
 use std::sync::{Arc, Mutex};
 
 /// Names of the timed stages, in the order a frame records them.
-pub const STAGES: [&str; 13] = [
+pub const STAGES: [&str; 14] = [
     "spawn",
     "sort",
     "p2g",
@@ -13,6 +13,7 @@ pub const STAGES: [&str; 13] = [
     "pressure",
     "extrapolate",
     "g2p",
+    "rigid",
     "advect",
     "walls",
     "correct",
@@ -21,7 +22,7 @@ pub const STAGES: [&str; 13] = [
 ];
 
 /// Stages recorded once per substep (indices into [`STAGES`]).
-pub const SUBSTEP_STAGES: std::ops::Range<usize> = 1..10;
+pub const SUBSTEP_STAGES: std::ops::Range<usize> = 1..11;
 
 /// Timed passes of one frame with `substeps` recorded substeps: stage index per pass.
 pub fn pass_layout(substeps: u32) -> Vec<usize> {
@@ -29,16 +30,20 @@ pub fn pass_layout(substeps: u32) -> Vec<usize> {
     for _ in 0..substeps {
         v.extend(SUBSTEP_STAGES);
     }
-    v.extend([10, 11, 12]);
+    v.extend([11, 12, 13]);
     v
 }
 
 /// Byte offset of the timestamps in the statistics buffer.
 pub const STATS_TIMESTAMP_OFFSET: u64 = 256;
 /// Timestamp queries per frame (two per pass).
-pub const MAX_QUERIES: u32 = 160;
+pub const MAX_QUERIES: u32 = 2 * (1 + 8 * 10 + 3);
+/// Byte offset of the ice-body states in the statistics buffer (`STATS_BODY_WORD` in
+/// `shaders/stats_reduce.wgsl` is this over 4).
+pub const STATS_BODY_OFFSET: u64 = STATS_TIMESTAMP_OFFSET + 8 * MAX_QUERIES as u64;
 /// Size of the statistics buffer.
-pub const STATS_BUFFER_SIZE: u64 = STATS_TIMESTAMP_OFFSET + 8 * MAX_QUERIES as u64;
+pub const STATS_BUFFER_SIZE: u64 = STATS_BODY_OFFSET
+    + (crate::gpu::buffers::MAX_BODIES * std::mem::size_of::<crate::gpu::buffers::GpuBody>()) as u64;
 
 /// One simulation step's statistics, as the GPU measured them.
 #[derive(Clone, Debug, Default, PartialEq, Reflect)]
@@ -47,7 +52,8 @@ pub struct FluidStatsRow {
     pub step: u32,
     /// Simulated time, s.
     pub time: f32,
-    /// Frame time step, s.
+    /// Simulated seconds this frame advanced: `frame_dt`, or less when the frame ran out
+    /// of substeps (see `PhaseFluidSettings::keep_real_time`).
     pub dt: f32,
     /// Substeps taken this frame.
     pub substeps: u32,
@@ -101,6 +107,29 @@ pub struct FluidStatsRow {
     /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
+    /// Ice bodies, by slot.
+    pub bodies: Vec<BodyRow>,
+}
+
+/// One ice body's state after a step.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct BodyRow {
+    /// GPU slot (spawn order).
+    pub slot: u32,
+    /// Dynamic (rigid, coupled) rather than fixed.
+    pub dynamic: bool,
+    /// Solid particles still in the body.
+    pub particles: u32,
+    /// Frozen mass, kg.
+    pub mass: f32,
+    /// Centre of mass, m.
+    pub center: Vec3,
+    /// Rotation since spawning.
+    pub rotation: Quat,
+    /// Linear velocity, m/s.
+    pub linear_velocity: Vec3,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vec3,
 }
 
 impl FluidStatsRow {
@@ -173,6 +202,22 @@ impl FluidStatsRow {
             heat_residual: f(25),
             particle_mass: f(26),
             latent_particles: f(27),
+            bodies: (0..w(28).min(crate::gpu::buffers::MAX_BODIES as u32))
+                .map(|b| {
+                    let o = STATS_BODY_OFFSET as usize / 4 + 20 * b as usize;
+                    let v = |k: usize| Vec3::new(f(o + k), f(o + k + 1), f(o + k + 2));
+                    BodyRow {
+                        slot: b,
+                        dynamic: f(o + 7) == 2.0,
+                        particles: f(o + 11) as u32,
+                        mass: f(o + 3),
+                        center: v(0),
+                        rotation: Quat::from_xyzw(f(o + 12), f(o + 13), f(o + 14), f(o + 15)),
+                        linear_velocity: v(4),
+                        angular_velocity: v(8),
+                    }
+                })
+                .collect(),
             stage_ms,
         })
     }

@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a scene and write DIR/stats.csv (and particle dumps).
+    /// Simulate a scene and write DIR/stats.csv, DIR/bodies.csv (ice bodies) and particle dumps.
     Run {
         /// Scene file (RON).
         scene: PathBuf,
@@ -152,6 +152,26 @@ fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result
     writeln!(f, "{}", csv_header()).map_err(|e| e.to_string())?;
     for r in &sim.rows {
         writeln!(f, "{}", csv_row(r)).map_err(|e| e.to_string())?;
+    }
+    if sim.rows.iter().any(|r| !r.bodies.is_empty()) {
+        let mut f = std::fs::File::create(out.join("bodies.csv")).map_err(|e| e.to_string())?;
+        writeln!(
+            f,
+            "step,time,body,dynamic,particles,mass_kg,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz"
+        )
+        .map_err(|e| e.to_string())?;
+        for r in &sim.rows {
+            for b in &r.bodies {
+                let (c, q, v, w) = (b.center, b.rotation, b.linear_velocity, b.angular_velocity);
+                writeln!(
+                    f,
+                    "{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{:.6},{:.6},{:.5e},{:.5e},{:.5e},{:.5e},{:.5e},{:.5e}",
+                    r.step, r.time, b.slot, u8::from(b.dynamic), b.particles, b.mass,
+                    c.x, c.y, c.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z
+                )
+                .map_err(|e| e.to_string())?;
+            }
+        }
     }
     for d in &sim.dumps {
         let path = out.join(format!("particles_{:06}.csv", d.step));

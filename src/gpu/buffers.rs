@@ -25,7 +25,28 @@ pub struct GpuParams {
     pub walls: [u32; 4],
     /// liquid density, particle mass, rest weight, air temperature
     pub material: [f32; 4],
+    /// ice density / liquid density, -, -, -
+    pub rigid: [f32; 4],
 }
+
+/// Mirrors `Body` in `shaders/common.wgsl`: one ice body's state.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuBody {
+    /// centre of mass (m), mass (kg)
+    pub com: [f32; 4],
+    /// linear velocity (m/s), kind (0 free, 1 fixed, 2 dynamic)
+    pub vel: [f32; 4],
+    /// angular velocity (rad/s), particle count
+    pub omega: [f32; 4],
+    /// orientation quaternion (x, y, z, w)
+    pub rot: [f32; 4],
+    /// wall push-back of the last step, -
+    pub shift: [f32; 4],
+}
+
+/// Most ice bodies per domain.
+pub const MAX_BODIES: usize = 16;
 
 /// Mirrors `Spawn` in `shaders/spawn_particles.wgsl`.
 #[repr(C)]
@@ -41,7 +62,7 @@ pub struct GpuSpawn {
     pub info: [u32; 4],
     /// lattice dims, seed
     pub lat: [u32; 4],
-    /// phase (0 liquid, 1 solid)
+    /// phase (0 liquid, 1 solid), ice body slot + 1 (0: none)
     pub extra: [u32; 4],
 }
 
@@ -55,7 +76,7 @@ pub struct GpuThermal {
     pub solid: [f32; 4],
     /// melting point, latent heat, air k, heat time step
     pub phase: [f32; 4],
-    /// splat reference temperature, emitter count
+    /// splat reference temperature, emitter count, kernel radius, heat PIC/FLIP α
     pub misc: [f32; 4],
 }
 
@@ -133,6 +154,8 @@ pub struct FluidBuffers {
     pub phase: Buffer,
     /// MAC faces.
     pub faces: u32,
+    /// Ice body states.
+    pub bodies: Buffer,
 }
 
 fn storage(device: &RenderDevice, label: &'static str, size: u64) -> Buffer {
@@ -193,7 +216,7 @@ impl FluidBuffers {
         let grid: Vec<Buffer> = [
             ("phasefluid/face_vel", 4 * faces),
             ("phasefluid/face_old", 4 * faces),
-            ("phasefluid/face_acc", 8 * faces),
+            ("phasefluid/face_acc", 12 * faces),
             ("phasefluid/face_valid", 4 * faces),
             ("phasefluid/cell_count", 4 * cells),
             ("phasefluid/cell_start", 4 * (cells + 1)),
@@ -209,6 +232,8 @@ impl FluidBuffers {
             ("phasefluid/partials", 16 * (2 * groups_p + groups_c + 16)),
             ("phasefluid/cell_solid", 4 * cells),
             ("phasefluid/heat_cell", 16 * cells),
+            ("phasefluid/face_beta", 4 * faces),
+            ("phasefluid/bodies", (std::mem::size_of::<GpuBody>() * MAX_BODIES) as u64),
         ]
         .into_iter()
         .map(|(l, s)| storage(device, l, s))
@@ -272,6 +297,7 @@ impl FluidBuffers {
             vel: vel.clone(),
             phase: phase.clone(),
             faces: faces as u32,
+            bodies: grid[19].clone(),
         }
     }
 }

@@ -61,6 +61,10 @@ pub struct FluidFrame {
     pub heat: bool,
     /// CG budget of the heat solve.
     pub heat_iterations: u32,
+    /// Initial states of ice bodies created this frame, by slot.
+    pub body_writes: Vec<(u32, buffers::GpuBody)>,
+    /// Run the rigid-body stage (some ice body is dynamic).
+    pub rigid: bool,
 }
 
 /// State shared between the two worlds (adapter, timestamp support, GPU-side failures).
@@ -102,6 +106,7 @@ pub struct FluidGpu {
     generation: u64,
     last_frame: u64,
     pending: Vec<GpuSpawn>,
+    pending_bodies: Vec<(u32, buffers::GpuBody)>,
     particles: u32,
     steps: u32,
     params: GpuParams,
@@ -145,6 +150,8 @@ pub struct FramePlan {
     pub layers: u32,
     /// Heat stage with this CG budget (0: skipped).
     pub heat_iterations: u32,
+    /// Rigid-body stage (some ice body is dynamic).
+    pub rigid: bool,
 }
 
 pub(crate) fn build_render(app: &mut App, shared: FluidShared) {
@@ -245,16 +252,22 @@ fn prepare_fluid(
         gpu.group3 = None;
         gpu.generation = frame.generation;
         gpu.pending.clear();
+        gpu.pending_bodies.clear();
         gpu.particles = 0;
         gpu.steps = 0;
     }
     if frame.frame_id != gpu.last_frame {
         gpu.last_frame = frame.frame_id;
         gpu.pending.extend(frame.spawns.iter().copied());
+        gpu.pending_bodies.extend(frame.body_writes.iter().copied());
     }
     let Some(bufs) = gpu.buffers.as_ref() else {
         return;
     };
+    for (slot, body) in gpu.pending_bodies.drain(..) {
+        let size = std::mem::size_of::<buffers::GpuBody>() as u64;
+        queue.write_buffer(&bufs.bodies, slot as u64 * size, bytemuck::bytes_of(&body));
+    }
     let want_dump = frame.dump.is_some();
     if gpu.group3.is_none() || gpu.group3_has_dump != want_dump {
         let Some(stats) = shader_buffers.get(&frame.stats) else {
@@ -330,6 +343,7 @@ fn prepare_fluid(
         } else {
             0
         },
+        rigid: run && frame.rigid,
     };
     gpu.steps = steps_after;
     if let Ok(mut s) = shared.0.lock() {

@@ -52,6 +52,7 @@ kernels! {
     Spawn => ("spawn_particles", "spawn", true, 0),
     SortClear => ("sort_particles", "clear", false, 0),
     SortCount => ("sort_particles", "count", false, 0),
+    SortCountFrame => ("sort_particles", "count_frame", false, 0),
     SortScan => ("sort_particles", "scan", false, 0),
     SortScatter => ("sort_particles", "scatter", false, 0),
     SortRecount => ("sort_particles", "recount", false, 0),
@@ -69,6 +70,8 @@ kernels! {
     Extrapolate2 => ("extrapolate_velocity", "extrapolate", false, 2),
     Extrapolate3 => ("extrapolate_velocity", "extrapolate", false, 3),
     G2p => ("transfer_g2p", "g2p", false, 0),
+    RigidSolve => ("rigid_bodies", "solve", false, 0),
+    RigidApply => ("rigid_bodies", "apply", false, 0),
     Advect => ("advect_particles", "advect", false, 0),
     Walls => ("advect_particles", "walls", false, 0),
     DensitySplat => ("transfer_p2g", "splat_density_only", false, 0),
@@ -117,7 +120,7 @@ pub struct FluidPipelines {
 }
 
 /// Storage buffers bound by the largest pipeline layout (checked against device limits).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 2 + 5 + 18 + 5;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 2 + 5 + 20 + 5;
 
 impl FluidPipelines {
     /// Pipeline id of a kernel.
@@ -144,7 +147,7 @@ pub fn queue_pipelines(
     let layouts = [
         BindGroupLayoutDescriptor::new("phasefluid/group0", &storage_entries(3, Some(0))),
         BindGroupLayoutDescriptor::new("phasefluid/group1", &storage_entries(5, None)),
-        BindGroupLayoutDescriptor::new("phasefluid/group2", &storage_entries(18, None)),
+        BindGroupLayoutDescriptor::new("phasefluid/group2", &storage_entries(20, None)),
         BindGroupLayoutDescriptor::new("phasefluid/group3", &storage_entries(6, Some(4))),
     ];
     let ids = Kernel::ALL

@@ -4,7 +4,7 @@
 use bevy::prelude::*;
 
 /// (file stem, source) of every WGSL file.
-pub const SOURCES: [(&str, &str); 14] = [
+pub const SOURCES: [(&str, &str); 15] = [
     ("common", include_str!("../../shaders/common.wgsl")),
     ("control", include_str!("../../shaders/control.wgsl")),
     (
@@ -39,6 +39,10 @@ pub const SOURCES: [(&str, &str); 14] = [
     (
         "advect_particles",
         include_str!("../../shaders/advect_particles.wgsl"),
+    ),
+    (
+        "rigid_bodies",
+        include_str!("../../shaders/rigid_bodies.wgsl"),
     ),
     (
         "density_correct",

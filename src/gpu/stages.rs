@@ -100,7 +100,7 @@ impl StageCtx<'_> {
     }
 }
 
-const STAGE_LABELS: [&str; 13] = [
+const STAGE_LABELS: [&str; 14] = [
     "phasefluid/spawn",
     "phasefluid/sort",
     "phasefluid/p2g",
@@ -109,6 +109,7 @@ const STAGE_LABELS: [&str; 13] = [
     "phasefluid/pressure",
     "phasefluid/extrapolate",
     "phasefluid/g2p",
+    "phasefluid/rigid",
     "phasefluid/advect",
     "phasefluid/walls",
     "phasefluid/correct",
@@ -200,21 +201,29 @@ fn stage_g2p(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.indirect(pass, Kernel::G2p, ARGS_PARTICLES);
 }
 
-/// Stage 8: RK2 advection.
+/// Stage 8: rigid ice bodies (only when one is dynamic): reduce, then move rigidly.
+fn stage_rigid(ctx: &StageCtx, pass: &mut ComputePass, rigid: bool) {
+    if rigid {
+        ctx.indirect(pass, Kernel::RigidSolve, ARGS_ONE);
+        ctx.indirect(pass, Kernel::RigidApply, ARGS_PARTICLES);
+    }
+}
+
+/// Stage 9: RK2 advection.
 fn stage_advect(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.indirect(pass, Kernel::Advect, ARGS_PARTICLES);
 }
 
-/// Stage 9: walls.
+/// Stage 10: walls.
 fn stage_walls(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.indirect(pass, Kernel::Walls, ARGS_PARTICLES);
 }
 
-/// Stage 10: position correction, once per frame (direct dispatch, CPU-known sizes).
+/// Stage 11: position correction, once per frame (direct dispatch, CPU-known sizes).
 fn stage_correct(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32, enabled: bool) {
     let (cells, faces) = (ctx.bufs.cells, ctx.bufs.faces);
     ctx.direct(pass, Kernel::SortClear, groups(faces.max(cells)));
-    ctx.direct(pass, Kernel::SortCount, groups(n));
+    ctx.direct(pass, Kernel::SortCountFrame, groups(n));
     ctx.direct(pass, Kernel::Classify, groups(cells));
     ctx.direct(pass, Kernel::DensitySplat, groups(n));
     if enabled && iterations > 0 {
@@ -297,7 +306,7 @@ pub fn dispatch_frame(
         return;
     }
     type Stage = fn(&StageCtx, &mut ComputePass, &FramePlanRef);
-    let substep: [(usize, Stage); 9] = [
+    let substep: [(usize, Stage); 10] = [
         (1, |c, p, _| stage_sort(c, p)),
         (2, |c, p, _| stage_p2g(c, p)),
         (3, |c, p, _| stage_classify(c, p)),
@@ -305,12 +314,14 @@ pub fn dispatch_frame(
         (5, |c, p, f| stage_pressure(c, p, f.iterations.0)),
         (6, |c, p, f| stage_extrapolate(c, p, f.layers)),
         (7, |c, p, _| stage_g2p(c, p)),
-        (8, |c, p, _| stage_advect(c, p)),
-        (9, |c, p, _| stage_walls(c, p)),
+        (8, |c, p, f| stage_rigid(c, p, f.rigid)),
+        (9, |c, p, _| stage_advect(c, p)),
+        (10, |c, p, _| stage_walls(c, p)),
     ];
     let fref = FramePlanRef {
         iterations: plan.iterations,
         layers: plan.layers,
+        rigid: plan.rigid,
     };
     for _ in 0..plan.substeps {
         for (stage, record) in substep.iter() {
@@ -319,7 +330,7 @@ pub fn dispatch_frame(
         }
     }
     {
-        let mut pass = ctx.begin(encoder, 10);
+        let mut pass = ctx.begin(encoder, 11);
         stage_correct(
             &ctx,
             &mut pass,
@@ -329,13 +340,13 @@ pub fn dispatch_frame(
         );
     }
     {
-        let mut pass = ctx.begin(encoder, 11);
+        let mut pass = ctx.begin(encoder, 12);
         if plan.heat_iterations > 0 {
             stage_heat(&ctx, &mut pass, n, plan.heat_iterations);
         }
     }
     {
-        let mut pass = ctx.begin(encoder, 12);
+        let mut pass = ctx.begin(encoder, 13);
         stage_stats(&ctx, &mut pass, n, plan.dump);
     }
     debug_assert_eq!(STAGES.len(), STAGE_LABELS.len());
@@ -358,4 +369,5 @@ pub fn dispatch_frame(
 struct FramePlanRef {
     iterations: (u32, u32),
     layers: u32,
+    rigid: bool,
 }
