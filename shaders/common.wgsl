@@ -84,7 +84,7 @@ const CELL_AIR: u32 = 0u;
 const CELL_LIQUID: u32 = 1u;
 const CELL_SOLID: u32 = 2u;
 
-// The heat splat reuses face_acc (free after the frame's transfers) as 4 accumulators per cell.
+// The heat splat reuses face_acc (free after the frame's transfers) as 5 accumulators per cell (3 per face are allocated).
 
 // Fixed-point scale of the deterministic particle-to-grid atomics: 2^16. A face receives at
 // most ~64 contributions of weight <= 1, so |v| up to 512 m/s fits in an i32.

@@ -31,6 +31,10 @@ const W_SCALE: f32 = 65536.0;
 const HEAT_NONE: f32 = 0.0;
 const HEAT_MATTER: f32 = 1.0;
 const HEAT_FIXED: f32 = 2.0;
+// at the melting point: a phase front, held at T_m while its latent heat absorbs the flux
+const HEAT_FRONT: f32 = 3.0;
+// a cell within this of T_m holds only particles at T_m (the splat's resolution is ~1e-3 K)
+const FRONT_EPS: f32 = 0.01;
 
 // eq. 5 kernel with radius r (in cells, thermal.misc.z); d2 in cells^2
 fn kernel(d2: f32) -> f32 {
@@ -46,8 +50,8 @@ fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicStore(&counters[C_T_MAX], 0u);
     }
     if c < cell_total() {
-        for (var k = 0u; k < 4u; k++) {
-            atomicStore(&face_acc[4u * c + k], 0);
+        for (var k = 0u; k < 5u; k++) {
+            atomicStore(&face_acc[5u * c + k], 0);
         }
     }
 }
@@ -90,8 +94,12 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     atomicMin(&counters[C_T_MIN], bitcast<u32>(max(p_temp[i], 0.0)));
     atomicMax(&counters[C_T_MAX], bitcast<u32>(max(p_temp[i], 0.0)));
     let t = p_temp[i] - thermal.misc.x;
-    // solid fraction by stored latent heat (enthalpy method): conductivity follows the melt
-    let fsolid = clamp(1.0 - p_vel[i].w / thermal.phase.y, 0.0, 1.0);
+    // Conductivity mixes only particles away from the melting point: one at T_m is
+    // isothermal (melting or freezing), so which phase it is does not conduct heat anywhere;
+    // a cell of them only is a front (see heat_cells), whose faces take the other side's k.
+    let sensible = abs(p_temp[i] - thermal.phase.x) > 1e-4;
+    let fsolid = select(0.0, 1.0, p_temp[i] < thermal.phase.x);
+    let ksw = select(0.0, 1.0, sensible);
     for (var k = 0; k < 27; k++) {
         let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
         if !in_grid(c) {
@@ -103,10 +111,11 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
             continue;
         }
         let ci = cell_index(c);
-        atomicAdd(&face_acc[4u * ci], i32(round(w * cap * t * T_SCALE)));
-        atomicAdd(&face_acc[4u * ci + 1u], i32(round(w * cap * W_SCALE)));
-        atomicAdd(&face_acc[4u * ci + 2u], i32(round(w * fsolid * W_SCALE)));
-        atomicAdd(&face_acc[4u * ci + 3u], i32(round(w * W_SCALE)));
+        atomicAdd(&face_acc[5u * ci], i32(round(w * cap * t * T_SCALE)));
+        atomicAdd(&face_acc[5u * ci + 1u], i32(round(w * cap * W_SCALE)));
+        atomicAdd(&face_acc[5u * ci + 2u], i32(round(w * ksw * fsolid * W_SCALE)));
+        atomicAdd(&face_acc[5u * ci + 3u], i32(round(w * W_SCALE)));
+        atomicAdd(&face_acc[5u * ci + 4u], i32(round(w * ksw * W_SCALE)));
     }
 }
 
@@ -134,19 +143,29 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= cell_total() {
         return;
     }
-    let cap = f32(atomicLoad(&face_acc[4u * i + 1u])) / W_SCALE;
-    let w = f32(atomicLoad(&face_acc[4u * i + 3u])) / W_SCALE;
+    let cap = f32(atomicLoad(&face_acc[5u * i + 1u])) / W_SCALE;
+    let w = f32(atomicLoad(&face_acc[5u * i + 3u])) / W_SCALE;
+    let w_sensible = f32(atomicLoad(&face_acc[5u * i + 4u])) / W_SCALE;
     if cap <= 0.0 || w <= 0.0 {
         heat_cell[i] = vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
         return;
     }
-    let t = thermal.misc.x + f32(atomicLoad(&face_acc[4u * i])) / T_SCALE / cap;
-    let fs = clamp(f32(atomicLoad(&face_acc[4u * i + 2u])) / W_SCALE / w, 0.0, 1.0);
+    let t = thermal.misc.x + f32(atomicLoad(&face_acc[5u * i])) / T_SCALE / cap;
+    var fs = 0.5;
+    if w_sensible > 0.0 {
+        fs = clamp(f32(atomicLoad(&face_acc[5u * i + 2u])) / W_SCALE / w_sensible, 0.0, 1.0);
+    }
     let k = mix(thermal.liquid.x, thermal.solid.x, fs);
     // heat capacity per volume from the particles that splat here (exactly what they hold)
     let h = params.origin_h.w;
     let rc = cap * params.material.y * thermal.liquid.z / (h * h * h);
     var cell = vec4<f32>(t, k, rc, HEAT_MATTER);
+    if abs(t - thermal.phase.x) < FRONT_EPS {
+        // sharp-front enthalpy method: the cell stays at T_m in the solve (a capacity-only
+        // cell would pass sensible heat on into ice at T_m within the step and smear the
+        // front by sqrt(a_ice dt)); what flows in becomes latent heat below (heat_front)
+        cell = vec4<f32>(thermal.phase.x, k, rc, HEAT_FRONT);
+    }
     let x = world_center(cell_coord(i));
     for (var e = 0u; e < emitter_count(); e++) {
         let em = emitters[e];
@@ -161,6 +180,28 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
 
 fn harmonic(a: f32, b: f32) -> f32 {
     return 2.0 * a * b / max(a + b, 1e-30);
+}
+
+// Conductivity of the face between cells a and b: the harmonic mean, except next to a front
+// (isothermal at T_m, its own k is meaningless): there the heat reaches the front through
+// the other cell's material, so the face takes that cell's k.
+fn face_conductivity(a: vec4<f32>, b: vec4<f32>) -> f32 {
+    if a.w == HEAT_FRONT && b.w == HEAT_MATTER {
+        return b.y;
+    }
+    if b.w == HEAT_FRONT && a.w == HEAT_MATTER {
+        return a.y;
+    }
+    return harmonic(a.y, b.y);
+}
+
+// Conductivity between a cell and a wall held at temperature tw, half a cell away.
+fn wall_conductivity(me: vec4<f32>, tw: f32) -> f32 {
+    if me.w == HEAT_FRONT {
+        // the half cell between the wall and the front is melt (tw > T_m) or ice
+        return 2.0 * select(thermal.solid.x, thermal.liquid.x, tw > me.x);
+    }
+    return 2.0 * me.y;
 }
 
 // Dirichlet temperature of closed-wall side `side` when an enabled wall emitter holds it.
@@ -201,14 +242,14 @@ fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
                 let wt = wall_temperature(2u * ax + s);
                 if wt.y > 0.0 {
                     // wall held at a temperature, half a cell away
-                    let kf = 2.0 * me.y;
+                    let kf = wall_conductivity(me, wt.x);
                     a.x += kf;
                     b += kf * (wt.x - me.x);
                 }
                 continue;
             }
             let other = heat_cell[cell_index(n)];
-            let kf = harmonic(me.y, other.y);
+            let kf = face_conductivity(me, other);
             a.x += kf;
             b += kf * (other.x - me.x);
             if other.w == HEAT_MATTER && s == 1u {
@@ -226,6 +267,54 @@ fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     cg_a[i] = a;
     cg_b[i] = b;
+}
+
+// Temperature of a cell after the solve (held cells keep theirs).
+fn solved_temperature(j: u32) -> f32 {
+    let c = heat_cell[j];
+    return c.x + select(0.0, cg_x[j], c.w == HEAT_MATTER);
+}
+
+// After the solve: a front cell (held at T_m) takes the heat its neighbours gave it through
+// the same faces, as an equivalent temperature change Q / C that the particle update below
+// stores as latent heat. Its neighbours lost exactly this, so heat is conserved.
+@compute @workgroup_size(64)
+fn heat_front(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() {
+        return;
+    }
+    let me = heat_cell[i];
+    if me.w != HEAT_FRONT {
+        return;
+    }
+    let h = params.origin_h.w;
+    let c = cell_coord(i);
+    let heat_dt = thermal.phase.w * frame_advanced() / params.gravity_dt.w;
+    var q = 0.0;
+    for (var ax = 0u; ax < 3u; ax++) {
+        for (var s = 0u; s < 2u; s++) {
+            let e = select(-unit(ax), unit(ax), s == 1u);
+            let n = c + e;
+            if !in_grid(n) {
+                let wt = wall_temperature(2u * ax + s);
+                if wt.y > 0.0 {
+                    q += wall_conductivity(me, wt.x) * (wt.x - me.x);
+                }
+                continue;
+            }
+            let j = cell_index(n);
+            q += face_conductivity(me, heat_cell[j]) * (solved_temperature(j) - me.x);
+        }
+    }
+    let x = world_center(c);
+    for (var e = 0u; e < emitter_count(); e++) {
+        let em = emitters[e];
+        if em.info.w != 0u && em.info.y == 1u && in_region(em, x) {
+            q += em.a.w * h * h;
+        }
+    }
+    cg_x[i] = q * heat_dt / max(me.z * h * h, 1e-30);
 }
 
 // Maximum principle: with no power source, no temperature leaves the range of this frame's
@@ -299,7 +388,7 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     // FLIP particle far from its cell's mean can overshoot a stiff change (a cold particle
     // in a cell that a 1000 °C emitter heats); the clamp to the physical range only acts then.
     let bounds = physical_bounds();
-    let target_t = clamp(mix(pic / wsum, t0 + flip / wsum, thermal.misc.w), bounds.x, bounds.y);
+    let target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
     // specific enthalpy relative to solid at the melting point
     var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
     e += select(cl, cs, solid) * (target_t - t0);
@@ -312,6 +401,8 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
         t = tm + (e - lf) / cl;
         l = lf;
     }
+    // the clamp acts on the temperature after latent heat took its share
+    t = clamp(t, bounds.x, bounds.y);
     var ph = p_phase[i];
     if solid && e >= lf {
         ph = PHASE_LIQUID;

@@ -87,6 +87,7 @@ kernels! {
     HeatSplat => ("heat_transfer", "heat_splat", true, 0),
     HeatCells => ("heat_transfer", "heat_cells", true, 0),
     HeatAssemble => ("heat_transfer", "heat_assemble", true, 0),
+    HeatFront => ("heat_transfer", "heat_front", true, 0),
     HeatUpdate => ("heat_transfer", "heat_update", true, 0),
     CgFinishHeat => ("control", "cg_finish_heat", true, 0),
 }

@@ -256,6 +256,7 @@ fn stage_heat(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32) {
         iterations,
     );
     ctx.direct(pass, Kernel::CgFinishHeat, 1);
+    ctx.direct(pass, Kernel::HeatFront, groups(cells));
     ctx.direct(pass, Kernel::HeatUpdate, groups(n));
 }
 
