@@ -468,7 +468,13 @@ pub fn plan_lattice(
     center: Vec3,
     shape: SpawnShape,
 ) -> LatticePlan {
-    plan_lattice_spaced(origin, domain, center, shape, domain.particle_spacing(SpawnPhase::Liquid))
+    plan_lattice_spaced(
+        origin,
+        domain,
+        center,
+        shape,
+        domain.particle_spacing(SpawnPhase::Liquid),
+    )
 }
 
 /// [`plan_lattice`] with a given spacing (ice uses a wider one, see

@@ -55,8 +55,8 @@ pub mod prelude {
         FluidSystems, PhaseFluidPlugin,
         domain::{
             EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody,
-            IceBodyState, IceMotion, Materials,
-            SpawnMode, SpawnPhase, SpawnShape, WallKind, WallSide, Walls,
+            IceBodyState, IceMotion, Materials, SpawnMode, SpawnPhase, SpawnShape, WallKind,
+            WallSide, Walls,
         },
         render::{FluidParticleRenderPlugin, FluidParticleView},
         scene::{FluidScene, FluidSceneRoot},

@@ -18,9 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::{
     domain::{
-        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody, IceMotion, Materials,
-        SpawnMode,
-        SpawnPhase, SpawnShape, WallSide, Walls, shape_inside,
+        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody, IceMotion,
+        Materials, SpawnMode, SpawnPhase, SpawnShape, WallSide, Walls, shape_inside,
     },
     settings::PhaseFluidSettings,
 };

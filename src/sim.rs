@@ -321,8 +321,7 @@ pub(crate) fn plan_ice_bodies(
         return;
     };
     for (entity, body, transform, state) in bodies.iter() {
-        if state.is_some_and(|s| s.generation == active.generation) || refused.contains(&entity)
-        {
+        if state.is_some_and(|s| s.generation == active.generation) || refused.contains(&entity) {
             continue;
         }
         let spawner = body.spawner();
@@ -358,9 +357,7 @@ pub(crate) fn plan_ice_bodies(
         );
         let center = match plan.sphere {
             Some(_) => transform.translation,
-            None => {
-                plan.first + 0.5 * (plan.dims.as_vec3() - Vec3::ONE) * plan.spacing
-            }
+            None => plan.first + 0.5 * (plan.dims.as_vec3() - Vec3::ONE) * plan.spacing,
         };
         let before = pending.0.len();
         let mut st = FluidSpawnerState {
@@ -683,7 +680,12 @@ pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
             m.air_conductivity,
             s.frame_dt * s.thermal_time_scale,
         ],
-        misc: [m.air_temperature, 0.0, s.heat_kernel_radius, s.heat_flip_alpha],
+        misc: [
+            m.air_temperature,
+            0.0,
+            s.heat_kernel_radius,
+            s.heat_flip_alpha,
+        ],
     }
 }
 

@@ -43,7 +43,8 @@ pub const MAX_QUERIES: u32 = 2 * (1 + 8 * 10 + 3);
 pub const STATS_BODY_OFFSET: u64 = STATS_TIMESTAMP_OFFSET + 8 * MAX_QUERIES as u64;
 /// Size of the statistics buffer.
 pub const STATS_BUFFER_SIZE: u64 = STATS_BODY_OFFSET
-    + (crate::gpu::buffers::MAX_BODIES * std::mem::size_of::<crate::gpu::buffers::GpuBody>()) as u64;
+    + (crate::gpu::buffers::MAX_BODIES * std::mem::size_of::<crate::gpu::buffers::GpuBody>())
+        as u64;
 
 /// One simulation step's statistics, as the GPU measured them.
 #[derive(Clone, Debug, Default, PartialEq, Reflect)]

@@ -79,11 +79,14 @@ pub enum Size {
 }
 
 /// Names of the cases, in order.
-pub const CASES: [&str; 6] = [
+pub const CASES: [&str; 9] = [
     "tank-at-rest",
     "dam-break",
     "heat-erf",
+    "cube-cooling",
     "stefan-melt",
+    "stefan-two-phase",
+    "stefan-freeze",
     "enthalpy-insulated",
     "ice-float",
 ];
@@ -95,6 +98,9 @@ pub fn run_case(name: &str, size: Size) -> Result<CaseReport, String> {
         "dam-break" => dam_break(size),
         "heat-erf" => heat_erf(size),
         "stefan-melt" => stefan_melt(size),
+        "stefan-two-phase" => stefan_two_phase(size),
+        "stefan-freeze" => stefan_freeze(size),
+        "cube-cooling" => cube_cooling(size),
         "enthalpy-insulated" => enthalpy_insulated(size),
         "ice-float" => ice_float(size),
         _ => Err(format!(
@@ -352,50 +358,124 @@ fn as_box(b: &mut crate::scene::SceneBody) -> SceneBodyBox<'_> {
     }
 }
 
-const STEFAN_MELT: &str = "(
-    domain: (size: (0.016, 0.0005, 0.0005), resolution: (64, 2, 2), capacity: 2048,
-             materials: (liquid_density: 999.8, liquid_specific_heat: 4218.0, liquid_conductivity: 0.561,
-                         solid_density: 999.8, latent_heat_fusion: 334000.0)),
-    solver: (frame_dt: 5.0, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
-    bodies: [
-        IceBox(min: (0.0, 0.0, 0.0), max: (0.016, 0.0005, 0.0005), temperature: 273.15),
-        HeatEmitter(region: Wall(XMin), output: Temperature(283.15)),
-    ],
-)";
-
-/// stefan-melt: ice at 0 °C melted from a wall at 10 °C; the front is s = 2λ√(a_l t) with
-/// λ from λ e^{λ²} erf λ = St/√π (REFERENCE.md §2: St = 0.12629, λ = 0.246236, s(1 h) =
-/// 10.777 mm). The front is the slab's liquid fraction (stored latent heat over L_f, the
-/// enthalpy method's front) times its length.
-pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
-    let mut scene = parse(STEFAN_MELT, "stefan-melt")?;
-    let seconds = match size {
-        Size::Full => 3600.0,
-        Size::Small => {
-            scene.domain.resolution = Some([32, 2, 2]);
-            scene.domain.size = bevy::math::Vec3::new(0.016, 0.001, 0.001);
-            if let Some(SceneBodyBox { max, .. }) = scene.bodies.first_mut().map(as_box) {
-                *max = scene.domain.size;
-            }
-            1800.0
-        }
+/// Root λ of the two-phase Stefan problem (REFERENCE.md §2, ρ_s = ρ_l):
+/// St_l/(e^{λ²} erf λ) − St_s/(ν e^{ν²λ²} erfc(νλ)) = λ√π, ν = √(a_l/a_s), by bisection.
+pub fn stefan_two_phase_lambda(st_l: f64, st_s: f64, nu: f64) -> f64 {
+    let f = |l: f64| {
+        st_l / ((l * l).exp() * erf(l))
+            - st_s / (nu * (nu * nu * l * l).exp() * (1.0 - erf(nu * l)))
+            - l * std::f64::consts::PI.sqrt()
     };
+    let (mut lo, mut hi) = (1e-6, 3.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Materials of the Stefan cases: REFERENCE.md §2's ice/water values with ρ_s = ρ_l
+/// (a_l = 1.330e-7, a_s = 1.163e-6 m²/s).
+const STEFAN_MATERIALS: &str = "materials: (liquid_density: 999.8, liquid_specific_heat: 4218.0, \
+    liquid_conductivity: 0.561, solid_density: 999.8, solid_specific_heat: 2101.0, \
+    solid_conductivity: 2.443, latent_heat_fusion: 334000.0)";
+
+/// One 1D Stefan problem: a slab of `cells` cells of 0.25 mm (0.5 mm for freezing), a wall
+/// held at `t_wall` at x = 0, the initial matter, and (two-phase) the far wall held at the
+/// initial temperature.
+struct StefanSpec {
+    name: &'static str,
+    cells: u32,
+    cell: f32,
+    t_wall: f32,
+    ice: bool,
+    t_init: f32,
+    far_wall_held: bool,
+    seconds: f64,
+    source: &'static str,
+}
+
+fn stefan_scene(sp: &StefanSpec, cells: u32) -> String {
+    let len = sp.cell * cells as f32;
+    let body = if sp.ice { "IceBox" } else { "LiquidBox" };
+    let far = if sp.far_wall_held {
+        format!(
+            "HeatEmitter(region: Wall(XMax), output: Temperature({})),",
+            sp.t_init
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "(domain: (size: ({len}, {c2}, {c2}), resolution: ({cells}, 2, 2), capacity: {cap}, {STEFAN_MATERIALS}),
+          solver: (frame_dt: 5.0, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+          bodies: [
+            {body}(min: (0.0, 0.0, 0.0), max: ({len}, {c2}, {c2}), temperature: {t}),
+            HeatEmitter(region: Wall(XMin), output: Temperature({tw})),
+            {far}
+          ])",
+        c2 = 2.0 * sp.cell,
+        cap = cells * 4 * 8 * 2,
+        t = sp.t_init,
+        tw = sp.t_wall,
+    )
+}
+
+/// Run a Stefan case: the front (the slab's liquid fraction for melting, solid fraction for
+/// freezing, times its length: the enthalpy method's front) against 2λ√(a t).
+fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
+    let (cells, seconds) = match size {
+        Size::Full => (sp.cells, sp.seconds),
+        Size::Small => (sp.cells / 2, sp.seconds / 2.0),
+    };
+    let scene = parse(&stefan_scene(sp, cells), sp.name)?;
     let m = scene.domain.materials;
-    let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
-    let st = (m.liquid_specific_heat * 10.0 / m.latent_heat_fusion) as f64;
-    let lambda = stefan_lambda(st);
-    let len = scene.domain.size.x as f64;
-    let h = len / scene.domain.resolution.map(|r| r[0]).unwrap_or(64) as f64;
+    let tm = m.melting_point as f64;
+    let a_l = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
+    let a_s = (m.solid_conductivity / (m.solid_density * m.solid_specific_heat)) as f64;
+    let lf = m.latent_heat_fusion as f64;
+    let melting = (sp.t_wall as f64) > tm;
+    let (lambda, a_front, label) = if melting {
+        let st_l = m.liquid_specific_heat as f64 * (sp.t_wall as f64 - tm) / lf;
+        let st_s = m.solid_specific_heat as f64 * (tm - sp.t_init as f64).max(0.0) / lf;
+        if st_s > 0.0 {
+            let nu = (a_l / a_s).sqrt();
+            (
+                stefan_two_phase_lambda(st_l, st_s, nu),
+                a_l,
+                format!("St_l = {st_l:.5}, St_s = {st_s:.5}"),
+            )
+        } else {
+            (stefan_lambda(st_l), a_l, format!("St = {st_l:.5}"))
+        }
+    } else {
+        let st_s = m.solid_specific_heat as f64 * (tm - sp.t_wall as f64) / lf;
+        (stefan_lambda(st_s), a_s, format!("St_s = {st_s:.5}"))
+    };
+    let len = (sp.cell * cells as f32) as f64;
+    let h = sp.cell as f64;
     let steps = (seconds / scene.solver.frame_dt as f64).round() as u32;
     let mut sim = HeadlessSim::new(&scene, None)?;
     sim.advance(steps, |_| {})?;
     let mut worst: f64 = 0.0;
-    let mut table = vec!["   t (s)   front (mm)   exact (mm)   rel. error".to_string()];
+    let mut table = vec![
+        format!("{label}, lambda = {lambda:.6}"),
+        "   t (s)   front (mm)   exact (mm)   rel. error".to_string(),
+    ];
     for (k, r) in sim.rows.iter().enumerate() {
         let t = r.time as f64;
-        let exact = 2.0 * lambda * (a * t).sqrt();
-        // enthalpy-method front: the liquid fraction (stored latent heat / L_f) of the slab
-        let front = r.latent_particles as f64 / r.particles.max(1) as f64 * len;
+        let exact = 2.0 * lambda * (a_front * t).sqrt();
+        let liquid_fraction = r.latent_particles as f64 / r.particles.max(1) as f64;
+        let fraction = if melting {
+            liquid_fraction
+        } else {
+            1.0 - liquid_fraction
+        };
+        let front = fraction * len;
         let err = (front - exact).abs() / exact;
         // the front is resolved once it has crossed 8 cells
         if exact >= 8.0 * h {
@@ -413,22 +493,164 @@ pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
     Ok(CaseReport {
         metrics: vec![
             Metric::new(
-                "stefan-melt",
+                sp.name,
                 "max_front_relative_error",
                 worst,
                 Some(0.05),
-                "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
+                sp.source,
             ),
-            count_metric(
-                "stefan-melt",
-                "ice_plus_water_count_changes",
-                counts_constant,
-            ),
+            count_metric(sp.name, "ice_plus_water_count_changes", counts_constant),
         ],
-        table: {
-            table.insert(0, format!("St = {st:.5}, lambda = {lambda:.6}"));
-            table
+        table,
+        adapter: sim.adapter(),
+    })
+}
+
+/// stefan-melt: ice at 0 °C melted from a wall at 10 °C; s = 2λ√(a_l t), λ e^{λ²} erf λ =
+/// St/√π (REFERENCE.md §2: St = 0.12629, λ = 0.246236, s(1 h) = 10.777 mm). 64 cells over
+/// 16 mm, 1 h.
+pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
+    stefan_case(
+        &StefanSpec {
+            name: "stefan-melt",
+            cells: 64,
+            cell: 0.25e-3,
+            t_wall: 283.15,
+            ice: true,
+            t_init: 273.15,
+            far_wall_held: false,
+            seconds: 3600.0,
+            source: "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
         },
+        size,
+    )
+}
+
+/// stefan-two-phase: ice at −10 °C melted from a wall at 10 °C (REFERENCE.md §2: λ =
+/// 0.197875, s(1 h) = 8.660 mm). Heat reaches ~√(a_s t) into the ice, ~30 times the front
+/// distance, so the slab is 256 cells of 0.25 mm (the melt case's cell size) with the far
+/// wall held at −10 °C, over 600 s.
+pub fn stefan_two_phase(size: Size) -> Result<CaseReport, String> {
+    stefan_case(
+        &StefanSpec {
+            name: "stefan-two-phase",
+            cells: 256,
+            cell: 0.25e-3,
+            t_wall: 283.15,
+            ice: true,
+            t_init: 263.15,
+            far_wall_held: true,
+            seconds: 600.0,
+            source: "issue #3: within 5 % of the two-phase Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
+        },
+        size,
+    )
+}
+
+/// stefan-freeze: water at 0 °C frozen from a wall at −10 °C; s = 2λ√(a_s t) (REFERENCE.md
+/// §2: St_s = 0.06290, λ = 0.175532, s(1 h) = 22.716 mm). 64 cells over 32 mm, 1 h.
+pub fn stefan_freeze(size: Size) -> Result<CaseReport, String> {
+    stefan_case(
+        &StefanSpec {
+            name: "stefan-freeze",
+            cells: 64,
+            cell: 0.5e-3,
+            t_wall: 263.15,
+            ice: false,
+            t_init: 273.15,
+            far_wall_held: false,
+            seconds: 3600.0,
+            source: "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
+        },
+        size,
+    )
+}
+
+/// cube-cooling: a water cube at 30 °C whose six walls are held at 10 °C. REFERENCE.md §2
+/// tabulates the centre and mean of (T − T_w)/(T₀ − T_w) against Fo = a t / A²; issue #3
+/// asks for 2 % at Fo = 0.05 and 0.1. 20³ cells (A = 10 mm), Δt = 0.25 s (backward Euler's
+/// error on the slowest mode is ~n z²/2 ≈ 1.5 % at Fo 0.1).
+pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
+    let n = match size {
+        Size::Full => 20u32,
+        Size::Small => 12,
+    };
+    let a_side = 0.01f32;
+    let (t0, tw) = (303.15f32, 283.15f32);
+    let walls: String = ["XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"]
+        .iter()
+        .map(|w| format!("HeatEmitter(region: Wall({w}), output: Temperature({tw})),"))
+        .collect();
+    let text = format!(
+        "(domain: (size: ({a_side}, {a_side}, {a_side}), resolution: ({n}, {n}, {n}), capacity: {cap}),
+          solver: (frame_dt: 0.25, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: ({a_side}, {a_side}, {a_side}), temperature: {t0}), {walls}])",
+        cap = n * n * n * 8
+    );
+    let mut scene = parse(&text, "cube-cooling")?;
+    let m = scene.domain.materials;
+    let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
+    let dt = scene.solver.frame_dt as f64;
+    let fo_time = |fo: f64| fo * (a_side as f64).powi(2) / a;
+    let step_05 = (fo_time(0.05) / dt).round() as u32;
+    scene.solver.dump_every = step_05;
+    let mut sim = HeadlessSim::new(&scene, None)?;
+    sim.advance(2 * step_05, |_| {})?;
+    let reference = [(0.05, 0.46066, 0.12196), (0.1, 0.10683, 0.02758)];
+    let mut metrics = Vec::new();
+    let mut table = vec!["   Fo    centre   exact    mean    exact".to_string()];
+    for (k, (fo, c_ref, m_ref)) in reference.iter().enumerate() {
+        let step = step_05 * (k as u32 + 1);
+        let dump = sim
+            .dumps
+            .iter()
+            .find(|d| d.step == step)
+            .ok_or("cube-cooling: missing particle dump")?;
+        let row = sim
+            .rows
+            .iter()
+            .find(|r| r.step == step)
+            .ok_or("cube-cooling: missing statistics")?;
+        let fo_actual = a * row.time as f64 / (a_side as f64).powi(2);
+        let half = 0.5 * a_side;
+        let h = a_side / n as f32;
+        let centre: Vec<f64> = dump
+            .particles
+            .iter()
+            .filter(|p| {
+                (p[1] - half).abs() < h && (p[2] - half).abs() < h && (p[3] - half).abs() < h
+            })
+            .map(|p| ((p[7] - tw) / (t0 - tw)) as f64)
+            .collect();
+        let c = centre.iter().sum::<f64>() / centre.len().max(1) as f64;
+        let mean = dump
+            .particles
+            .iter()
+            .map(|p| ((p[7] - tw) / (t0 - tw)) as f64)
+            .sum::<f64>()
+            / dump.particles.len().max(1) as f64;
+        table.push(format!(
+            "{fo_actual:6.3} {c:8.5} {c_ref:8.5} {mean:8.5} {m_ref:8.5}"
+        ));
+        // relative to the initial difference T0 - Tw (the table's unit)
+        metrics.push(Metric::new(
+            "cube-cooling",
+            &format!("centre_error_fo_{fo}"),
+            (c - c_ref).abs(),
+            Some(0.02),
+            "issue #3: within 2 % (of T0 - Tw) of REFERENCE.md §2's table",
+        ));
+        metrics.push(Metric::new(
+            "cube-cooling",
+            &format!("mean_error_fo_{fo}"),
+            (mean - m_ref).abs(),
+            Some(0.02),
+            "issue #3: within 2 % (of T0 - Tw) of REFERENCE.md §2's table",
+        ));
+    }
+    Ok(CaseReport {
+        metrics,
+        table,
         adapter: sim.adapter(),
     })
 }
@@ -613,9 +835,13 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
         .filter_map(|r| r.bodies.first().map(|b| b.center.y as f64))
         .collect();
     let late = &ys[ys.len() * 3 / 4..];
-    let swing = late.iter().cloned().fold(f64::MIN, f64::max) - late.iter().cloned().fold(f64::MAX, f64::min);
+    let swing = late.iter().cloned().fold(f64::MIN, f64::max)
+        - late.iter().cloned().fold(f64::MAX, f64::min);
     let first = sim.rows.first().ok_or("no statistics")?;
-    let counts_constant = sim.rows.iter().all(|r| r.liquid + r.solid == first.particles);
+    let counts_constant = sim
+        .rows
+        .iter()
+        .all(|r| r.liquid + r.solid == first.particles);
     let inside = sim.rows.iter().all(|r| {
         r.bodies.first().is_some_and(|b| {
             b.center.y > 0.0 && b.center.y < domain.size.y && b.particles == first.solid
@@ -667,6 +893,16 @@ mod tests {
         assert!((erf(0.5) - 0.520_499_877_8).abs() < 2e-7);
         assert!((erf(1.0) - 0.842_700_792_9).abs() < 2e-7);
         assert!((erf(-1.0) + 0.842_700_792_9).abs() < 2e-7);
+    }
+
+    #[test]
+    fn two_phase_stefan_root_matches_reference() {
+        // REFERENCE.md §2 ice/water table: nu = sqrt(1.330e-7 / 1.163e-6)
+        let nu = (1.330e-7f64 / 1.163e-6).sqrt();
+        for (st_l, st_s, lambda) in [(0.12629, 0.06290, 0.197875), (0.37886, 0.06290, 0.360963)] {
+            let l = stefan_two_phase_lambda(st_l, st_s, nu);
+            assert!((l - lambda).abs() < 5e-4, "St_l {st_l}: {l}");
+        }
     }
 
     #[test]

@@ -233,7 +233,10 @@ impl FluidBuffers {
             ("phasefluid/cell_solid", 4 * cells),
             ("phasefluid/heat_cell", 16 * cells),
             ("phasefluid/face_beta", 4 * faces),
-            ("phasefluid/bodies", (std::mem::size_of::<GpuBody>() * MAX_BODIES) as u64),
+            (
+                "phasefluid/bodies",
+                (std::mem::size_of::<GpuBody>() * MAX_BODIES) as u64,
+            ),
         ]
         .into_iter()
         .map(|(l, s)| storage(device, l, s))

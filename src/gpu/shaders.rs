@@ -94,6 +94,25 @@ mod tests {
     };
     use std::collections::HashMap;
 
+    /// Every file under `shaders/` is embedded (a file missing from `SOURCES` would not load).
+    #[test]
+    fn every_shader_file_is_embedded() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders");
+        for entry in std::fs::read_dir(dir).expect("shaders/") {
+            let path = entry.expect("entry").path();
+            if path.extension().is_some_and(|e| e == "wgsl") {
+                let stem = path
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or_default();
+                assert!(
+                    SOURCES.iter().any(|(s, _)| *s == stem),
+                    "shaders/{stem}.wgsl is not in SOURCES"
+                );
+            }
+        }
+    }
+
     /// Every WGSL file composes (imports resolved, shader defs substituted) and passes naga's
     /// validator, the same front end wgpu uses — no GPU needed.
     #[test]
