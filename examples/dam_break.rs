@@ -46,6 +46,7 @@ fn setup(mut commands: Commands) {
         FluidParticleView {
             radius_cells: 0.3,
             speed_scale: 3.0,
+            ..default()
         },
         Transform::from_xyz(1.0, 1.1, 2.6).looking_at(Vec3::new(1.0, 0.3, 0.25), Vec3::Y),
     ));

@@ -1,5 +1,5 @@
 // Debug particle view: one camera-facing impostor sphere per particle, read straight from
-// the simulation's storage buffers (no copy, no CPU), coloured by speed.
+// the simulation's storage buffers (no copy, no CPU), coloured by speed or temperature.
 
 struct ParticleView {
     clip_from_world: mat4x4<f32>,
@@ -9,12 +9,15 @@ struct ParticleView {
     up: vec4<f32>,
     // camera forward (xyz), particle count (w, as float)
     forward: vec4<f32>,
+    // mode (0 speed, 1 temperature), cold (K), hot (K), -
+    color: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> pview: ParticleView;
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> phase: array<u32>;
+@group(0) @binding(4) var<storage, read> temp: array<f32>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -39,6 +42,18 @@ fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> VsO
     let r = pview.right.w;
     let p = pos[i].xyz + (c.x * pview.right.xyz + c.y * pview.up.xyz) * r;
     out.clip = pview.clip_from_world * vec4<f32>(p, 1.0);
+    if phase[i] == 1u {
+        // ice
+        out.color = vec3<f32>(0.82, 0.92, 1.0);
+        return out;
+    }
+    if pview.color.x > 0.5 {
+        // blue (cold) through white to red (hot)
+        let u = clamp((temp[i] - pview.color.y) / (pview.color.z - pview.color.y), 0.0, 1.0);
+        out.color = mix(vec3<f32>(0.1, 0.3, 0.9), vec3<f32>(0.9, 0.9, 0.9), min(2.0 * u, 1.0));
+        out.color = mix(out.color, vec3<f32>(0.9, 0.15, 0.1), max(2.0 * u - 1.0, 0.0));
+        return out;
+    }
     let s = clamp(length(vel[i].xyz) / pview.up.w, 0.0, 1.0);
     // deep blue at rest through cyan to white at speed
     out.color = mix(vec3<f32>(0.05, 0.25, 0.8), vec3<f32>(0.2, 0.8, 1.0), min(2.0 * s, 1.0));

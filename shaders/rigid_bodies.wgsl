@@ -15,6 +15,8 @@
 }
 
 const THREADS: u32 = 128u;
+// Coulomb friction coefficient of ice against the domain walls.
+const WALL_FRICTION: f32 = 0.1;
 // per-thread sums: n, sum r (3), sum r r^T (6: xx yy zz xy xz yz), sum v (3), sum r x v (3),
 // bounding box min (3) and max (3) of r
 const SUMS: u32 = 22u;
@@ -165,17 +167,31 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
                 let wall_lo = params.origin_h.xyz + vec3<f32>(0.25 * h);
                 let wall_hi = params.origin_h.xyz + vec3<f32>(dims()) * h - vec3<f32>(0.25 * h);
                 var shift = vec3<f32>(0.0);
+                let v_free = vel;
+                var normal = vec3<f32>(0.0);
                 for (var a = 0u; a < 3u; a++) {
                     let next_lo = com[a] + lo[a] + dt * vel[a];
                     let next_hi = com[a] + hi[a] + dt * vel[a];
                     if !wall_open(2u * a) && next_lo < wall_lo[a] {
+                        normal[a] = 1.0;
                         vel[a] = max(vel[a], 0.0);
                         shift[a] = max(0.0, wall_lo[a] - (com[a] + lo[a]));
                     }
                     if !wall_open(2u * a + 1u) && next_hi > wall_hi[a] {
+                        normal[a] = 1.0;
                         vel[a] = min(vel[a], 0.0);
                         shift[a] = min(0.0, wall_hi[a] - (com[a] + hi[a]));
                     }
+                }
+                // Coulomb friction at the contact: the tangential velocity loses at most
+                // mu times the normal velocity the wall took away (ice on a wall, mu = 0.1)
+                let dvn = length((v_free - vel) * normal);
+                if dvn > 0.0 {
+                    let vt = vel * (vec3<f32>(1.0) - normal);
+                    let speed_t = length(vt);
+                    let keep = select(0.0, max(0.0, 1.0 - WALL_FRICTION * dvn / speed_t), speed_t > 1e-12);
+                    vel = vel * normal + vt * keep;
+                    omega *= keep;
                 }
                 let q = body.rot;
                 let phi = omega * dt;

@@ -58,7 +58,7 @@ pub mod prelude {
             IceBodyState, IceMotion, Materials, SpawnMode, SpawnPhase, SpawnShape, WallKind,
             WallSide, Walls,
         },
-        render::{FluidParticleRenderPlugin, FluidParticleView},
+        render::{FluidParticleRenderPlugin, FluidParticleView, ParticleColor},
         scene::{FluidScene, FluidSceneRoot},
         settings::PhaseFluidSettings,
         stats::{FluidDiagnostics, FluidStats},

@@ -387,6 +387,7 @@ const STEFAN_MATERIALS: &str = "materials: (liquid_density: 999.8, liquid_specif
 /// One 1D Stefan problem: a slab of `cells` cells of 0.25 mm (0.5 mm for freezing), a wall
 /// held at `t_wall` at x = 0, the initial matter, and (two-phase) the far wall held at the
 /// initial temperature.
+#[derive(Clone, Copy)]
 struct StefanSpec {
     name: &'static str,
     cells: u32,
@@ -428,9 +429,14 @@ fn stefan_scene(sp: &StefanSpec, cells: u32) -> String {
 /// Run a Stefan case: the front (the slab's liquid fraction for melting, solid fraction for
 /// freezing, times its length: the enthalpy method's front) against 2λ√(a t).
 fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
-    let (cells, seconds) = match size {
-        Size::Full => (sp.cells, sp.seconds),
-        Size::Small => (sp.cells / 2, sp.seconds / 2.0),
+    // Small: half the cells, twice as wide, over half the time (the front stays inside)
+    let (cells, seconds, spec) = match size {
+        Size::Full => (sp.cells, sp.seconds, None),
+        Size::Small => (sp.cells / 2, sp.seconds / 2.0, Some(2.0 * sp.cell)),
+    };
+    let sp = &StefanSpec {
+        cell: spec.unwrap_or(sp.cell),
+        ..*sp
     };
     let scene = parse(&stefan_scene(sp, cells), sp.name)?;
     let m = scene.domain.materials;

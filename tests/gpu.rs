@@ -296,20 +296,7 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
           bodies: [IceBox(min: (0.03, 0.05, 0.03), max: (0.07, 0.09, 0.07), temperature: 263.15, dynamic: true)])",
     );
     let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
-    let mut hot = IceBody::ice_box(Vec3::splat(0.01));
-    hot.temperature = 280.0;
-    sim.app
-        .world_mut()
-        .spawn((hot, Transform::from_xyz(0.05, 0.02, 0.05)));
     sim.advance(40, |_| {}).unwrap_or_else(|e| panic!("{e}"));
-    let d = sim.diagnostics();
-    assert!(
-        d.errors
-            .iter()
-            .any(|e| e.contains("IceBody") && e.contains("temperature")),
-        "errors: {:?}",
-        d.errors
-    );
     let world = sim.app.world_mut();
     let mut q = world.query::<(&IceBody, &IceBodyState, &Transform)>();
     let states: Vec<(IceBodyState, Transform)> =
@@ -329,4 +316,33 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
         t.translation.y
     );
     assert!((t.translation.x - 0.05).abs() < 0.005 && (t.translation.z - 0.05).abs() < 0.005);
+    // ice above its melting point: refused, naming the field; nothing is spawned
+    let before = *sim
+        .app
+        .world()
+        .resource::<phasefluid::sim::ParticleLedger>();
+    let mut hot = IceBody::ice_box(Vec3::splat(0.01));
+    hot.temperature = 280.0;
+    sim.app
+        .world_mut()
+        .spawn((hot, Transform::from_xyz(0.05, 0.08, 0.05)));
+    for _ in 0..5 {
+        sim.app.update();
+    }
+    let d = sim.diagnostics();
+    assert!(
+        d.errors
+            .iter()
+            .any(|e| e.contains("IceBody") && e.contains("temperature")),
+        "errors: {:?}",
+        d.errors
+    );
+    let after = *sim
+        .app
+        .world()
+        .resource::<phasefluid::sim::ParticleLedger>();
+    assert_eq!(
+        after.count, before.count,
+        "the refused body spawned nothing"
+    );
 }

@@ -152,6 +152,8 @@ pub struct FluidBuffers {
     pub vel: Buffer,
     /// Particle phases (for renderers).
     pub phase: Buffer,
+    /// Particle temperatures, K (for renderers).
+    pub temp: Buffer,
     /// MAC faces.
     pub faces: u32,
     /// Ice body states.
@@ -299,6 +301,7 @@ impl FluidBuffers {
             pos: pos.clone(),
             vel: vel.clone(),
             phase: phase.clone(),
+            temp: temp.clone(),
             faces: faces as u32,
             bodies: grid[19].clone(),
         }

@@ -94,7 +94,8 @@ mod tests {
     };
     use std::collections::HashMap;
 
-    /// Every file under `shaders/` is embedded (a file missing from `SOURCES` would not load).
+    /// Every compute shader under `shaders/` is embedded (a file missing from `SOURCES` would
+    /// not load).
     #[test]
     fn every_shader_file_is_embedded() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders");
@@ -105,8 +106,9 @@ mod tests {
                     .file_stem()
                     .and_then(|s| s.to_str())
                     .unwrap_or_default();
+                // the particle view's shader belongs to the render module
                 assert!(
-                    SOURCES.iter().any(|(s, _)| *s == stem),
+                    SOURCES.iter().any(|(s, _)| *s == stem) || stem == "render_particles",
                     "shaders/{stem}.wgsl is not in SOURCES"
                 );
             }

@@ -27,6 +27,22 @@ pub struct FluidParticleView {
     pub radius_cells: f32,
     /// Speed, m/s, at which the colour saturates to white.
     pub speed_scale: f32,
+    /// What the colour shows.
+    pub color: ParticleColor,
+}
+
+/// Colour of the particle view.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq)]
+pub enum ParticleColor {
+    /// Liquid blue → white with speed; ice pale blue.
+    Speed,
+    /// Blue (cold) → red (hot) between two temperatures, K; ice pale blue-white.
+    Temperature {
+        /// Temperature drawn blue, K.
+        cold: f32,
+        /// Temperature drawn red, K.
+        hot: f32,
+    },
 }
 
 impl Default for FluidParticleView {
@@ -34,6 +50,7 @@ impl Default for FluidParticleView {
         Self {
             radius_cells: 0.3,
             speed_scale: 3.0,
+            color: ParticleColor::Speed,
         }
     }
 }
@@ -50,6 +67,7 @@ struct GpuParticleView {
     right: [f32; 4],
     up: [f32; 4],
     forward: [f32; 4],
+    color: [f32; 4],
 }
 
 #[derive(Resource)]
@@ -118,6 +136,7 @@ fn init_pipeline(mut commands: Commands, shader: Res<ParticleShader>) {
             entry(1, ro),
             entry(2, ro),
             entry(3, ro),
+            entry(4, ro),
         ],
     );
     commands.insert_resource(ParticleRenderPipeline {
@@ -198,6 +217,10 @@ fn prepare_particle_views(
             forward: (rot * Vec3::NEG_Z)
                 .extend(gpu.particle_count() as f32)
                 .to_array(),
+            color: match pv.color {
+                ParticleColor::Speed => [0.0; 4],
+                ParticleColor::Temperature { cold, hot } => [1.0, cold, hot.max(cold + 1e-3), 0.0],
+            },
         };
         let ubuf = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/particle_view_uniform"),
@@ -214,6 +237,7 @@ fn prepare_particle_views(
                 bufs.pos.as_entire_binding(),
                 bufs.vel.as_entire_binding(),
                 bufs.phase.as_entire_binding(),
+                bufs.temp.as_entire_binding(),
             )),
         );
         commands.entity(entity).insert(ViewParticleDraw {
