@@ -215,6 +215,48 @@ fn wall_temperature(side: u32) -> vec2<f32> {
     return vec2<f32>(0.0, 0.0);
 }
 
+// The heat step: the time the flow advanced (less than the frame if it ran out of
+// substeps), times the thermal time scale.
+fn heat_dt() -> f32 {
+    return thermal.phase.w * frame_advanced() / params.gravity_dt.w;
+}
+
+// One face of cell `c` (f = 2 axis + side): its conductivity, the temperature across it
+// (the neighbour's before the solve, or a held wall's), and the neighbour's index (-1 for a
+// wall). An insulated wall has k = 0.
+struct FaceTerm {
+    k: f32,
+    t: f32,
+    j: i32,
+}
+
+fn face_term(me: vec4<f32>, c: vec3<i32>, f: u32) -> FaceTerm {
+    let ax = f / 2u;
+    let n = c + select(-unit(ax), unit(ax), f % 2u == 1u);
+    if !in_grid(n) {
+        let wt = wall_temperature(f);
+        if wt.y > 0.0 {
+            return FaceTerm(wall_conductivity(me, wt.x), wt.x, -1);
+        }
+        return FaceTerm(0.0, me.x, -1);
+    }
+    let j = cell_index(n);
+    let other = heat_cell[j];
+    return FaceTerm(face_conductivity(me, other), other.x, i32(j));
+}
+
+// Power density of the enabled power emitters at x, W/m^3 (a row gains Q h^2).
+fn power_density(x: vec3<f32>) -> f32 {
+    var q = 0.0;
+    for (var e = 0u; e < emitter_count(); e++) {
+        let em = emitters[e];
+        if em.info.w != 0u && em.info.y == 1u && in_region(em, x) {
+            q += em.a.w;
+        }
+    }
+    return q;
+}
+
 @compute @workgroup_size(64)
 fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -229,40 +271,15 @@ fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let h = params.origin_h.w;
     let c = cell_coord(i);
-    // the heat step follows the time the flow advanced (less than the frame if it ran out of
-    // substeps), times the thermal time scale
-    let heat_dt = thermal.phase.w * frame_advanced() / params.gravity_dt.w;
-    var a = vec4<f32>(me.z * h * h / max(heat_dt, 1e-30), 0.0, 0.0, 0.0);
-    var b = 0.0;
-    for (var ax = 0u; ax < 3u; ax++) {
-        for (var s = 0u; s < 2u; s++) {
-            let e = select(-unit(ax), unit(ax), s == 1u);
-            let n = c + e;
-            if !in_grid(n) {
-                let wt = wall_temperature(2u * ax + s);
-                if wt.y > 0.0 {
-                    // wall held at a temperature, half a cell away
-                    let kf = wall_conductivity(me, wt.x);
-                    a.x += kf;
-                    b += kf * (wt.x - me.x);
-                }
-                continue;
-            }
-            let other = heat_cell[cell_index(n)];
-            let kf = face_conductivity(me, other);
-            a.x += kf;
-            b += kf * (other.x - me.x);
-            if other.w == HEAT_MATTER && s == 1u {
-                a[ax + 1u] = -kf;
-            }
-        }
-    }
-    // power emitters: a source Q (W/m^3) contributes Q h^2 per row
-    let x = world_center(c);
-    for (var e = 0u; e < emitter_count(); e++) {
-        let em = emitters[e];
-        if em.info.w != 0u && em.info.y == 1u && in_region(em, x) {
-            b += em.a.w * h * h;
+    var a = vec4<f32>(me.z * h * h / max(heat_dt(), 1e-30), 0.0, 0.0, 0.0);
+    var b = power_density(world_center(c)) * h * h;
+    for (var f = 0u; f < 6u; f++) {
+        let ft = face_term(me, c, f);
+        a.x += ft.k;
+        b += ft.k * (ft.t - me.x);
+        // the upper neighbour's coupling (the operator's +x, +y, +z slots) if it is solved
+        if ft.j >= 0 && f % 2u == 1u && heat_cell[u32(ft.j)].w == HEAT_MATTER {
+            a[f / 2u + 1u] = -ft.k;
         }
     }
     cg_a[i] = a;
@@ -290,31 +307,16 @@ fn heat_front(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let h = params.origin_h.w;
     let c = cell_coord(i);
-    let heat_dt = thermal.phase.w * frame_advanced() / params.gravity_dt.w;
-    var q = 0.0;
-    for (var ax = 0u; ax < 3u; ax++) {
-        for (var s = 0u; s < 2u; s++) {
-            let e = select(-unit(ax), unit(ax), s == 1u);
-            let n = c + e;
-            if !in_grid(n) {
-                let wt = wall_temperature(2u * ax + s);
-                if wt.y > 0.0 {
-                    q += wall_conductivity(me, wt.x) * (wt.x - me.x);
-                }
-                continue;
-            }
-            let j = cell_index(n);
-            q += face_conductivity(me, heat_cell[j]) * (solved_temperature(j) - me.x);
+    var q = power_density(world_center(c)) * h * h;
+    for (var f = 0u; f < 6u; f++) {
+        let ft = face_term(me, c, f);
+        var t = ft.t;
+        if ft.j >= 0 {
+            t = solved_temperature(u32(ft.j));
         }
+        q += ft.k * (t - me.x);
     }
-    let x = world_center(c);
-    for (var e = 0u; e < emitter_count(); e++) {
-        let em = emitters[e];
-        if em.info.w != 0u && em.info.y == 1u && in_region(em, x) {
-            q += em.a.w * h * h;
-        }
-    }
-    cg_x[i] = q * heat_dt / max(me.z * h * h, 1e-30);
+    cg_x[i] = q * heat_dt() / max(me.z * h * h, 1e-30);
 }
 
 // Maximum principle: with no power source, no temperature leaves the range of this frame's
