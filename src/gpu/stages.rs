@@ -219,6 +219,20 @@ fn stage_walls(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.indirect(pass, Kernel::Walls, ARGS_PARTICLES);
 }
 
+/// A once-per-frame CG solve over every cell (direct dispatch): assemble, solve, finish.
+fn frame_solve(
+    ctx: &StageCtx,
+    pass: &mut ComputePass,
+    assemble: Kernel,
+    finish: Kernel,
+    iterations: u32,
+) {
+    let cells = groups(ctx.bufs.cells);
+    ctx.direct(pass, assemble, cells);
+    record_cg(ctx, pass, Kernel::CgStartFrame, Some(cells), iterations);
+    ctx.direct(pass, finish, 1);
+}
+
 /// Stage 11: position correction, once per frame (direct dispatch, CPU-known sizes).
 fn stage_correct(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32, enabled: bool) {
     let (cells, faces) = (ctx.bufs.cells, ctx.bufs.faces);
@@ -227,15 +241,13 @@ fn stage_correct(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32
     ctx.direct(pass, Kernel::Classify, groups(cells));
     ctx.direct(pass, Kernel::DensitySplat, groups(n));
     if enabled && iterations > 0 {
-        ctx.direct(pass, Kernel::DensityAssemble, groups(cells));
-        record_cg(
+        frame_solve(
             ctx,
             pass,
-            Kernel::CgStartFrame,
-            Some(groups(cells)),
+            Kernel::DensityAssemble,
+            Kernel::CgFinishDensity,
             iterations,
         );
-        ctx.direct(pass, Kernel::CgFinishDensity, 1);
         ctx.direct(pass, Kernel::DensityGradient, groups(faces));
         ctx.direct(pass, Kernel::DensityShift, groups(n));
     }
@@ -247,15 +259,13 @@ fn stage_heat(ctx: &StageCtx, pass: &mut ComputePass, n: u32, iterations: u32) {
     ctx.direct(pass, Kernel::HeatClear, groups(cells));
     ctx.direct(pass, Kernel::HeatSplat, groups(n));
     ctx.direct(pass, Kernel::HeatCells, groups(cells));
-    ctx.direct(pass, Kernel::HeatAssemble, groups(cells));
-    record_cg(
+    frame_solve(
         ctx,
         pass,
-        Kernel::CgStartFrame,
-        Some(groups(cells)),
+        Kernel::HeatAssemble,
+        Kernel::CgFinishHeat,
         iterations,
     );
-    ctx.direct(pass, Kernel::CgFinishHeat, 1);
     ctx.direct(pass, Kernel::HeatFront, groups(cells));
     ctx.direct(pass, Kernel::HeatUpdate, groups(n));
 }

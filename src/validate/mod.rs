@@ -1,0 +1,297 @@
+//! Validation cases: each is a scene plus a probe of its statistics, shared by the runner
+//! (`phasefluid validate`), the tests and the benchmarks.
+
+use serde::Serialize;
+
+use crate::{headless::HeadlessSim, scene::FluidScene};
+
+mod heat;
+mod ice;
+
+pub use heat::{
+    cube_cooling, enthalpy_insulated, erf, heat_erf, stefan_freeze, stefan_lambda, stefan_melt,
+    stefan_two_phase, stefan_two_phase_lambda,
+};
+pub use ice::ice_float;
+
+/// The shipped tank-at-rest scene.
+pub const TANK_AT_REST: &str = include_str!("../../assets/scenes/tank_at_rest.ron");
+/// The shipped dam-break scene.
+pub const DAM_BREAK: &str = include_str!("../../assets/scenes/dam_break.ron");
+
+/// One measured quantity of a case.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Metric {
+    /// Case name.
+    pub case: String,
+    /// Metric name.
+    pub metric: String,
+    /// Measured value.
+    pub value: f64,
+    /// Tolerance (`None`: reported only).
+    pub tolerance: Option<f64>,
+    /// value <= tolerance (true when there is no tolerance).
+    pub pass: bool,
+    /// Where the reference and tolerance come from.
+    pub source: String,
+}
+
+impl Metric {
+    fn new(case: &str, metric: &str, value: f64, tolerance: Option<f64>, source: &str) -> Self {
+        Self {
+            case: case.into(),
+            metric: metric.into(),
+            value,
+            tolerance,
+            pass: tolerance.is_none_or(|t| value.is_finite() && value <= t),
+            source: source.into(),
+        }
+    }
+}
+
+/// Conservation of particles (or of ice + water, particle for particle): 0 when the counts
+/// never changed, 1 otherwise; the tolerance is 0.
+fn count_metric(case: &str, metric: &str, constant: bool) -> Metric {
+    let source = if metric == "particle_count_changes" {
+        "conservation: particles are never created or lost"
+    } else {
+        "mass of ice + water is conserved particle for particle"
+    };
+    Metric::new(
+        case,
+        metric,
+        if constant { 0.0 } else { 1.0 },
+        Some(0.0),
+        source,
+    )
+}
+
+/// What a case produced: metrics and an optional table for people.
+#[derive(Clone, Debug, Default)]
+pub struct CaseReport {
+    /// Metrics with tolerances.
+    pub metrics: Vec<Metric>,
+    /// Extra rows to print (e.g. the dam-break front against time).
+    pub table: Vec<String>,
+    /// Adapter.
+    pub adapter: String,
+}
+
+/// Size of a case run: `Full` is the issue's specification, `Small` fits a test on a
+/// software adapter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Size {
+    /// The specified resolution and duration.
+    Full,
+    /// A reduced resolution and duration (tests).
+    Small,
+}
+
+/// Names of the cases, in order.
+pub const CASES: [&str; 9] = [
+    "tank-at-rest",
+    "dam-break",
+    "heat-erf",
+    "cube-cooling",
+    "stefan-melt",
+    "stefan-two-phase",
+    "stefan-freeze",
+    "enthalpy-insulated",
+    "ice-float",
+];
+
+/// Run a case by name.
+pub fn run_case(name: &str, size: Size) -> Result<CaseReport, String> {
+    match name {
+        "tank-at-rest" => tank_at_rest(size),
+        "dam-break" => dam_break(size),
+        "heat-erf" => heat_erf(size),
+        "stefan-melt" => stefan_melt(size),
+        "stefan-two-phase" => stefan_two_phase(size),
+        "stefan-freeze" => stefan_freeze(size),
+        "cube-cooling" => cube_cooling(size),
+        "enthalpy-insulated" => enthalpy_insulated(size),
+        "ice-float" => ice_float(size),
+        _ => Err(format!(
+            "unknown case {name:?}; cases: {}",
+            CASES.join(", ")
+        )),
+    }
+}
+
+fn parse(text: &str, path: &str) -> Result<FluidScene, String> {
+    FluidScene::from_ron(text, path).map_err(|e| e.to_string())
+}
+
+/// Tank at rest: the exact solution is u = 0 (REFERENCE.md §4). Reports the largest speed
+/// over the run relative to √(gH), and the liquid-volume drift.
+pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
+    let mut scene = parse(TANK_AT_REST, "assets/scenes/tank_at_rest.ron")?;
+    let seconds = match size {
+        Size::Full => 10.0,
+        Size::Small => {
+            scene.domain.resolution = Some([12, 12, 12]);
+            scene.domain.capacity = 12 * 6 * 12 * 8;
+            2.0
+        }
+    };
+    let steps = (seconds / scene.solver.frame_dt).round() as u32;
+    let h_liquid = 0.5f64 * scene.domain.size.y as f64;
+    let g = scene.solver.gravity.length() as f64;
+    let mut sim = HeadlessSim::new(&scene, None)?;
+    sim.advance(steps, |_| {})?;
+    let rows = &sim.rows;
+    let first = rows.first().ok_or("no statistics")?;
+    let last = rows.last().ok_or("no statistics")?;
+    let vmax = rows.iter().map(|r| r.max_speed as f64).fold(0.0, f64::max);
+    let scale = (g * h_liquid).sqrt();
+    let geometric = (scene.domain.size.x * scene.domain.size.z) as f64 * h_liquid;
+    let src = "issue #2: max|u| <= 0.01 sqrt(gH), volume drift <= 2 %; REFERENCE.md §4 (u = 0)";
+    let case = "tank-at-rest";
+    let counts_constant = rows
+        .iter()
+        .all(|r| r.particles == first.particles && r.liquid == first.liquid && r.outflow == 0);
+    Ok(CaseReport {
+        metrics: vec![
+            Metric::new(
+                case,
+                "max_speed_over_sqrt_gH",
+                vmax / scale,
+                Some(0.01),
+                src,
+            ),
+            Metric::new(
+                case,
+                "final_speed_over_sqrt_gH",
+                last.max_speed as f64 / scale,
+                Some(0.01),
+                src,
+            ),
+            Metric::new(
+                case,
+                "volume_drift",
+                ((last.volume - first.volume) as f64 / first.volume as f64).abs(),
+                Some(0.02),
+                src,
+            ),
+            Metric::new(
+                case,
+                "initial_volume_error",
+                ((first.volume as f64 - geometric) / geometric).abs(),
+                Some(0.02),
+                "geometric volume of the spawned box",
+            ),
+            count_metric(case, "particle_count_changes", counts_constant),
+        ],
+        table: vec![format!(
+            "steps {} ({} s), particles {}, volume {:.5} -> {:.5} m^3, max speed {:.3e} m/s, pressure CG {} it (res {:.1e})",
+            last.step,
+            last.time,
+            last.particles,
+            first.volume,
+            last.volume,
+            vmax,
+            last.pressure_iterations,
+            last.pressure_residual
+        )],
+        adapter: sim.adapter(),
+    })
+}
+
+/// Dam break: the front position against time, as a table (no tolerance yet).
+pub fn dam_break(size: Size) -> Result<CaseReport, String> {
+    let mut scene = parse(DAM_BREAK, "assets/scenes/dam_break.ron")?;
+    let seconds = match size {
+        Size::Full => 1.5,
+        Size::Small => {
+            scene.domain.resolution = Some([32, 16, 4]);
+            scene.domain.size = bevy::math::Vec3::new(2.0, 1.0, 0.25);
+            scene.domain.capacity = 40_000;
+            if let Some(crate::scene::SceneBody::LiquidBox { max, .. }) = scene.bodies.first_mut() {
+                max.z = 0.25;
+            }
+            0.5
+        }
+    };
+    let a = match scene.bodies.first() {
+        Some(crate::scene::SceneBody::LiquidBox { max, min, .. }) => (max.x - min.x) as f64,
+        _ => return Err("dam_break.ron needs a LiquidBox first".into()),
+    };
+    let g = scene.solver.gravity.length() as f64;
+    let steps = (seconds / scene.solver.frame_dt).round() as u32;
+    let mut sim = HeadlessSim::new(&scene, None)?;
+    sim.advance(steps, |_| {})?;
+    let rows = &sim.rows;
+    let first = rows.first().ok_or("no statistics")?;
+    let case = "dam-break";
+    let mut table = vec!["     t (s)   t*=t sqrt(2g/a)   front (m)   front/a".to_string()];
+    for r in rows.iter().step_by(5) {
+        table.push(format!(
+            "{:10.3} {:17.3} {:11.4} {:9.3}",
+            r.time,
+            r.time as f64 * (2.0 * g / a).sqrt(),
+            r.front_x,
+            r.front_x as f64 / a
+        ));
+    }
+    let last = rows.last().ok_or("no statistics")?;
+    let counts_constant = rows
+        .iter()
+        .all(|r| r.particles == first.particles && r.liquid == first.liquid);
+    Ok(CaseReport {
+        metrics: vec![
+            Metric::new(
+                case,
+                "front_over_a_at_end",
+                last.front_x as f64 / a,
+                None,
+                "Martin & Moyce (1952) comparison pending",
+            ),
+            Metric::new(
+                case,
+                "volume_drift",
+                ((last.volume - first.volume) as f64 / first.volume as f64).abs(),
+                None,
+                "reported; FLIP volume loss",
+            ),
+            count_metric(case, "particle_count_changes", counts_constant),
+        ],
+        table,
+        adapter: sim.adapter(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_matches_tables() {
+        // Abramowitz & Stegun table 7.1
+        assert!((erf(0.5) - 0.520_499_877_8).abs() < 2e-7);
+        assert!((erf(1.0) - 0.842_700_792_9).abs() < 2e-7);
+        assert!((erf(-1.0) + 0.842_700_792_9).abs() < 2e-7);
+    }
+
+    #[test]
+    fn two_phase_stefan_root_matches_reference() {
+        // REFERENCE.md §2 ice/water table: nu = sqrt(1.330e-7 / 1.163e-6)
+        let nu = (1.330e-7f64 / 1.163e-6).sqrt();
+        for (st_l, st_s, lambda) in [(0.12629, 0.06290, 0.197875), (0.37886, 0.06290, 0.360963)] {
+            let l = stefan_two_phase_lambda(st_l, st_s, nu);
+            assert!((l - lambda).abs() < 5e-4, "St_l {st_l}: {l}");
+        }
+    }
+
+    #[test]
+    fn stefan_root_matches_reference() {
+        // REFERENCE.md §2 table
+        for (st, lambda) in [(0.1, 0.220016), (1.0, 0.620063), (0.12629, 0.246236)] {
+            assert!(
+                (stefan_lambda(st) - lambda).abs() < 2e-5,
+                "St {st}: {}",
+                stefan_lambda(st)
+            );
+        }
+    }
+}
