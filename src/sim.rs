@@ -308,7 +308,7 @@ pub(crate) fn plan_spawns(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn plan_ice_bodies(
     mut commands: Commands,
-    bodies: Query<(Entity, &IceBody, &Transform, Option<&IceBodyState>)>,
+    bodies: Query<(Entity, Ref<IceBody>, &Transform, Option<&IceBodyState>)>,
     mut active: ResMut<ActiveDomain>,
     settings: Res<PhaseFluidSettings>,
     mut ledger: ResMut<ParticleLedger>,
@@ -321,6 +321,10 @@ pub(crate) fn plan_ice_bodies(
         return;
     };
     for (entity, body, transform, state) in bodies.iter() {
+        if body.is_changed() {
+            // a refused body is looked at again once the game changes it
+            refused.retain(|e| *e != entity);
+        }
         if state.is_some_and(|s| s.generation == active.generation) || refused.contains(&entity) {
             continue;
         }

@@ -286,7 +286,8 @@ fn dynamic_ice_floats_and_keeps_its_particles() {
 
 /// The `IceBody` component: a dynamic body's `Transform` follows the simulation (it falls
 /// under gravity onto the floor of an empty box and stops there); a body above the melting
-/// point is refused with an error naming `temperature`, and spawns nothing.
+/// point is refused with an error naming `temperature`, and spawns nothing until the game
+/// corrects it.
 #[test]
 fn ice_body_component_writes_back_and_refuses_bad_input() {
     use phasefluid::domain::{IceBody, IceBodyState};
@@ -323,9 +324,11 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
         .resource::<phasefluid::sim::ParticleLedger>();
     let mut hot = IceBody::ice_box(Vec3::splat(0.01));
     hot.temperature = 280.0;
-    sim.app
+    let hot_entity = sim
+        .app
         .world_mut()
-        .spawn((hot, Transform::from_xyz(0.05, 0.08, 0.05)));
+        .spawn((hot, Transform::from_xyz(0.05, 0.08, 0.05)))
+        .id();
     for _ in 0..5 {
         sim.app.update();
     }
@@ -345,4 +348,16 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
         after.count, before.count,
         "the refused body spawned nothing"
     );
+    // once the game fixes the field, the body is created
+    if let Some(mut b) = sim.app.world_mut().get_mut::<IceBody>(hot_entity) {
+        b.temperature = 263.15;
+    }
+    for _ in 0..3 {
+        sim.app.update();
+    }
+    let fixed = *sim
+        .app
+        .world()
+        .resource::<phasefluid::sim::ParticleLedger>();
+    assert!(fixed.count > after.count, "the corrected body spawned");
 }
