@@ -12,31 +12,22 @@ const ICE_FLOAT: &str = "(
     ],
 )";
 
-/// Water level (m) and the ice's bottom (m) and height (m) from a particle dump: the level
-/// is the median over liquid columns at least a cell clear of the ice of the highest
-/// particle plus half a spacing; the ice is measured along its own vertical axis.
-fn float_geometry(
-    dump: &crate::stats::ParticleDump,
-    h: f32,
-    s_liquid: f32,
-    s_ice: f32,
-    body: &crate::stats::BodyRow,
-) -> Option<(f64, f64, f64)> {
-    let up = body.rotation * bevy::math::Vec3::Y;
-    let (mut lo_b, mut hi_b) = (f32::MAX, f32::MIN);
+/// Water level (m) and the submerged fraction of the ice from a particle dump: the level is
+/// the median, over liquid columns at least a cell clear of the ice, of the highest particle
+/// plus half a spacing; the fraction is the share of ice particles below it (Archimedes:
+/// submerged volume over volume, which for an upright cube is the draft over the height and
+/// stays right when the body tilts).
+fn float_geometry(dump: &crate::stats::ParticleDump, h: f32, s_liquid: f32) -> Option<(f64, f64)> {
+    let ice: Vec<&[f32; 8]> = dump.particles.iter().filter(|p| p[0] == 1.0).collect();
+    if ice.is_empty() {
+        return None;
+    }
     let (mut min_x, mut max_x, mut min_z, mut max_z) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
-    for p in dump.particles.iter().filter(|p| p[0] == 1.0) {
-        let r = bevy::math::Vec3::new(p[1], p[2], p[3]) - body.center;
-        let a = r.dot(up);
-        lo_b = lo_b.min(a);
-        hi_b = hi_b.max(a);
+    for p in &ice {
         min_x = min_x.min(p[1]);
         max_x = max_x.max(p[1]);
         min_z = min_z.min(p[3]);
         max_z = max_z.max(p[3]);
-    }
-    if lo_b > hi_b {
-        return None;
     }
     let mut columns = std::collections::HashMap::<(i32, i32), f32>::new();
     for p in dump.particles.iter().filter(|p| p[0] == 0.0) {
@@ -53,9 +44,8 @@ fn float_geometry(
     }
     tops.sort_by(f32::total_cmp);
     let level = tops[tops.len() / 2] + 0.5 * s_liquid;
-    let height = hi_b - lo_b + s_ice;
-    let bottom = body.center.y + (lo_b - 0.5 * s_ice) * up.y;
-    Some((level as f64, bottom as f64, height as f64))
+    let below = ice.iter().filter(|p| p[2] < level).count();
+    Some((level as f64, below as f64 / ice.len() as f64))
 }
 
 /// ice-float: a dynamic ice cube dropped onto a tank of water settles with the submerged
@@ -79,7 +69,6 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
     let domain = scene.fluid_domain()?;
     let h = domain.cell_size();
     let s_liquid = domain.particle_spacing(crate::domain::SpawnPhase::Liquid);
-    let s_ice = domain.particle_spacing(crate::domain::SpawnPhase::Solid);
     let ratio = (domain.materials.solid_density / domain.materials.liquid_density) as f64;
     let mut sim = HeadlessSim::new(&scene, None)?;
     sim.advance(steps, |_| {})?;
@@ -103,15 +92,15 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
             .find(|r| r.step == d.step)
             .ok_or("no statistics for a dump")?;
         let body = row.bodies.first().ok_or("no ice body in the statistics")?;
-        if let Some((level, bottom, height)) = float_geometry(d, h, s_liquid, s_ice, body) {
-            fractions.push((level - bottom) / height);
+        if let Some((level, fraction)) = float_geometry(d, h, s_liquid) {
+            fractions.push(fraction);
             table.push(format!(
-                "step {}: level {:.4} m, ice bottom {:.4} m, height {:.4} m, submerged {:.3}",
+                "step {}: level {:.4} m, centre y {:.4} m, tilt {:.1} deg, submerged {:.3}",
                 d.step,
                 level,
-                bottom,
-                height,
-                (level - bottom) / height
+                body.center.y,
+                2.0 * body.rotation.w.abs().min(1.0).acos().to_degrees(),
+                fraction
             ));
         }
     }
