@@ -20,11 +20,17 @@ pub fn erf(x: f64) -> f64 {
 /// Root λ of the one-phase Stefan problem, λ e^{λ²} erf(λ) = St/√π (REFERENCE.md §2), by
 /// bisection.
 pub fn stefan_lambda(st: f64) -> f64 {
-    let f = |l: f64| l * (l * l).exp() * erf(l) - st / std::f64::consts::PI.sqrt();
-    let (mut lo, mut hi) = (0.0, 3.0);
+    bisect(0.0, 3.0, |l| {
+        l * (l * l).exp() * erf(l) - st / std::f64::consts::PI.sqrt()
+    })
+}
+
+/// Root of `f` in [lo, hi] by bisection, for f that changes sign once there (either way).
+fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let rising = f(hi) > f(lo);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
+        if (f(mid) > 0.0) == rising {
             hi = mid;
         } else {
             lo = mid;
@@ -113,21 +119,11 @@ fn as_box(b: &mut crate::scene::SceneBody) -> SceneBodyBox<'_> {
 /// Root λ of the two-phase Stefan problem (REFERENCE.md §2, ρ_s = ρ_l):
 /// St_l/(e^{λ²} erf λ) − St_s/(ν e^{ν²λ²} erfc(νλ)) = λ√π, ν = √(a_l/a_s), by bisection.
 pub fn stefan_two_phase_lambda(st_l: f64, st_s: f64, nu: f64) -> f64 {
-    let f = |l: f64| {
+    bisect(1e-6, 3.0, |l| {
         st_l / ((l * l).exp() * erf(l))
             - st_s / (nu * (nu * nu * l * l).exp() * (1.0 - erf(nu * l)))
             - l * std::f64::consts::PI.sqrt()
-    };
-    let (mut lo, mut hi) = (1e-6, 3.0);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    })
 }
 
 /// Materials of the Stefan cases: REFERENCE.md §2's ice/water values with ρ_s = ρ_l
