@@ -2,13 +2,24 @@
 //! by the runner, the validation cases and the tests. Rendering is not pipelined here, so
 //! after each `update()` the GPU has recorded exactly the steps counted so far.
 
+use std::sync::{Arc, Mutex};
+
 use bevy::{
-    prelude::*, render::pipelined_rendering::PipelinedRenderingPlugin, window::ExitCondition,
+    camera::RenderTarget,
+    core_pipeline::tonemapping::Tonemapping,
+    prelude::*,
+    render::{
+        pipelined_rendering::PipelinedRenderingPlugin,
+        render_resource::TextureFormat,
+        view::screenshot::{Screenshot, ScreenshotCaptured},
+    },
+    window::ExitCondition,
 };
 
 use crate::{
     PhaseFluidPlugin,
     gpu::FluidShared,
+    render::{FluidSurfaceRenderPlugin, FluidSurfaceView, surface::FluidSurfaceFrames},
     scene::FluidScene,
     settings::PhaseFluidSettings,
     stats::{FluidDiagnostics, FluidDumps, FluidStats, FluidStatsLog, FluidStatsRow, ParticleDump},
@@ -22,6 +33,130 @@ pub struct HeadlessSim {
     pub rows: Vec<FluidStatsRow>,
     /// Dumps received.
     pub dumps: Vec<ParticleDump>,
+    /// The image the headless camera renders into (with [`FrameCapture`]).
+    target: Option<Handle<Image>>,
+}
+
+/// Render frames without a window: one camera drawing the liquid and ice surfaces into an
+/// image, with the same renderer a game uses ([`FluidSurfaceRenderPlugin`]).
+#[derive(Clone, Debug)]
+pub struct FrameCapture {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// How the surfaces are drawn.
+    pub view: FluidSurfaceView,
+    /// Camera placement (default: the scene's camera).
+    pub camera: Option<Transform>,
+    /// Background colour.
+    pub background: Color,
+}
+
+impl Default for FrameCapture {
+    fn default() -> Self {
+        Self {
+            width: 960,
+            height: 540,
+            view: FluidSurfaceView::default(),
+            camera: None,
+            background: Color::srgb(0.16, 0.17, 0.19),
+        }
+    }
+}
+
+/// Spawn a camera that renders into a new `width` × `height` image; returns the image.
+pub fn spawn_image_camera(
+    world: &mut World,
+    capture: &FrameCapture,
+    transform: Transform,
+) -> Handle<Image> {
+    let image = Image::new_target_texture(
+        capture.width.max(1),
+        capture.height.max(1),
+        TextureFormat::Rgba8UnormSrgb,
+        None,
+    );
+    let handle = world.resource_mut::<Assets<Image>>().add(image);
+    world.spawn((
+        Camera3d::default(),
+        Camera {
+            clear_color: ClearColorConfig::Custom(capture.background),
+            ..default()
+        },
+        RenderTarget::Image(handle.clone().into()),
+        // the software adapter has no tonemapping lookup tables unless built with them
+        Tonemapping::None,
+        capture.view,
+        transform,
+    ));
+    handle
+}
+
+/// Render one frame of `target` and return it, updating `app` until it arrives (at most
+/// `max_frames` updates). Waits first for the surface renderer's first draw.
+pub fn capture_frame(
+    app: &mut App,
+    target: &Handle<Image>,
+    max_frames: u32,
+) -> Result<image::RgbaImage, String> {
+    let drawn = app
+        .world()
+        .get_resource::<FluidSurfaceFrames>()
+        .cloned()
+        .ok_or("capture_frame needs FluidSurfaceRenderPlugin")?;
+    let mut waited = 0;
+    while drawn.get() == 0 {
+        app.update();
+        waited += 1;
+        if waited > max_frames {
+            return Err("the surface renderer never drew a frame".into());
+        }
+    }
+    let slot: Arc<Mutex<Option<Image>>> = Arc::default();
+    let sink = slot.clone();
+    app.world_mut()
+        .spawn(Screenshot::image(target.clone()))
+        .observe(move |e: On<ScreenshotCaptured>| {
+            if let Ok(mut s) = sink.lock() {
+                *s = Some(e.image.clone());
+            }
+        });
+    for _ in 0..max_frames {
+        app.update();
+        let got = slot.lock().ok().and_then(|mut s| s.take());
+        if let Some(img) = got {
+            return to_rgba(&img);
+        }
+    }
+    Err("the frame never came back from the GPU".into())
+}
+
+fn to_rgba(img: &Image) -> Result<image::RgbaImage, String> {
+    let (w, h) = (img.width(), img.height());
+    let data = img.data.as_ref().ok_or("the captured frame has no data")?;
+    let bgra = match img.texture_descriptor.format {
+        TextureFormat::Rgba8UnormSrgb | TextureFormat::Rgba8Unorm => false,
+        TextureFormat::Bgra8UnormSrgb | TextureFormat::Bgra8Unorm => true,
+        f => return Err(format!("captured frame in an unexpected format {f:?}")),
+    };
+    let row = (data.len() / h.max(1) as usize).max(4 * w as usize);
+    let mut out = image::RgbaImage::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let i = y as usize * row + 4 * x as usize;
+            let Some(p) = data.get(i..i + 4) else {
+                return Err("the captured frame is smaller than its size".into());
+            };
+            let px = if bgra {
+                [p[2], p[1], p[0], 255]
+            } else {
+                [p[0], p[1], p[2], 255]
+            };
+            out.put_pixel(x, y, image::Rgba(px));
+        }
+    }
+    Ok(out)
 }
 
 /// Frames to wait for pipelines or a readback before giving up.
@@ -30,6 +165,16 @@ const MAX_WAIT_FRAMES: u32 = 20_000;
 impl HeadlessSim {
     /// Build the app for `scene` (optionally overriding its settings) and spawn it.
     pub fn new(scene: &FluidScene, settings: Option<PhaseFluidSettings>) -> Result<Self, String> {
+        Self::with_frames(scene, settings, None)
+    }
+
+    /// [`HeadlessSim::new`], and with `capture` a camera whose frames [`HeadlessSim::capture`]
+    /// returns.
+    pub fn with_frames(
+        scene: &FluidScene,
+        settings: Option<PhaseFluidSettings>,
+        capture: Option<FrameCapture>,
+    ) -> Result<Self, String> {
         let mut app = App::new();
         let plugins = DefaultPlugins
             .set(WindowPlugin {
@@ -47,19 +192,28 @@ impl HeadlessSim {
         app.add_plugins(plugins).add_plugins(PhaseFluidPlugin {
             settings: settings.clone(),
         });
+        if capture.is_some() {
+            app.add_plugins(FluidSurfaceRenderPlugin);
+        }
         app.finish();
         app.cleanup();
+        let mut target = None;
         {
             let world = app.world_mut();
             let mut commands = world.commands();
             scene.spawn(&mut commands)?;
             world.flush();
             world.insert_resource(settings.clone());
+            if let Some(c) = &capture {
+                let t = c.camera.unwrap_or_else(|| scene.camera_transform());
+                target = Some(spawn_image_camera(world, c, t));
+            }
         }
         let mut sim = Self {
             app,
             rows: Vec::new(),
             dumps: Vec::new(),
+            target,
         };
         sim.check_disabled()?;
         // spawn and compile while paused
@@ -181,6 +335,21 @@ impl HeadlessSim {
     /// Latest statistics.
     pub fn latest(&self) -> Option<FluidStatsRow> {
         self.app.world().resource::<FluidStats>().latest.clone()
+    }
+
+    /// Render the current state (the simulation stays paused meanwhile). Needs
+    /// [`HeadlessSim::with_frames`].
+    pub fn capture(&mut self) -> Result<image::RgbaImage, String> {
+        let target = self
+            .target
+            .clone()
+            .ok_or("this simulation was built without FrameCapture")?;
+        let was_paused = self.settings_mut().paused;
+        self.settings_mut().paused = true;
+        let img = capture_frame(&mut self.app, &target, MAX_WAIT_FRAMES);
+        self.collect();
+        self.settings_mut().paused = was_paused;
+        img
     }
 
     /// Adapter name.

@@ -58,7 +58,10 @@ pub mod prelude {
             IceBodyState, IceMotion, Materials, SpawnMode, SpawnPhase, SpawnShape, WallKind,
             WallSide, Walls,
         },
-        render::{FluidParticleRenderPlugin, FluidParticleView, ParticleColor},
+        render::{
+            FluidParticleRenderPlugin, FluidParticleView, FluidSurfaceRenderPlugin,
+            FluidSurfaceSettings, FluidSurfaceStats, FluidSurfaceView, ParticleColor, SurfaceMode,
+        },
         scene::{FluidScene, FluidSceneRoot},
         settings::PhaseFluidSettings,
         stats::{FluidDiagnostics, FluidStats},

@@ -199,6 +199,38 @@ pub struct FluidScene {
     /// Bodies, spawned in order.
     #[serde(default)]
     pub bodies: Vec<SceneBody>,
+    /// Where the headless renderer and the examples put the camera (default: a three-quarter
+    /// view of the whole domain).
+    #[serde(default)]
+    pub camera: Option<SceneCamera>,
+}
+
+/// A camera placement, world space, m.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneCamera {
+    /// Eye position.
+    #[serde(with = "vec3_serde")]
+    pub eye: Vec3,
+    /// Point looked at.
+    #[serde(with = "vec3_serde")]
+    pub target: Vec3,
+}
+
+impl FluidScene {
+    /// The scene's camera, or a three-quarter view from the front that frames the domain.
+    pub fn camera_transform(&self) -> Transform {
+        let (eye, target) = match self.camera {
+            Some(c) => (c.eye, c.target),
+            None => {
+                let size = self.domain.size;
+                let target = self.domain.min + size * Vec3::new(0.5, 0.35, 0.5);
+                let dir = Vec3::new(0.35, 0.45, 1.0).normalize();
+                (target + dir * size.length() * 1.25, target)
+            }
+        };
+        Transform::from_translation(eye).looking_at(target, Vec3::Y)
+    }
 }
 
 /// A scene that failed to parse or validate.

@@ -6,7 +6,8 @@ use std::{io::Write, path::PathBuf, process::ExitCode};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use phasefluid::{
-    headless::HeadlessSim,
+    headless::{FrameCapture, HeadlessSim},
+    render::{FluidSurfaceView, SurfaceMode},
     scene::FluidScene,
     stats::{FluidStatsRow, STAGES},
     validate::{self, Size},
@@ -37,6 +38,19 @@ enum Command {
         /// Write DIR/particles_<step>.csv every K steps.
         #[arg(long, default_value_t = 0)]
         dump_every: u32,
+        /// Render frames of the liquid and ice surfaces into PNGDIR/frame_<step>.png (no
+        /// window needed; any adapter, the software one included).
+        #[arg(long, value_name = "PNGDIR")]
+        png: Option<PathBuf>,
+        /// Render a frame every K steps (and the first and last).
+        #[arg(long, default_value_t = 10)]
+        every: u32,
+        /// Frame size, pixels, as WIDTHxHEIGHT.
+        #[arg(long, default_value = "960x540", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Draw flat phase colours instead of the shaded surfaces.
+        #[arg(long)]
+        phase_colors: bool,
     },
     /// Run validation cases and compare with their references.
     Validate {
@@ -70,7 +84,22 @@ fn main() -> ExitCode {
             steps,
             out,
             dump_every,
-        } => run(scene, steps, out, dump_every),
+            png,
+            every,
+            size,
+            phase_colors,
+        } => run(
+            scene,
+            steps,
+            out,
+            dump_every,
+            png.map(|dir| Frames {
+                dir,
+                every: every.max(1),
+                size,
+                phase_colors,
+            }),
+        ),
         Command::Validate { cases, json, small } => return validate_cmd(cases, json, small),
         Command::Bench {
             scenes,
@@ -134,19 +163,81 @@ fn csv_row(r: &FluidStatsRow) -> String {
     s
 }
 
-fn run(scene_path: PathBuf, steps: u32, out: PathBuf, dump_every: u32) -> Result<(), String> {
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("--size {s}: give WIDTHxHEIGHT, e.g. 960x540");
+    let (w, h) = s.split_once('x').ok_or_else(bad)?;
+    let (w, h) = (
+        w.trim().parse::<u32>().map_err(|_| bad())?,
+        h.trim().parse::<u32>().map_err(|_| bad())?,
+    );
+    if w == 0 || h == 0 || w > 8192 || h > 8192 {
+        return Err(format!("--size {s}: each side must be 1..=8192 pixels"));
+    }
+    Ok((w, h))
+}
+
+/// `run --png`: where and how often to render.
+struct Frames {
+    dir: PathBuf,
+    every: u32,
+    size: (u32, u32),
+    phase_colors: bool,
+}
+
+fn save_frame(sim: &mut HeadlessSim, dir: &std::path::Path) -> Result<(), String> {
+    let img = sim.capture()?;
+    let path = dir.join(format!("frame_{:06}.png", sim.steps()));
+    img.save(&path)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn run(
+    scene_path: PathBuf,
+    steps: u32,
+    out: PathBuf,
+    dump_every: u32,
+    frames: Option<Frames>,
+) -> Result<(), String> {
     let scene = FluidScene::from_file(&scene_path).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut settings = scene.solver.clone();
     settings.dump_every = dump_every;
-    let mut sim = HeadlessSim::new(&scene, Some(settings))?;
+    let capture = frames.as_ref().map(|f| FrameCapture {
+        width: f.size.0,
+        height: f.size.1,
+        view: FluidSurfaceView {
+            mode: if f.phase_colors {
+                SurfaceMode::Phase
+            } else {
+                SurfaceMode::Shaded
+            },
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    if let Some(f) = &frames {
+        std::fs::create_dir_all(&f.dir).map_err(|e| format!("{}: {e}", f.dir.display()))?;
+    }
+    let mut sim = HeadlessSim::with_frames(&scene, Some(settings), capture)?;
     let bar = ProgressBar::new(steps as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps {elapsed} ({eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let start = sim.steps();
-    sim.advance(steps, |s| bar.set_position((s - start) as u64))?;
+    match &frames {
+        None => sim.advance(steps, |s| bar.set_position((s - start) as u64))?,
+        Some(f) => {
+            save_frame(&mut sim, &f.dir)?;
+            let mut done = 0;
+            while done < steps {
+                let n = f.every.min(steps - done);
+                sim.advance(n, |s| bar.set_position((s - start) as u64))?;
+                done += n;
+                save_frame(&mut sim, &f.dir)?;
+            }
+        }
+    }
     bar.finish();
     let mut f = std::fs::File::create(out.join("stats.csv")).map_err(|e| e.to_string())?;
     writeln!(f, "{}", csv_header()).map_err(|e| e.to_string())?;

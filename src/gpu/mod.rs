@@ -129,6 +129,21 @@ impl FluidGpu {
     pub fn cell_size(&self) -> f32 {
         self.params.origin_h[3]
     }
+
+    /// The domain's uniform parameters (grid, counts, materials).
+    pub fn params(&self) -> &GpuParams {
+        &self.params
+    }
+
+    /// Changes whenever the domain's buffers are rebuilt.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Steps recorded so far.
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
 }
 
 /// Decided in `Prepare`, recorded in `Dispatch`.

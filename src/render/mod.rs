@@ -19,6 +19,12 @@ use std::collections::HashMap;
 
 use crate::gpu::FluidGpu;
 
+pub mod surface;
+pub use surface::{
+    FluidSurfaceRenderPlugin, FluidSurfaceSettings, FluidSurfaceStats, FluidSurfaceView,
+    SurfaceMode,
+};
+
 /// Put on a camera to draw the particles it sees.
 #[derive(Component, ExtractComponent, Clone, Copy, Debug, Reflect)]
 #[reflect(Component)]

@@ -1,0 +1,764 @@
+//! The liquid and ice surfaces, extracted on the GPU and drawn in the `Core3d` main pass.
+//!
+//! Each frame the simulation stepped, `shaders/surface_extract.wgsl` splats the liquid and
+//! the ice particles onto a render grid [`FluidSurfaceSettings::subdivisions`] times finer
+//! than the simulation's, and runs marching tetrahedra on each phase's 0.5 volume-fraction
+//! level. `shaders/render_surface.wgsl` draws the triangles straight from the GPU buffer with
+//! one indirect draw per phase: ice as a pale translucent solid (so it visibly shrinks as it
+//! melts and grows as it freezes), liquid as a translucent tinted surface with Fresnel
+//! reflection. Both are depth-tested against the game's opaque geometry, after Bevy's opaque
+//! pass and before its transparent pass, so they compose with the game's camera, MSAA and
+//! post-processing.
+//!
+//! Add [`FluidSurfaceRenderPlugin`] next to [`crate::PhaseFluidPlugin`] and put
+//! [`FluidSurfaceView`] on a camera. Triangle counts and the GPU time of the extraction and of
+//! the draw arrive in [`FluidSurfaceStats`].
+//!
+//! Gas is phase 2 in the particle buffer and is skipped here; the bubble renderer (instanced
+//! spheres for sub-grid bubbles, a third field for grid bubbles) slots in beside the ice
+//! field when the gas phase lands.
+
+use bevy::{
+    asset::RenderAssetUsages,
+    core_pipeline::{core_3d::CORE_3D_DEPTH_FORMAT, schedule::Core3d},
+    prelude::*,
+    render::{
+        Render, RenderApp, RenderStartup, RenderSystems,
+        extract_component::{ExtractComponent, ExtractComponentPlugin},
+        extract_resource::{ExtractResource, ExtractResourcePlugin},
+        gpu_readback::{Readback, ReadbackComplete},
+        render_asset::RenderAssets,
+        render_resource::*,
+        renderer::{
+            RenderContext, RenderDevice, RenderGraph, RenderGraphSystems, RenderQueue, ViewQuery,
+        },
+        storage::{GpuShaderBuffer, ShaderBuffer},
+        view::{ExtractedView, Msaa, ViewDepthTexture, ViewTarget},
+    },
+};
+use bytemuck::{Pod, Zeroable};
+use std::{
+    collections::HashMap,
+    sync::{
+        Arc,
+        atomic::{AtomicU64, Ordering},
+    },
+};
+use wgpu::{
+    ComputePassTimestampWrites, QuerySet, QuerySetDescriptor, QueryType, RenderPassTimestampWrites,
+};
+
+use crate::{
+    domain::PARTICLES_PER_CELL_AXIS,
+    gpu::{FluidGpu, FluidRenderSystems, FluidShared},
+};
+
+/// Put on a camera to draw the liquid and ice surfaces it sees.
+#[derive(Component, ExtractComponent, Clone, Copy, Debug, Reflect)]
+#[reflect(Component)]
+pub struct FluidSurfaceView {
+    /// Shaded surfaces, or flat phase colours.
+    pub mode: SurfaceMode,
+    /// Liquid tint (linear RGB) and its opacity seen face-on (alpha); grazing views reflect more.
+    pub liquid: LinearRgba,
+    /// Ice colour (linear RGB) and opacity (alpha).
+    pub ice: LinearRgba,
+    /// Direction towards the key light, world space.
+    pub light_direction: Vec3,
+    /// Key light intensity (1 = full).
+    pub light_intensity: f32,
+}
+
+impl Default for FluidSurfaceView {
+    fn default() -> Self {
+        Self {
+            mode: SurfaceMode::Shaded,
+            liquid: LinearRgba::new(0.03, 0.22, 0.45, 0.62),
+            ice: LinearRgba::new(0.80, 0.90, 0.97, 0.82),
+            light_direction: Vec3::new(0.4, 1.0, 0.6),
+            light_intensity: 1.0,
+        }
+    }
+}
+
+/// What the surface view shows.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SurfaceMode {
+    /// Translucent shaded liquid and ice.
+    #[default]
+    Shaded,
+    /// Opaque flat colours: liquid blue, ice white (a debug view; also what the tests read).
+    Phase,
+}
+
+/// How finely the surfaces are extracted.
+#[derive(Resource, ExtractResource, Clone, Copy, Debug, PartialEq, Reflect)]
+#[reflect(Resource)]
+pub struct FluidSurfaceSettings {
+    /// Render-grid nodes per simulation cell along each axis (1..=4).
+    pub subdivisions: u32,
+    /// Kernel radius in particle spacings (larger: smoother, rounder surface).
+    pub smoothing: f32,
+    /// Largest render grid, nodes; `subdivisions` is lowered to stay under it.
+    pub max_nodes: u32,
+}
+
+impl Default for FluidSurfaceSettings {
+    fn default() -> Self {
+        Self {
+            subdivisions: 2,
+            smoothing: 2.0,
+            max_nodes: 4_500_000,
+        }
+    }
+}
+
+/// What the surface renderer last produced (one or two frames late, like [`crate::FluidStats`]).
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct FluidSurfaceStats {
+    /// Liquid surface triangles.
+    pub liquid_triangles: u32,
+    /// Ice surface triangles.
+    pub ice_triangles: u32,
+    /// The triangle buffer was full and the surface is incomplete (raise nothing: lower
+    /// `subdivisions`, or report it).
+    pub truncated: bool,
+    /// GPU time of the last extraction (splat + marching tetrahedra), ms; `None` without
+    /// timestamp queries.
+    pub extract_ms: Option<f32>,
+    /// GPU time of the last surface draw of one view, ms; `None` without timestamp queries.
+    pub draw_ms: Option<f32>,
+    /// Render-grid nodes per simulation cell in use.
+    pub subdivisions: u32,
+}
+
+/// Frames in which a surface was drawn (shared by both worlds; the headless capture waits
+/// for the first).
+#[derive(Resource, Clone, Default)]
+pub struct FluidSurfaceFrames(pub Arc<AtomicU64>);
+
+impl FluidSurfaceFrames {
+    /// Surface draws recorded so far.
+    pub fn get(&self) -> u64 {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// Registers the surface renderer.
+pub struct FluidSurfaceRenderPlugin;
+
+const EXTRACT_SHADER: &str = include_str!("../../shaders/surface_extract.wgsl");
+const DRAW_SHADER: &str = include_str!("../../shaders/render_surface.wgsl");
+const READBACK_SIZE: u64 = 64;
+/// Three vertices of one vec4 each (position, packed normal).
+const TRIANGLE_BYTES: u64 = 48;
+
+#[derive(Resource, ExtractResource, Clone)]
+struct SurfaceReadback(Handle<ShaderBuffer>);
+
+#[derive(Resource, Clone)]
+struct SurfaceShaders {
+    extract: Handle<Shader>,
+    draw: Handle<Shader>,
+}
+
+impl Plugin for FluidSurfaceRenderPlugin {
+    fn build(&self, app: &mut App) {
+        let mut shaders = app.world_mut().resource_mut::<Assets<Shader>>();
+        let extract = shaders.add(Shader::from_wgsl(
+            EXTRACT_SHADER,
+            "phasefluid/surface_extract.wgsl",
+        ));
+        let draw = shaders.add(Shader::from_wgsl(
+            DRAW_SHADER,
+            "phasefluid/render_surface.wgsl",
+        ));
+        let mut rb =
+            ShaderBuffer::with_size(READBACK_SIZE as usize, RenderAssetUsages::RENDER_WORLD);
+        rb.buffer_description.usage |= BufferUsages::COPY_SRC | BufferUsages::COPY_DST;
+        let handle = app
+            .world_mut()
+            .resource_mut::<Assets<ShaderBuffer>>()
+            .add(rb);
+        let frames = FluidSurfaceFrames::default();
+        app.register_type::<FluidSurfaceView>()
+            .register_type::<FluidSurfaceSettings>()
+            .init_resource::<FluidSurfaceSettings>()
+            .init_resource::<FluidSurfaceStats>()
+            .insert_resource(SurfaceReadback(handle.clone()))
+            .insert_resource(frames.clone())
+            .add_plugins((
+                ExtractComponentPlugin::<FluidSurfaceView>::default(),
+                ExtractResourcePlugin::<FluidSurfaceSettings>::default(),
+                ExtractResourcePlugin::<SurfaceReadback>::default(),
+            ));
+        app.world_mut()
+            .spawn((
+                Name::new("phasefluid/surface_readback"),
+                Readback::buffer(handle),
+            ))
+            .observe(
+                |e: On<ReadbackComplete>,
+                 mut stats: ResMut<FluidSurfaceStats>,
+                 shared: Res<FluidShared>| {
+                    let period = shared.0.lock().ok().and_then(|s| s.timestamp_period_ns);
+                    if let Some(s) = decode(&e.data, period) {
+                        if s.truncated && !stats.truncated {
+                            warn!(
+                                "phasefluid: the surface has more triangles than its buffer \
+                                 holds and is drawn incomplete; lower \
+                                 FluidSurfaceSettings::subdivisions"
+                            );
+                        }
+                        *stats = s;
+                    }
+                },
+            );
+        let Some(render_app) = app.get_sub_app_mut(RenderApp) else {
+            return;
+        };
+        render_app
+            .insert_resource(SurfaceShaders { extract, draw })
+            .insert_resource(frames)
+            .init_resource::<SurfaceGpu>()
+            .add_systems(RenderStartup, init_surface)
+            .add_systems(
+                Render,
+                (
+                    prepare_surface
+                        .in_set(RenderSystems::PrepareResources)
+                        .after(FluidRenderSystems::Prepare),
+                    prepare_surface_views.in_set(RenderSystems::PrepareBindGroups),
+                ),
+            )
+            .add_systems(
+                RenderGraph,
+                extract_surface
+                    .in_set(RenderGraphSystems::Render)
+                    .after(FluidRenderSystems::Dispatch)
+                    .before(bevy::core_pipeline::schedule::camera_driver),
+            )
+            .add_systems(
+                Core3d,
+                draw_surface
+                    .after(bevy::core_pipeline::core_3d::main_opaque_pass_3d)
+                    .before(bevy::core_pipeline::core_3d::main_transparent_pass_3d),
+            );
+    }
+}
+
+/// Layout of the readback buffer, bytes: 0 triangles written (liquid, ice: u32), 8 their
+/// capacities, 16 extraction timestamps (2 × u64), 32 draw timestamps, 48 subdivisions.
+fn decode(data: &[u8], period_ns: Option<f32>) -> Option<FluidSurfaceStats> {
+    if data.len() < 52 {
+        return None;
+    }
+    let u = |i: usize| u32::from_le_bytes(data[4 * i..4 * i + 4].try_into().unwrap_or_default());
+    let t = |i: usize| u64::from_le_bytes(data[8 * i..8 * i + 8].try_into().unwrap_or_default());
+    let caps = (u(2), u(3));
+    let span = |a: u64, b: u64| {
+        period_ns
+            .filter(|_| b > a && a > 0)
+            .map(|p| ((b - a) as f64 * p as f64 * 1e-6) as f32)
+    };
+    Some(FluidSurfaceStats {
+        liquid_triangles: u(0).min(caps.0),
+        ice_triangles: u(1).min(caps.1),
+        truncated: u(0) > caps.0 || u(1) > caps.1,
+        extract_ms: span(t(2), t(3)),
+        draw_ms: span(t(4), t(5)),
+        subdivisions: u(12),
+    })
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GpuSurfaceParams {
+    origin_h: [f32; 4],
+    dims: [u32; 4],
+    kernel: [f32; 4],
+    caps: [u32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GpuSurfaceView {
+    clip_from_world: [[f32; 4]; 4],
+    camera: [f32; 4],
+    light: [f32; 4],
+    liquid: [f32; 4],
+    ice: [f32; 4],
+    split: [u32; 4],
+}
+
+#[derive(Resource)]
+struct SurfacePipelines {
+    compute_layout: BindGroupLayoutDescriptor,
+    draw_layout: BindGroupLayoutDescriptor,
+    splat: CachedComputePipelineId,
+    extract: CachedComputePipelineId,
+    finish: CachedComputePipelineId,
+    draw_shader: Handle<Shader>,
+    draw: HashMap<(TextureFormat, u32), CachedRenderPipelineId>,
+}
+
+/// The render grid's buffers, rebuilt when the domain or the resolution changes.
+struct SurfaceBuffers {
+    key: (u64, [u32; 3], u32),
+    params: Buffer,
+    field: Buffer,
+    verts: Buffer,
+    counters: Buffer,
+    draws: Buffer,
+    group: BindGroup,
+    caps: [u32; 2],
+    field_bytes: u64,
+    particles: u32,
+    timestamps: Option<(QuerySet, Buffer)>,
+}
+
+type SurfaceState = (u64, u32, u32, [u32; 3]);
+
+#[derive(Resource, Default)]
+struct SurfaceGpu {
+    buffers: Option<SurfaceBuffers>,
+    /// (generation, steps, particles, settings) of the last extraction recorded
+    last: Option<SurfaceState>,
+    /// ... and of this frame
+    now: Option<SurfaceState>,
+    /// Extract this frame.
+    run: bool,
+    subdivisions: u32,
+}
+
+fn init_surface(mut commands: Commands, shaders: Res<SurfaceShaders>, cache: Res<PipelineCache>) {
+    let buf = |binding: u32, ty: BufferBindingType, vis: ShaderStages| BindGroupLayoutEntry {
+        binding,
+        visibility: vis,
+        ty: BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let c = ShaderStages::COMPUTE;
+    let ro = BufferBindingType::Storage { read_only: true };
+    let rw = BufferBindingType::Storage { read_only: false };
+    let compute_layout = BindGroupLayoutDescriptor::new(
+        "phasefluid/surface_extract",
+        &[
+            buf(0, BufferBindingType::Uniform, c),
+            buf(1, ro, c),
+            buf(2, ro, c),
+            buf(3, rw, c),
+            buf(4, rw, c),
+            buf(5, rw, c),
+            buf(6, rw, c),
+        ],
+    );
+    let vf = ShaderStages::VERTEX | ShaderStages::FRAGMENT;
+    let draw_layout = BindGroupLayoutDescriptor::new(
+        "phasefluid/surface_draw",
+        &[
+            buf(0, BufferBindingType::Uniform, vf),
+            buf(1, ro, ShaderStages::VERTEX),
+        ],
+    );
+    let queue = |entry: &'static str| {
+        cache.queue_compute_pipeline(ComputePipelineDescriptor {
+            label: Some(format!("phasefluid/surface_extract/{entry}").into()),
+            layout: vec![compute_layout.clone()],
+            shader: shaders.extract.clone(),
+            entry_point: Some(entry.into()),
+            zero_initialize_workgroup_memory: true,
+            ..default()
+        })
+    };
+    commands.insert_resource(SurfacePipelines {
+        splat: queue("splat"),
+        extract: queue("extract"),
+        finish: queue("finish"),
+        compute_layout,
+        draw_layout,
+        draw_shader: shaders.draw.clone(),
+        draw: HashMap::new(),
+    });
+}
+
+fn buffer(device: &RenderDevice, label: &'static str, size: u64, usage: BufferUsages) -> Buffer {
+    device.create_buffer(&BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage,
+        mapped_at_creation: false,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prepare_surface(
+    mut surface: ResMut<SurfaceGpu>,
+    pipes: Option<Res<SurfacePipelines>>,
+    gpu: Res<FluidGpu>,
+    settings: Option<Res<FluidSurfaceSettings>>,
+    views: Query<&FluidSurfaceView>,
+    device: Res<RenderDevice>,
+    queue: Res<RenderQueue>,
+    cache: Res<PipelineCache>,
+    shared: Res<FluidShared>,
+) {
+    surface.run = false;
+    let (Some(pipes), Some(bufs)) = (pipes, gpu.buffers()) else {
+        return;
+    };
+    if views.is_empty() {
+        return;
+    }
+    let settings = settings.map(|s| *s).unwrap_or_default();
+    let p = gpu.params();
+    let sim = [p.dims[0], p.dims[1], p.dims[2]];
+    let h = p.origin_h[3];
+    // nodes from one spacing outside the walls to one outside the far walls
+    let nodes_for = |f: u32| sim.map(|n| n * f + 3);
+    let mut f = settings.subdivisions.clamp(1, 4);
+    while f > 1
+        && nodes_for(f).iter().map(|&n| n as u64).product::<u64>() > settings.max_nodes as u64
+    {
+        f -= 1;
+    }
+    let dims = nodes_for(f);
+    let nodes: u64 = dims.iter().map(|&n| n as u64).product();
+    let key = (gpu.generation(), dims, f);
+    if surface.buffers.as_ref().is_none_or(|b| b.key != key) {
+        // Triangles: marching tetrahedra makes ~10 per surface cube; room for a liquid surface
+        // twice the area of the box's walls, and an ice surface a third of that.
+        let area = (dims[0] * dims[1] + dims[1] * dims[2] + dims[2] * dims[0]) as u64;
+        let cap = (area * 24).clamp(65_536, 4_000_000);
+        let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
+        let cap = cap.min(max_binding / (TRIANGLE_BYTES * 4 / 3)) as u32;
+        let caps = [cap, cap / 3];
+        let storage = BufferUsages::STORAGE | BufferUsages::COPY_DST | BufferUsages::COPY_SRC;
+        let params = buffer(
+            &device,
+            "phasefluid/surface_params",
+            std::mem::size_of::<GpuSurfaceParams>() as u64,
+            BufferUsages::UNIFORM | BufferUsages::COPY_DST | BufferUsages::COPY_SRC,
+        );
+        let field_bytes = 2 * nodes * 4;
+        let field = buffer(&device, "phasefluid/surface_field", field_bytes, storage);
+        let verts = buffer(
+            &device,
+            "phasefluid/surface_vertices",
+            (caps[0] + caps[1]) as u64 * TRIANGLE_BYTES,
+            storage,
+        );
+        let counters = buffer(&device, "phasefluid/surface_counters", 16, storage);
+        let draws = buffer(
+            &device,
+            "phasefluid/surface_draws",
+            32,
+            storage | BufferUsages::INDIRECT,
+        );
+        let group = device.create_bind_group(
+            "phasefluid/surface_extract",
+            &cache.get_bind_group_layout(&pipes.compute_layout),
+            &BindGroupEntries::sequential((
+                params.as_entire_binding(),
+                bufs.pos.as_entire_binding(),
+                bufs.phase.as_entire_binding(),
+                field.as_entire_binding(),
+                verts.as_entire_binding(),
+                counters.as_entire_binding(),
+                draws.as_entire_binding(),
+            )),
+        );
+        let has_timestamps = shared
+            .0
+            .lock()
+            .map(|s| s.timestamp_period_ns.is_some())
+            .unwrap_or(false)
+            && device.features().contains(WgpuFeatures::TIMESTAMP_QUERY);
+        let timestamps = has_timestamps.then(|| {
+            let set = device.wgpu_device().create_query_set(&QuerySetDescriptor {
+                label: Some("phasefluid/surface_timestamps"),
+                ty: QueryType::Timestamp,
+                count: 4,
+            });
+            let resolve = buffer(
+                &device,
+                "phasefluid/surface_timestamps_resolve",
+                512,
+                BufferUsages::QUERY_RESOLVE | BufferUsages::COPY_SRC,
+            );
+            (set, resolve)
+        });
+        surface.buffers = Some(SurfaceBuffers {
+            key,
+            params,
+            field,
+            verts,
+            counters,
+            draws,
+            group,
+            caps,
+            field_bytes,
+            particles: 0,
+            timestamps,
+        });
+        surface.last = None;
+    }
+    let surface = &mut *surface;
+    let Some(b) = surface.buffers.as_mut() else {
+        return;
+    };
+    let hn = h / f as f32;
+    let spacing = h / PARTICLES_PER_CELL_AXIS as f32;
+    let liquid_volume = spacing.powi(3);
+    // every particle has the same mass: ice (lighter) takes more room
+    let ice_ratio = if p.rigid[0] > 0.0 { p.rigid[0] } else { 0.917 };
+    let origin = Vec3::new(p.origin_h[0], p.origin_h[1], p.origin_h[2]) - Vec3::splat(hn);
+    let n = gpu.particle_count();
+    b.particles = n;
+    let params = GpuSurfaceParams {
+        origin_h: origin.extend(hn).to_array(),
+        dims: [dims[0], dims[1], dims[2], n],
+        kernel: [
+            settings.smoothing.clamp(1.0, 4.0) * spacing,
+            0.5,
+            liquid_volume,
+            liquid_volume / ice_ratio,
+        ],
+        caps: [b.caps[0], b.caps[1], f, 0],
+    };
+    let state = (
+        gpu.generation(),
+        gpu.steps(),
+        n,
+        [f, settings.smoothing.to_bits(), settings.max_nodes],
+    );
+    if surface.last != Some(state) {
+        queue.write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
+        surface.now = Some(state);
+        surface.run = true;
+    }
+    surface.subdivisions = f;
+}
+
+fn extract_surface(
+    mut ctx: RenderContext,
+    mut surface: ResMut<SurfaceGpu>,
+    pipes: Option<Res<SurfacePipelines>>,
+    cache: Res<PipelineCache>,
+    readback: Option<Res<SurfaceReadback>>,
+    shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
+) {
+    let surface = &mut *surface;
+    let (Some(pipes), Some(b)) = (pipes, surface.buffers.as_ref()) else {
+        return;
+    };
+    let (Some(splat), Some(extract), Some(finish)) = (
+        cache.get_compute_pipeline(pipes.splat),
+        cache.get_compute_pipeline(pipes.extract),
+        cache.get_compute_pipeline(pipes.finish),
+    ) else {
+        return;
+    };
+    let encoder = ctx.command_encoder();
+    if surface.run {
+        encoder.clear_buffer(&b.field, 0, Some(b.field_bytes));
+        encoder.clear_buffer(&b.counters, 0, None);
+        let timestamp_writes = b
+            .timestamps
+            .as_ref()
+            .map(|(set, _)| ComputePassTimestampWrites {
+                query_set: set,
+                beginning_of_pass_write_index: Some(0),
+                end_of_pass_write_index: Some(1),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&ComputePassDescriptor {
+                label: Some("phasefluid/surface_extract"),
+                timestamp_writes,
+            });
+            pass.set_bind_group(0, &b.group, &[]);
+            pass.set_pipeline(splat);
+            pass.dispatch_workgroups(b.particles.div_ceil(64).max(1), 1, 1);
+            pass.set_pipeline(extract);
+            // the kernel strides over the cubes; 4096 groups keep any device busy
+            let [x, y, z] = b.key.1;
+            let cubes = (x - 1) * (y - 1) * (z - 1);
+            pass.dispatch_workgroups(cubes.div_ceil(64).clamp(1, 4096), 2, 1);
+            pass.set_pipeline(finish);
+            pass.dispatch_workgroups(1, 1, 1);
+        }
+        surface.last = surface.now;
+        if let Some((set, resolve)) = b.timestamps.as_ref() {
+            encoder.resolve_query_set(set, 0..2, resolve, 0);
+            if let Some(rb) = readback.as_ref().and_then(|r| shader_buffers.get(&r.0)) {
+                encoder.copy_buffer_to_buffer(resolve, 0, &rb.buffer, 16, 16);
+            }
+        }
+    }
+    if let Some(rb) = readback.as_ref().and_then(|r| shader_buffers.get(&r.0)) {
+        encoder.copy_buffer_to_buffer(&b.counters, 0, &rb.buffer, 0, 8);
+        // capacities and the subdivision count, for the decoder
+        encoder.copy_buffer_to_buffer(&b.params, 48, &rb.buffer, 8, 8);
+        encoder.copy_buffer_to_buffer(&b.params, 56, &rb.buffer, 48, 4);
+    }
+}
+
+#[derive(Component)]
+struct ViewSurfaceDraw {
+    bind_group: BindGroup,
+    pipeline: CachedRenderPipelineId,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prepare_surface_views(
+    mut commands: Commands,
+    pipes: Option<ResMut<SurfacePipelines>>,
+    surface: Res<SurfaceGpu>,
+    cache: Res<PipelineCache>,
+    device: Res<RenderDevice>,
+    queue: Res<RenderQueue>,
+    views: Query<(
+        Entity,
+        &ExtractedView,
+        &ViewTarget,
+        &FluidSurfaceView,
+        Option<&Msaa>,
+    )>,
+) {
+    let (Some(mut pipes), Some(b)) = (pipes, surface.buffers.as_ref()) else {
+        return;
+    };
+    for (entity, view, target, sv, msaa) in views.iter() {
+        let samples = msaa.map(|m| m.samples()).unwrap_or(1);
+        let key = (target.main_texture_format(), samples);
+        let layout = pipes.draw_layout.clone();
+        let shader = pipes.draw_shader.clone();
+        let id = *pipes.draw.entry(key).or_insert_with(|| {
+            cache.queue_render_pipeline(RenderPipelineDescriptor {
+                label: Some("phasefluid/surface_draw".into()),
+                layout: vec![layout],
+                vertex: VertexState {
+                    shader: shader.clone(),
+                    entry_point: Some("vertex".into()),
+                    ..default()
+                },
+                fragment: Some(FragmentState {
+                    shader,
+                    entry_point: Some("fragment".into()),
+                    targets: vec![Some(ColorTargetState {
+                        format: key.0,
+                        blend: Some(BlendState::ALPHA_BLENDING),
+                        write_mask: ColorWrites::ALL,
+                    })],
+                    ..default()
+                }),
+                primitive: PrimitiveState {
+                    cull_mode: Some(Face::Back),
+                    ..default()
+                },
+                depth_stencil: Some(DepthStencilState {
+                    format: CORE_3D_DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    // Bevy uses reverse-Z
+                    depth_compare: Some(CompareFunction::GreaterEqual),
+                    stencil: default(),
+                    bias: default(),
+                }),
+                multisample: MultisampleState {
+                    count: samples,
+                    ..default()
+                },
+                ..default()
+            })
+        });
+        let clip_from_world = view
+            .clip_from_world
+            .unwrap_or_else(|| view.clip_from_view * view.world_from_view.to_matrix().inverse());
+        let light = sv.light_direction.normalize_or(Vec3::Y);
+        let u = GpuSurfaceView {
+            clip_from_world: clip_from_world.to_cols_array_2d(),
+            camera: view
+                .world_from_view
+                .translation()
+                .extend(match sv.mode {
+                    SurfaceMode::Shaded => 0.0,
+                    SurfaceMode::Phase => 1.0,
+                })
+                .to_array(),
+            light: light.extend(sv.light_intensity.max(0.0)).to_array(),
+            liquid: sv.liquid.to_f32_array(),
+            ice: sv.ice.to_f32_array(),
+            split: [3 * b.caps[0], 0, 0, 0],
+        };
+        let ubuf = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/surface_view_uniform"),
+            size: std::mem::size_of::<GpuSurfaceView>() as u64,
+            usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        queue.write_buffer(&ubuf, 0, bytemuck::bytes_of(&u));
+        let bind_group = device.create_bind_group(
+            "phasefluid/surface_draw",
+            &cache.get_bind_group_layout(&pipes.draw_layout),
+            &BindGroupEntries::sequential((ubuf.as_entire_binding(), b.verts.as_entire_binding())),
+        );
+        commands.entity(entity).insert(ViewSurfaceDraw {
+            bind_group,
+            pipeline: id,
+        });
+    }
+}
+
+fn draw_surface(
+    view: ViewQuery<(&ViewTarget, &ViewDepthTexture, &ViewSurfaceDraw)>,
+    surface: Res<SurfaceGpu>,
+    cache: Res<PipelineCache>,
+    readback: Option<Res<SurfaceReadback>>,
+    shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
+    frames: Res<FluidSurfaceFrames>,
+    mut ctx: RenderContext,
+) {
+    let (target, depth, draw) = view.into_inner();
+    let (Some(pipeline), Some(b), true) = (
+        cache.get_render_pipeline(draw.pipeline),
+        surface.buffers.as_ref(),
+        surface.last.is_some(),
+    ) else {
+        return;
+    };
+    frames.0.fetch_add(1, Ordering::Relaxed);
+    let encoder = ctx.command_encoder();
+    {
+        let timestamp_writes = b
+            .timestamps
+            .as_ref()
+            .map(|(set, _)| RenderPassTimestampWrites {
+                query_set: set,
+                beginning_of_pass_write_index: Some(2),
+                end_of_pass_write_index: Some(3),
+            });
+        let mut pass = encoder.begin_render_pass(&RenderPassDescriptor {
+            label: Some("phasefluid/surface_draw"),
+            color_attachments: &[Some(target.get_color_attachment())],
+            depth_stencil_attachment: Some(depth.get_attachment(StoreOp::Store)),
+            timestamp_writes,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, &draw.bind_group, &[]);
+        // ice first: the liquid blends over it
+        pass.draw_indirect(&b.draws, 16);
+        pass.draw_indirect(&b.draws, 0);
+    }
+    if let Some((set, resolve)) = b.timestamps.as_ref() {
+        encoder.resolve_query_set(set, 2..4, resolve, 256);
+        if let Some(rb) = readback.as_ref().and_then(|r| shader_buffers.get(&r.0)) {
+            encoder.copy_buffer_to_buffer(resolve, 256, &rb.buffer, 32, 16);
+        }
+    }
+}
