@@ -9,7 +9,7 @@ struct ParticleView {
     up: vec4<f32>,
     // camera forward (xyz), particle count (w, as float)
     forward: vec4<f32>,
-    // mode (0 speed, 1 temperature), cold (K), hot (K), -
+    // mode (0 speed, 1 temperature, 2 phase), cold (K), hot (K), -
     color: vec4<f32>,
 }
 
@@ -45,6 +45,11 @@ fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> VsO
     if phase[i] == 1u {
         // ice
         out.color = vec3<f32>(0.82, 0.92, 1.0);
+        return out;
+    }
+    if pview.color.x > 1.5 {
+        // phase colours: liquid blue, gas light grey (ice is drawn above)
+        out.color = select(vec3<f32>(0.05, 0.25, 0.95), vec3<f32>(0.75, 0.75, 0.78), phase[i] == 2u);
         return out;
     }
     if pview.color.x > 0.5 {

@@ -17,6 +17,10 @@ struct SurfaceView {
     ice: vec4<f32>,
     // first vertex of the ice triangles, -, -, -
     split: vec4<u32>,
+    // the domain's floor: min corner (xyz), checker size (w, m)
+    floor_min: vec4<f32>,
+    // max corner (xyz)
+    floor_max: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> view: SurfaceView;
@@ -30,8 +34,24 @@ struct VsOut {
 }
 
 @vertex
-fn vertex(@builtin(vertex_index) v: u32) -> VsOut {
+fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u32) -> VsOut {
     var out: VsOut;
+    if instance == 1u {
+        // the floor quad (drawn as instance 1, six vertices)
+        var corners = array<vec2<f32>, 6>(
+            vec2(0.0, 0.0), vec2(0.0, 1.0), vec2(1.0, 1.0),
+            vec2(0.0, 0.0), vec2(1.0, 1.0), vec2(1.0, 0.0),
+        );
+        let c = corners[v % 6u];
+        let lo = view.floor_min.xyz;
+        let hi = view.floor_max.xyz;
+        let p = vec3<f32>(mix(lo.x, hi.x, c.x), lo.y, mix(lo.z, hi.z, c.y));
+        out.world = p;
+        out.normal = vec3<f32>(0.0, 1.0, 0.0);
+        out.material = 2u;
+        out.clip = view.clip_from_world * vec4<f32>(p, 1.0);
+        return out;
+    }
     let record = verts[v];
     let p = record.xyz;
     out.world = p;
@@ -58,6 +78,12 @@ fn sky(d: vec3<f32>) -> vec3<f32> {
 @fragment
 fn fragment(in: VsOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
+    if in.material == 2u {
+        let q = floor(in.world.xz / view.floor_min.w);
+        let checker = select(0.20, 0.26, (i32(q.x) + i32(q.y)) % 2 == 0);
+        let lit = 0.6 + 0.4 * max(normalize(view.light.xyz).y, 0.0);
+        return vec4<f32>(vec3<f32>(checker * lit), 1.0);
+    }
     if view.camera.w > 0.5 {
         // phase view: flat colours with a little shading so the shape reads
         let shade = 0.75 + 0.25 * max(dot(n, normalize(view.light.xyz)), 0.0);

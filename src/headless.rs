@@ -33,8 +33,8 @@ pub struct HeadlessSim {
     pub rows: Vec<FluidStatsRow>,
     /// Dumps received.
     pub dumps: Vec<ParticleDump>,
-    /// The image the headless camera renders into (with [`FrameCapture`]).
-    target: Option<Handle<Image>>,
+    /// The image the headless camera renders into, and the camera (with [`FrameCapture`]).
+    target: Option<(Handle<Image>, Entity)>,
 }
 
 /// Render frames without a window: one camera drawing the liquid and ice surfaces into an
@@ -58,19 +58,23 @@ impl Default for FrameCapture {
         Self {
             width: 960,
             height: 540,
-            view: FluidSurfaceView::default(),
+            view: FluidSurfaceView {
+                floor: true,
+                ..default()
+            },
             camera: None,
             background: Color::srgb(0.16, 0.17, 0.19),
         }
     }
 }
 
-/// Spawn a camera that renders into a new `width` × `height` image; returns the image.
+/// Spawn a camera that renders into a new `width` × `height` image; returns the image and
+/// the camera.
 pub fn spawn_image_camera(
     world: &mut World,
     capture: &FrameCapture,
     transform: Transform,
-) -> Handle<Image> {
+) -> (Handle<Image>, Entity) {
     let image = Image::new_target_texture(
         capture.width.max(1),
         capture.height.max(1),
@@ -78,19 +82,111 @@ pub fn spawn_image_camera(
         None,
     );
     let handle = world.resource_mut::<Assets<Image>>().add(image);
-    world.spawn((
-        Camera3d::default(),
-        Camera {
-            clear_color: ClearColorConfig::Custom(capture.background),
+    let camera = world
+        .spawn((
+            Camera3d::default(),
+            Camera {
+                clear_color: ClearColorConfig::Custom(capture.background),
+                ..default()
+            },
+            RenderTarget::Image(handle.clone().into()),
+            // the software adapter has no tonemapping lookup tables unless built with them
+            Tonemapping::None,
+            capture.view,
+            transform,
+        ))
+        .id();
+    (handle, camera)
+}
+
+/// `DefaultPlugins` for an app without a window (examples under `--headless`, tests): no
+/// primary window, no exit when there is none, no pipelined rendering (so every `update()`
+/// records its frame), no winit.
+pub fn headless_plugins() -> bevy::app::PluginGroupBuilder {
+    let plugins = DefaultPlugins
+        .set(WindowPlugin {
+            primary_window: None,
+            exit_condition: ExitCondition::DontExit,
             ..default()
-        },
-        RenderTarget::Image(handle.clone().into()),
-        // the software adapter has no tonemapping lookup tables unless built with them
-        Tonemapping::None,
-        capture.view,
-        transform,
-    ));
-    handle
+        })
+        .disable::<PipelinedRenderingPlugin>();
+    #[cfg(feature = "viewer")]
+    let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
+    plugins
+}
+
+/// What `--headless` runs: how long, and where frames go.
+#[derive(Clone, Debug)]
+pub struct HeadlessRun {
+    /// Frames to run at most.
+    pub frames: u32,
+    /// Wall-clock seconds to run at most.
+    pub seconds: f32,
+    /// Folder for `frame_<n>.png`.
+    pub out: std::path::PathBuf,
+    /// Save every K-th frame (and the last).
+    pub every: u32,
+    /// Frame size, pixels.
+    pub size: (u32, u32),
+}
+
+/// Run `app` (built with [`headless_plugins`]) for `run.frames` frames or `run.seconds`
+/// wall-clock seconds, whichever ends first, rendering every camera into an image and
+/// saving frames. Returns the frames run.
+pub fn run_headless(app: &mut App, run: &HeadlessRun) -> Result<u32, String> {
+    std::fs::create_dir_all(&run.out).map_err(|e| format!("{}: {e}", run.out.display()))?;
+    app.finish();
+    app.cleanup();
+    app.update();
+    // every camera renders into one image
+    let capture = FrameCapture {
+        width: run.size.0,
+        height: run.size.1,
+        ..default()
+    };
+    let image = Image::new_target_texture(
+        capture.width.max(1),
+        capture.height.max(1),
+        TextureFormat::Rgba8UnormSrgb,
+        None,
+    );
+    let target = app.world_mut().resource_mut::<Assets<Image>>().add(image);
+    let cameras: Vec<Entity> = app
+        .world_mut()
+        .query_filtered::<Entity, With<Camera>>()
+        .iter(app.world())
+        .collect();
+    if cameras.is_empty() {
+        return Err("the app spawned no camera".into());
+    }
+    for e in cameras {
+        app.world_mut()
+            .entity_mut(e)
+            .insert(RenderTarget::Image(target.clone().into()));
+    }
+    let start = std::time::Instant::now();
+    let mut frame = 0;
+    let save = |app: &mut App, frame: u32| -> Result<(), String> {
+        let img = capture_frame(app, &target, MAX_WAIT_FRAMES)?;
+        let path = run.out.join(format!("frame_{frame:05}.png"));
+        img.save(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))
+    };
+    while frame < run.frames && start.elapsed().as_secs_f32() < run.seconds {
+        app.update();
+        frame += 1;
+        if let Some(e) = app.world().resource::<FluidDiagnostics>().errors.first() {
+            return Err(e.clone());
+        }
+        if app.should_exit().is_some() {
+            return Err("the app stopped (see the log above)".into());
+        }
+        if run.every > 0 && frame % run.every == 0 {
+            save(app, frame)?;
+        }
+    }
+    save(app, frame)?;
+    Ok(frame)
 }
 
 /// Render one frame of `target` and return it, updating `app` until it arrives (at most
@@ -176,15 +272,7 @@ impl HeadlessSim {
         capture: Option<FrameCapture>,
     ) -> Result<Self, String> {
         let mut app = App::new();
-        let plugins = DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: ExitCondition::DontExit,
-                ..default()
-            })
-            .disable::<PipelinedRenderingPlugin>();
-        #[cfg(feature = "viewer")]
-        let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
+        let plugins = headless_plugins();
         let mut settings = settings.unwrap_or_else(|| scene.solver.clone());
         // start paused: steps are counted only once everything is ready
         let run_paused = settings.paused;
@@ -206,7 +294,12 @@ impl HeadlessSim {
             world.insert_resource(settings.clone());
             if let Some(c) = &capture {
                 let t = c.camera.unwrap_or_else(|| scene.camera_transform());
-                target = Some(spawn_image_camera(world, c, t));
+                let (image, camera) = spawn_image_camera(world, c, t);
+                // drawn only when captured: the surface is not extracted for steps nobody sees
+                if let Some(mut cam) = world.get_mut::<Camera>(camera) {
+                    cam.is_active = false;
+                }
+                target = Some((image, camera));
             }
         }
         let mut sim = Self {
@@ -340,13 +433,21 @@ impl HeadlessSim {
     /// Render the current state (the simulation stays paused meanwhile). Needs
     /// [`HeadlessSim::with_frames`].
     pub fn capture(&mut self) -> Result<image::RgbaImage, String> {
-        let target = self
+        let (target, camera) = self
             .target
             .clone()
             .ok_or("this simulation was built without FrameCapture")?;
         let was_paused = self.settings_mut().paused;
         self.settings_mut().paused = true;
+        let set_active = |app: &mut App, on: bool| {
+            if let Some(mut cam) = app.world_mut().get_mut::<Camera>(camera) {
+                cam.is_active = on;
+            }
+        };
+        set_active(&mut self.app, true);
+        self.app.update();
         let img = capture_frame(&mut self.app, &target, MAX_WAIT_FRAMES);
+        set_active(&mut self.app, false);
         self.collect();
         self.settings_mut().paused = was_paused;
         img

@@ -35,6 +35,8 @@
 pub mod domain;
 pub mod gpu;
 pub mod headless;
+#[cfg(feature = "inspector")]
+pub mod inspector;
 pub mod render;
 pub mod scene;
 pub mod settings;

@@ -43,6 +43,10 @@ pub struct PhaseFluidSettings {
     /// Heat-transfer time acceleration: heat diffuses `thermal_time_scale` times faster than
     /// physical (the paper's Table 2 values are ~10⁶× physical). Validation runs at 1.
     pub thermal_time_scale: f32,
+    /// Heat transfer and phase change (switch off to freeze every temperature and phase;
+    /// on, the stage still runs only when the scene has a temperature difference or an
+    /// emitter).
+    pub heat_transfer: bool,
     /// CG iteration budget of the heat solve.
     pub heat_iterations: u32,
     /// Relative residual at which the heat solve stops.
@@ -77,6 +81,7 @@ impl Default for PhaseFluidSettings {
             pressure_iterations: 120,
             pressure_tolerance: 1e-4,
             density_correction: true,
+            heat_transfer: true,
             density_iterations: 30,
             density_relaxation: 0.5,
             extrapolation_layers: 3,

@@ -743,7 +743,7 @@ pub(crate) fn publish_frame(
     if let Some((d, _)) = active.domain.as_ref() {
         frame.thermal = gpu_thermal(d, &settings);
     }
-    frame.heat = active.thermal_needed || !frame.emitters.is_empty();
+    frame.heat = settings.heat_transfer && (active.thermal_needed || !frame.emitters.is_empty());
     frame.heat_iterations = settings.heat_iterations;
     frame.run = settings_ok && !settings.paused && ledger.count > 0;
     frame.density_correction = settings.density_correction;

@@ -211,6 +211,7 @@ fn run(
             } else {
                 SurfaceMode::Shaded
             },
+            floor: true,
             ..Default::default()
         },
         ..Default::default()

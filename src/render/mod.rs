@@ -49,6 +49,24 @@ pub enum ParticleColor {
         /// Temperature drawn red, K.
         hot: f32,
     },
+    /// Liquid blue, ice pale, gas grey.
+    Phase,
+}
+
+impl ParticleColor {
+    /// The temperature colour map of [`ParticleColor::Temperature`] at `u` in 0..=1 (cold to
+    /// hot), linear RGB: for legends.
+    pub fn temperature_ramp(u: f32) -> [f32; 3] {
+        let u = u.clamp(0.0, 1.0);
+        let (cold, mid, hot) = ([0.1, 0.3, 0.9], [0.9, 0.9, 0.9], [0.9, 0.15, 0.1]);
+        let mix =
+            |a: [f32; 3], b: [f32; 3], t: f32| std::array::from_fn(|i| a[i] + (b[i] - a[i]) * t);
+        mix(
+            mix(cold, mid, (2.0 * u).min(1.0)),
+            hot,
+            (2.0 * u - 1.0).max(0.0),
+        )
+    }
 }
 
 impl Default for FluidParticleView {
@@ -226,6 +244,7 @@ fn prepare_particle_views(
             color: match pv.color {
                 ParticleColor::Speed => [0.0; 4],
                 ParticleColor::Temperature { cold, hot } => [1.0, cold, hot.max(cold + 1e-3), 0.0],
+                ParticleColor::Phase => [2.0, 0.0, 0.0, 0.0],
             },
         };
         let ubuf = device.create_buffer(&BufferDescriptor {

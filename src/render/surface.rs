@@ -67,6 +67,9 @@ pub struct FluidSurfaceView {
     pub light_direction: Vec3,
     /// Key light intensity (1 = full).
     pub light_intensity: f32,
+    /// Draw the domain's floor as a grey checkerboard (for views without scenery of their
+    /// own, such as the headless frames; a game usually has its own floor).
+    pub floor: bool,
 }
 
 impl Default for FluidSurfaceView {
@@ -77,6 +80,7 @@ impl Default for FluidSurfaceView {
             ice: LinearRgba::new(0.80, 0.90, 0.97, 0.82),
             light_direction: Vec3::new(0.4, 1.0, 0.6),
             light_intensity: 1.0,
+            floor: false,
         }
     }
 }
@@ -289,6 +293,8 @@ struct GpuSurfaceView {
     liquid: [f32; 4],
     ice: [f32; 4],
     split: [u32; 4],
+    floor_min: [f32; 4],
+    floor_max: [f32; 4],
 }
 
 #[derive(Resource)]
@@ -312,6 +318,10 @@ struct SurfaceBuffers {
     draws: Buffer,
     group: BindGroup,
     caps: [u32; 2],
+    /// domain box (min, max), m
+    bounds: (Vec3, Vec3),
+    /// floor checker square, m
+    checker: f32,
     field_bytes: u64,
     particles: u32,
     timestamps: Option<(QuerySet, Buffer)>,
@@ -501,6 +511,8 @@ fn prepare_surface(
             draws,
             group,
             caps,
+            bounds: (Vec3::ZERO, Vec3::ZERO),
+            checker: 1.0,
             field_bytes,
             particles: 0,
             timestamps,
@@ -519,6 +531,12 @@ fn prepare_surface(
     let origin = Vec3::new(p.origin_h[0], p.origin_h[1], p.origin_h[2]) - Vec3::splat(hn);
     let n = gpu.particle_count();
     b.particles = n;
+    let lo = Vec3::new(p.origin_h[0], p.origin_h[1], p.origin_h[2]);
+    b.bounds = (
+        lo,
+        lo + Vec3::new(sim[0] as f32, sim[1] as f32, sim[2] as f32) * h,
+    );
+    b.checker = 4.0 * h;
     let params = GpuSurfaceParams {
         origin_h: origin.extend(hn).to_array(),
         dims: [dims[0], dims[1], dims[2], n],
@@ -611,6 +629,7 @@ fn extract_surface(
 struct ViewSurfaceDraw {
     bind_group: BindGroup,
     pipeline: CachedRenderPipelineId,
+    floor: bool,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -693,6 +712,8 @@ fn prepare_surface_views(
             liquid: sv.liquid.to_f32_array(),
             ice: sv.ice.to_f32_array(),
             split: [3 * b.caps[0], 0, 0, 0],
+            floor_min: b.bounds.0.extend(b.checker).to_array(),
+            floor_max: b.bounds.1.extend(f32::from(u8::from(sv.floor))).to_array(),
         };
         let ubuf = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/surface_view_uniform"),
@@ -709,6 +730,7 @@ fn prepare_surface_views(
         commands.entity(entity).insert(ViewSurfaceDraw {
             bind_group,
             pipeline: id,
+            floor: sv.floor,
         });
     }
 }
@@ -751,6 +773,9 @@ fn draw_surface(
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &draw.bind_group, &[]);
+        if draw.floor {
+            pass.draw(0..6, 1..2);
+        }
         // ice first: the liquid blends over it
         pass.draw_indirect(&b.draws, 16);
         pass.draw_indirect(&b.draws, 0);
