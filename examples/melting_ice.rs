@@ -1,17 +1,25 @@
-//! Melting (paper Fig. 7): hot water pours onto a fixed block of ice, which melts away
-//! gradually. Particles are coloured by temperature; the panel sets the poured water's
-//! temperature and the heat time scale, and shows the mass of water and ice.
+//! Melting ice (paper Fig. 7): a block of ice at −5 °C stands on the floor of a tank. Hold
+//! the left mouse button to pour 60 °C water where the cursor points and watch the block
+//! melt away; right click drops a 5 cm ice cube (−15 °C), which floats in the melt water
+//! and melts too. Heat runs 2·10⁴ times faster than physical so it happens in seconds.
 //!
-//! Run with `cargo run --release --features viewer --example melting_ice`.
+//! Controls: left mouse pours, right click drops ice, `V` cycles the view (surface, phase
+//! colours, temperature, speed), `B` toggles the heat emitters, `Space` pauses, `R`
+//! restarts. The inspector window has the stage timings, masses and sliders.
+//!
+//! `cargo run --release --features viewer --example melting_ice`, or without a window:
+//! `... --example melting_ice -- --headless --frames 600 --out out/melting_ice`.
 
-#[path = "shared/ice_scene.rs"]
-mod ice_scene;
+#[path = "shared/game.rs"]
+mod game;
 
-fn main() {
-    ice_scene::run(ice_scene::Example {
+fn main() -> bevy::app::AppExit {
+    game::run(game::Example {
         scene: include_str!("../assets/scenes/melting.ron"),
         path: "assets/scenes/melting.ron",
+        pour: Some(333.15),
+        ice_drop: Some(0.05),
         cold: 268.15,
         hot: 333.15,
-    });
+    })
 }

@@ -51,6 +51,8 @@ pub struct FrameCapture {
     pub camera: Option<Transform>,
     /// Background colour.
     pub background: Color,
+    /// Surface extraction settings.
+    pub surface: crate::render::FluidSurfaceSettings,
 }
 
 impl Default for FrameCapture {
@@ -64,6 +66,7 @@ impl Default for FrameCapture {
             },
             camera: None,
             background: Color::srgb(0.16, 0.17, 0.19),
+            surface: default(),
         }
     }
 }
@@ -280,8 +283,9 @@ impl HeadlessSim {
         app.add_plugins(plugins).add_plugins(PhaseFluidPlugin {
             settings: settings.clone(),
         });
-        if capture.is_some() {
-            app.add_plugins(FluidSurfaceRenderPlugin);
+        if let Some(c) = &capture {
+            app.add_plugins(FluidSurfaceRenderPlugin)
+                .insert_resource(c.surface);
         }
         app.finish();
         app.cleanup();
@@ -451,6 +455,14 @@ impl HeadlessSim {
         self.collect();
         self.settings_mut().paused = was_paused;
         img
+    }
+
+    /// The surface renderer's last triangle counts and GPU times (with [`FrameCapture`]).
+    pub fn surface_stats(&self) -> Option<crate::render::FluidSurfaceStats> {
+        self.app
+            .world()
+            .get_resource::<crate::render::FluidSurfaceStats>()
+            .cloned()
     }
 
     /// Adapter name.

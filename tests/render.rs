@@ -80,8 +80,8 @@ fn count(img: &image::RgbaImage, f: impl Fn(&image::Rgba<u8>) -> bool) -> usize 
 }
 
 fn sim_for(scene: &FluidScene) -> HeadlessSim {
-    let mut sim = HeadlessSim::with_frames(scene, None, Some(capture()))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let mut sim =
+        HeadlessSim::with_frames(scene, None, Some(capture())).unwrap_or_else(|e| panic!("{e}"));
     // the software adapter is slow: extract at the simulation's own resolution
     sim.app.world_mut().insert_resource(FluidSurfaceSettings {
         subdivisions: 1,
@@ -103,7 +103,10 @@ fn every_shipped_scene_renders_its_liquid() {
         .filter(|p| p.extension().is_some_and(|e| e == "ron"))
         .collect();
     files.sort();
-    assert!(files.len() >= 4, "expected the shipped scenes, found {files:?}");
+    assert!(
+        files.len() >= 4,
+        "expected the shipped scenes, found {files:?}"
+    );
     for path in files {
         let name = path.display().to_string();
         let scene = FluidScene::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -124,7 +127,8 @@ fn every_shipped_scene_renders_its_liquid() {
         }
         if sources {
             // let the stream run for a few frames
-            sim.advance(6, |_| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
+            sim.advance(6, |_| {})
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
         }
         let img = sim.capture().unwrap_or_else(|e| panic!("{name}: {e}"));
         let bg = *img.get_pixel(0, 0);
@@ -160,7 +164,10 @@ fn every_shipped_scene_renders_its_liquid() {
             if !sources {
                 let c = project(&cam, (lo + hi) * 0.5).expect("box in front of the camera");
                 let p = img.get_pixel(c.0 as u32, c.1 as u32);
-                assert!(liquid(p), "{name}: pixel {p:?} at the liquid box's centre {c:?}");
+                assert!(
+                    liquid(p),
+                    "{name}: pixel {p:?} at the liquid box's centre {c:?}"
+                );
             }
         }
     }

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use phasefluid::{
     headless::{FrameCapture, HeadlessSim},
-    render::{FluidSurfaceView, SurfaceMode},
+    render::{FluidSurfaceSettings, FluidSurfaceView, SurfaceMode},
     scene::FluidScene,
     stats::{FluidStatsRow, STAGES},
     validate::{self, Size},
@@ -51,6 +51,9 @@ enum Command {
         /// Draw flat phase colours instead of the shaded surfaces.
         #[arg(long)]
         phase_colors: bool,
+        /// Volume fraction drawn as the surface (0.05..0.95).
+        #[arg(long, default_value_t = 0.35, value_parser = parse_iso)]
+        iso: f32,
     },
     /// Run validation cases and compare with their references.
     Validate {
@@ -88,6 +91,7 @@ fn main() -> ExitCode {
             every,
             size,
             phase_colors,
+            iso,
         } => run(
             scene,
             steps,
@@ -98,6 +102,7 @@ fn main() -> ExitCode {
                 every: every.max(1),
                 size,
                 phase_colors,
+                iso,
             }),
         ),
         Command::Validate { cases, json, small } => return validate_cmd(cases, json, small),
@@ -163,6 +168,15 @@ fn csv_row(r: &FluidStatsRow) -> String {
     s
 }
 
+fn parse_iso(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if (0.05..=0.95).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "--iso {s}: give a volume fraction between 0.05 and 0.95"
+        )),
+    }
+}
+
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let bad = || format!("--size {s}: give WIDTHxHEIGHT, e.g. 960x540");
     let (w, h) = s.split_once('x').ok_or_else(bad)?;
@@ -182,13 +196,35 @@ struct Frames {
     every: u32,
     size: (u32, u32),
     phase_colors: bool,
+    iso: f32,
 }
 
-fn save_frame(sim: &mut HeadlessSim, dir: &std::path::Path) -> Result<(), String> {
+fn save_frame(
+    sim: &mut HeadlessSim,
+    dir: &std::path::Path,
+    log: &mut std::fs::File,
+) -> Result<(), String> {
     let img = sim.capture()?;
     let path = dir.join(format!("frame_{:06}.png", sim.steps()));
     img.save(&path)
-        .map_err(|e| format!("{}: {e}", path.display()))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    // the surface pass's cost (timestamp queries; they come back a frame or two late)
+    if let Some(s) = sim.surface_stats() {
+        let ms = |v: Option<f32>| v.map_or(String::new(), |m| format!("{m:.3}"));
+        writeln!(
+            log,
+            "{},{},{},{},{},{},{}",
+            sim.steps(),
+            s.subdivisions,
+            s.liquid_triangles,
+            s.ice_triangles,
+            u8::from(s.truncated),
+            ms(s.extract_ms),
+            ms(s.draw_ms)
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 fn run(
@@ -214,6 +250,10 @@ fn run(
             floor: true,
             ..Default::default()
         },
+        surface: FluidSurfaceSettings {
+            iso: f.iso,
+            ..Default::default()
+        },
         ..Default::default()
     });
     if let Some(f) = &frames {
@@ -229,13 +269,21 @@ fn run(
     match &frames {
         None => sim.advance(steps, |s| bar.set_position((s - start) as u64))?,
         Some(f) => {
-            save_frame(&mut sim, &f.dir)?;
+            let path = f.dir.join("surface.csv");
+            let mut log =
+                std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            writeln!(
+                log,
+                "step,subdivisions,liquid_triangles,ice_triangles,truncated,extract_ms,draw_ms"
+            )
+            .map_err(|e| e.to_string())?;
+            save_frame(&mut sim, &f.dir, &mut log)?;
             let mut done = 0;
             while done < steps {
                 let n = f.every.min(steps - done);
                 sim.advance(n, |s| bar.set_position((s - start) as u64))?;
                 done += n;
-                save_frame(&mut sim, &f.dir)?;
+                save_frame(&mut sim, &f.dir, &mut log)?;
             }
         }
     }

@@ -105,6 +105,9 @@ pub struct FluidSurfaceSettings {
     pub smoothing: f32,
     /// Largest render grid, nodes; `subdivisions` is lowered to stay under it.
     pub max_nodes: u32,
+    /// Volume fraction drawn as the surface (0.5: half full; lower keeps thin sheets and
+    /// small drops joined at the price of a slightly fuller bulk).
+    pub iso: f32,
 }
 
 impl Default for FluidSurfaceSettings {
@@ -113,6 +116,7 @@ impl Default for FluidSurfaceSettings {
             subdivisions: 2,
             smoothing: 2.0,
             max_nodes: 4_500_000,
+            iso: 0.35,
         }
     }
 }
@@ -542,7 +546,7 @@ fn prepare_surface(
         dims: [dims[0], dims[1], dims[2], n],
         kernel: [
             settings.smoothing.clamp(1.0, 4.0) * spacing,
-            0.5,
+            settings.iso.clamp(0.05, 0.95),
             liquid_volume,
             liquid_volume / ice_ratio,
         ],
@@ -552,7 +556,11 @@ fn prepare_surface(
         gpu.generation(),
         gpu.steps(),
         n,
-        [f, settings.smoothing.to_bits(), settings.max_nodes],
+        [
+            f,
+            settings.smoothing.to_bits(),
+            settings.iso.to_bits() ^ settings.max_nodes,
+        ],
     );
     if surface.last != Some(state) {
         queue.write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
