@@ -89,6 +89,22 @@ pub fn register(app: &mut App) -> FluidShaders {
 #[cfg(test)]
 mod tests {
     use super::SOURCES;
+
+    /// The renderers' standalone shaders (loaded by `src/render`).
+    const RENDER_SOURCES: [(&str, &str); 3] = [
+        (
+            "render_particles",
+            include_str!("../../shaders/render_particles.wgsl"),
+        ),
+        (
+            "surface_extract",
+            include_str!("../../shaders/surface_extract.wgsl"),
+        ),
+        (
+            "render_surface",
+            include_str!("../../shaders/render_surface.wgsl"),
+        ),
+    ];
     use naga_oil::compose::{
         ComposableModuleDescriptor, Composer, NagaModuleDescriptor, ShaderDefValue,
     };
@@ -106,9 +122,10 @@ mod tests {
                     .file_stem()
                     .and_then(|s| s.to_str())
                     .unwrap_or_default();
-                // the particle view's shader belongs to the render module
+                // the renderers' shaders belong to the render module
                 assert!(
-                    SOURCES.iter().any(|(s, _)| *s == stem) || stem == "render_particles",
+                    SOURCES.iter().any(|(s, _)| *s == stem)
+                        || RENDER_SOURCES.iter().any(|(s, _)| *s == stem),
                     "shaders/{stem}.wgsl is not in SOURCES"
                 );
             }
@@ -145,14 +162,17 @@ mod tests {
             };
             assert!(!module.entry_points.is_empty(), "{path} has no entry point");
         }
-        let src = include_str!("../../shaders/render_particles.wgsl");
-        let made = composer.make_naga_module(NagaModuleDescriptor {
-            source: src,
-            file_path: "shaders/render_particles.wgsl",
-            ..Default::default()
-        });
-        if let Err(e) = made {
-            panic!("render_particles.wgsl: {}", e.emit_to_string(&composer));
+        for (stem, src) in RENDER_SOURCES {
+            let path = format!("shaders/{stem}.wgsl");
+            let made = composer.make_naga_module(NagaModuleDescriptor {
+                source: src,
+                file_path: &path,
+                ..Default::default()
+            });
+            match made {
+                Ok(m) => assert!(!m.entry_points.is_empty(), "{path} has no entry point"),
+                Err(e) => panic!("{path}: {}", e.emit_to_string(&composer)),
+            }
         }
     }
 }
