@@ -71,6 +71,17 @@ impl Default for FrameCapture {
     }
 }
 
+/// A new `width` × `height` sRGB image that cameras can render into and screenshots read.
+pub fn new_target_image(world: &mut World, width: u32, height: u32) -> Handle<Image> {
+    let image = Image::new_target_texture(
+        width.max(1),
+        height.max(1),
+        TextureFormat::Rgba8UnormSrgb,
+        None,
+    );
+    world.resource_mut::<Assets<Image>>().add(image)
+}
+
 /// Spawn a camera that renders into a new `width` × `height` image; returns the image and
 /// the camera.
 pub fn spawn_image_camera(
@@ -78,13 +89,7 @@ pub fn spawn_image_camera(
     capture: &FrameCapture,
     transform: Transform,
 ) -> (Handle<Image>, Entity) {
-    let image = Image::new_target_texture(
-        capture.width.max(1),
-        capture.height.max(1),
-        TextureFormat::Rgba8UnormSrgb,
-        None,
-    );
-    let handle = world.resource_mut::<Assets<Image>>().add(image);
+    let handle = new_target_image(world, capture.width, capture.height);
     let camera = world
         .spawn((
             Camera3d::default(),
@@ -142,18 +147,7 @@ pub fn run_headless(app: &mut App, run: &HeadlessRun) -> Result<u32, String> {
     app.cleanup();
     app.update();
     // every camera renders into one image
-    let capture = FrameCapture {
-        width: run.size.0,
-        height: run.size.1,
-        ..default()
-    };
-    let image = Image::new_target_texture(
-        capture.width.max(1),
-        capture.height.max(1),
-        TextureFormat::Rgba8UnormSrgb,
-        None,
-    );
-    let target = app.world_mut().resource_mut::<Assets<Image>>().add(image);
+    let target = new_target_image(app.world_mut(), run.size.0, run.size.1);
     let cameras: Vec<Entity> = app
         .world_mut()
         .query_filtered::<Entity, With<Camera>>()
