@@ -153,6 +153,14 @@ fn setup(mut commands: Commands, ex: Res<Example>) {
         },
         scene.camera_transform(),
     ));
+    // the surfaces take their key light from the game's first directional light
+    commands.spawn((
+        DirectionalLight {
+            illuminance: 10_000.0,
+            ..default()
+        },
+        Transform::from_xyz(0.4, 1.0, 0.6).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
     commands.insert_resource(SceneInfo(scene));
 }
 

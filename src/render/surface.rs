@@ -63,8 +63,12 @@ pub struct FluidSurfaceView {
     pub liquid: LinearRgba,
     /// Ice colour (linear RGB) and opacity (alpha).
     pub ice: LinearRgba,
-    /// Direction towards the key light, world space.
+    /// Direction towards the key light, world space (used when `scene_light` is off or the
+    /// world has no `DirectionalLight`).
     pub light_direction: Vec3,
+    /// Light the surfaces with the game's first `DirectionalLight` (its direction, and its
+    /// illuminance relative to 10 klx as the intensity).
+    pub scene_light: bool,
     /// Key light intensity (1 = full).
     pub light_intensity: f32,
     /// Draw the domain's floor as a grey checkerboard (for views without scenery of their
@@ -79,6 +83,7 @@ impl Default for FluidSurfaceView {
             liquid: LinearRgba::new(0.03, 0.22, 0.45, 0.62),
             ice: LinearRgba::new(0.80, 0.90, 0.97, 0.82),
             light_direction: Vec3::new(0.4, 1.0, 0.6),
+            scene_light: true,
             light_intensity: 1.0,
             floor: false,
         }
@@ -164,6 +169,26 @@ const TRIANGLE_BYTES: u64 = 48;
 #[derive(Resource, ExtractResource, Clone)]
 struct SurfaceReadback(Handle<ShaderBuffer>);
 
+/// The game's key light: direction towards it and relative intensity.
+#[derive(Resource, ExtractResource, Clone, Copy, Default)]
+struct SceneKeyLight(Option<(Vec3, f32)>);
+
+fn find_key_light(
+    lights: Query<(&bevy::light::DirectionalLight, &GlobalTransform)>,
+    mut key: ResMut<SceneKeyLight>,
+) {
+    let found = lights.iter().next().map(|(l, t)| {
+        // a directional light shines along its forward axis
+        (
+            -t.forward().as_vec3(),
+            (l.illuminance / 10_000.0).clamp(0.2, 2.0),
+        )
+    });
+    if key.0 != found {
+        key.0 = found;
+    }
+}
+
 #[derive(Resource, Clone)]
 struct SurfaceShaders {
     extract: Handle<Shader>,
@@ -194,11 +219,14 @@ impl Plugin for FluidSurfaceRenderPlugin {
             .init_resource::<FluidSurfaceSettings>()
             .init_resource::<FluidSurfaceStats>()
             .insert_resource(SurfaceReadback(handle.clone()))
+            .init_resource::<SceneKeyLight>()
+            .add_systems(PostUpdate, find_key_light)
             .insert_resource(frames.clone())
             .add_plugins((
                 ExtractComponentPlugin::<FluidSurfaceView>::default(),
                 ExtractResourcePlugin::<FluidSurfaceSettings>::default(),
                 ExtractResourcePlugin::<SurfaceReadback>::default(),
+                ExtractResourcePlugin::<SceneKeyLight>::default(),
             ));
         app.world_mut()
             .spawn((
@@ -648,6 +676,7 @@ fn prepare_surface_views(
     cache: Res<PipelineCache>,
     device: Res<RenderDevice>,
     queue: Res<RenderQueue>,
+    key_light: Option<Res<SceneKeyLight>>,
     views: Query<(
         Entity,
         &ExtractedView,
@@ -705,7 +734,13 @@ fn prepare_surface_views(
         let clip_from_world = view
             .clip_from_world
             .unwrap_or_else(|| view.clip_from_view * view.world_from_view.to_matrix().inverse());
-        let light = sv.light_direction.normalize_or(Vec3::Y);
+        let (light, intensity) = match key_light.as_ref().and_then(|k| k.0) {
+            Some((dir, i)) if sv.scene_light => (dir, i * sv.light_intensity.max(0.0)),
+            _ => (
+                sv.light_direction.normalize_or(Vec3::Y),
+                sv.light_intensity.max(0.0),
+            ),
+        };
         let u = GpuSurfaceView {
             clip_from_world: clip_from_world.to_cols_array_2d(),
             camera: view
@@ -716,7 +751,7 @@ fn prepare_surface_views(
                     SurfaceMode::Phase => 1.0,
                 })
                 .to_array(),
-            light: light.extend(sv.light_intensity.max(0.0)).to_array(),
+            light: light.extend(intensity).to_array(),
             liquid: sv.liquid.to_f32_array(),
             ice: sv.ice.to_f32_array(),
             split: [3 * b.caps[0], 0, 0, 0],
