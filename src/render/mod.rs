@@ -196,39 +196,15 @@ fn prepare_particle_views(
         let layout = pipeline.layout.clone();
         let shader = pipeline.shader.clone();
         let id = *pipeline.specialized.entry(key).or_insert_with(|| {
-            cache.queue_render_pipeline(RenderPipelineDescriptor {
-                label: Some("phasefluid/particle_view".into()),
-                layout: vec![layout],
-                vertex: VertexState {
-                    shader: shader.clone(),
-                    entry_point: Some("vertex".into()),
-                    ..default()
-                },
-                fragment: Some(FragmentState {
-                    shader,
-                    entry_point: Some("fragment".into()),
-                    targets: vec![Some(ColorTargetState {
-                        format: key.0,
-                        blend: None,
-                        write_mask: ColorWrites::ALL,
-                    })],
-                    ..default()
-                }),
-                primitive: PrimitiveState::default(),
-                depth_stencil: Some(DepthStencilState {
-                    format: CORE_3D_DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    // Bevy uses reverse-Z
-                    depth_compare: Some(CompareFunction::GreaterEqual),
-                    stencil: default(),
-                    bias: default(),
-                }),
-                multisample: MultisampleState {
-                    count: samples,
-                    ..default()
-                },
-                ..default()
-            })
+            queue_view_pipeline(
+                &cache,
+                "phasefluid/particle_view",
+                layout,
+                shader,
+                key,
+                None,
+                None,
+            )
         });
         let clip_from_world = view
             .clip_from_world
@@ -271,6 +247,55 @@ fn prepare_particle_views(
             count: gpu.particle_count(),
         });
     }
+}
+
+/// Queue a pipeline that draws into a Core3d view's main texture and depth (reverse-Z, depth
+/// written), with entry points `vertex` and `fragment` and no vertex buffers.
+pub(crate) fn queue_view_pipeline(
+    cache: &PipelineCache,
+    label: &'static str,
+    layout: BindGroupLayoutDescriptor,
+    shader: Handle<Shader>,
+    (format, samples): (TextureFormat, u32),
+    blend: Option<BlendState>,
+    cull_mode: Option<Face>,
+) -> CachedRenderPipelineId {
+    cache.queue_render_pipeline(RenderPipelineDescriptor {
+        label: Some(label.into()),
+        layout: vec![layout],
+        vertex: VertexState {
+            shader: shader.clone(),
+            entry_point: Some("vertex".into()),
+            ..default()
+        },
+        fragment: Some(FragmentState {
+            shader,
+            entry_point: Some("fragment".into()),
+            targets: vec![Some(ColorTargetState {
+                format,
+                blend,
+                write_mask: ColorWrites::ALL,
+            })],
+            ..default()
+        }),
+        primitive: PrimitiveState {
+            cull_mode,
+            ..default()
+        },
+        depth_stencil: Some(DepthStencilState {
+            format: CORE_3D_DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            // Bevy uses reverse-Z
+            depth_compare: Some(CompareFunction::GreaterEqual),
+            stencil: default(),
+            bias: default(),
+        }),
+        multisample: MultisampleState {
+            count: samples,
+            ..default()
+        },
+        ..default()
+    })
 }
 
 fn draw_particles(

@@ -20,7 +20,7 @@
 
 use bevy::{
     asset::RenderAssetUsages,
-    core_pipeline::{core_3d::CORE_3D_DEPTH_FORMAT, schedule::Core3d},
+    core_pipeline::schedule::Core3d,
     prelude::*,
     render::{
         Render, RenderApp, RenderStartup, RenderSystems,
@@ -694,42 +694,15 @@ fn prepare_surface_views(
         let layout = pipes.draw_layout.clone();
         let shader = pipes.draw_shader.clone();
         let id = *pipes.draw.entry(key).or_insert_with(|| {
-            cache.queue_render_pipeline(RenderPipelineDescriptor {
-                label: Some("phasefluid/surface_draw".into()),
-                layout: vec![layout],
-                vertex: VertexState {
-                    shader: shader.clone(),
-                    entry_point: Some("vertex".into()),
-                    ..default()
-                },
-                fragment: Some(FragmentState {
-                    shader,
-                    entry_point: Some("fragment".into()),
-                    targets: vec![Some(ColorTargetState {
-                        format: key.0,
-                        blend: Some(BlendState::ALPHA_BLENDING),
-                        write_mask: ColorWrites::ALL,
-                    })],
-                    ..default()
-                }),
-                primitive: PrimitiveState {
-                    cull_mode: Some(Face::Back),
-                    ..default()
-                },
-                depth_stencil: Some(DepthStencilState {
-                    format: CORE_3D_DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    // Bevy uses reverse-Z
-                    depth_compare: Some(CompareFunction::GreaterEqual),
-                    stencil: default(),
-                    bias: default(),
-                }),
-                multisample: MultisampleState {
-                    count: samples,
-                    ..default()
-                },
-                ..default()
-            })
+            super::queue_view_pipeline(
+                &cache,
+                "phasefluid/surface_draw",
+                layout,
+                shader,
+                key,
+                Some(BlendState::ALPHA_BLENDING),
+                Some(Face::Back),
+            )
         });
         let clip_from_world = view
             .clip_from_world
