@@ -68,15 +68,18 @@ pub fn run(example: Example) -> AppExit {
     if args.headless {
         app.add_plugins(headless_plugins());
     } else {
-        app.add_plugins(DefaultPlugins)
-            .add_plugins(PhaseFluidInspectorPlugin);
+        app.add_plugins(DefaultPlugins);
     }
     app.add_plugins((
         PhaseFluidPlugin::default(),
         FluidSurfaceRenderPlugin,
         FluidParticleRenderPlugin,
-    ))
-    .insert_resource(InspectorView {
+    ));
+    if !args.headless {
+        // after the renderers: the inspector adds only what is missing
+        app.add_plugins(PhaseFluidInspectorPlugin);
+    }
+    app.insert_resource(InspectorView {
         view: FluidViewKind::Surface,
         cold: example.cold,
         hot: example.hot,
