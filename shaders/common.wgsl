@@ -72,6 +72,11 @@ const C_FRONT: u32 = 7u; // largest liquid x - origin.x (float bits)
 const C_SPAWN_CURSOR: u32 = 8u; // 8 per-command cursors follow
 const C_T_MIN: u32 = 16u; // coldest particle this frame (float bits; T > 0 orders as u32)
 const C_T_MAX: u32 = 17u; // hottest particle this frame
+const C_OUTSIDE: u32 = 18u; // particles (not outflow) outside the domain box this frame
+const C_CHECK_SEQ: u32 = 19u; // finite checks run this frame
+const C_NONFINITE: u32 = 20u; // first check (1-based) that saw NaN/Inf; 0xffffffff: none
+const C_STAT_T_MIN: u32 = 21u; // coldest particle after the frame (statistics)
+const C_STAT_T_MAX: u32 = 22u; // hottest particle after the frame
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;

@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -33,9 +33,12 @@ fn stats_begin() {
         atomicStore(&counters[c], 0u);
     }
     atomicStore(&counters[C_FRONT], 0u);
+    atomicStore(&counters[C_OUTSIDE], 0u);
+    atomicStore(&counters[C_STAT_T_MIN], 0x7f7fffffu);
+    atomicStore(&counters[C_STAT_T_MAX], 0u);
 }
 
-// partials[2 wg] = (kinetic energy, max speed, enthalpy), partials[2 wg + 1] = (sum T liquid,
+// partials[2 wg] = (kinetic energy, max speed, enthalpy, potential energy), partials[2 wg + 1] = (sum T liquid,
 // sum T solid)
 @compute @workgroup_size(64)
 fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
@@ -58,7 +61,16 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
             t.z = p_vel[i].w / thermal.phase.y;
             let s = length(p_vel[i].xyz);
             let m = params.material.y;
-            v = vec4<f32>(0.5 * m * s * s, s, m * enthalpy(i), 0.0);
+            let x = p_pos[i].xyz - params.origin_h.xyz;
+            let extent = vec3<f32>(params.dims.xyz) * params.origin_h.w;
+            let tk = bitcast<u32>(max(p_temp[i], 0.0));
+            atomicMin(&counters[C_STAT_T_MIN], tk);
+            atomicMax(&counters[C_STAT_T_MAX], tk);
+            if any(x < vec3<f32>(0.0)) || any(x > extent) {
+                atomicAdd(&counters[C_OUTSIDE], 1u);
+            }
+            // potential energy relative to the domain's minimum corner: -m g . x
+            v = vec4<f32>(0.5 * m * s * s, s, m * enthalpy(i), -m * dot(params.gravity_dt.xyz, x));
         }
     }
     red2[lid] = v;
@@ -68,7 +80,7 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
         if lid < off {
             let a = red2[lid];
             let b = red2[lid + off];
-            red2[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), a.z + b.z, 0.0);
+            red2[lid] = vec4<f32>(a.x + b.x, max(a.y, b.y), a.z + b.z, a.w + b.w);
             red3[lid] += red3[lid + off];
         }
         workgroupBarrier();
@@ -112,7 +124,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     var b = vec4<f32>(0.0);
     for (var i = lid; i < pg; i += 64u) {
         let p = partials[2u * i];
-        a = vec4<f32>(a.x + p.x, max(a.y, p.y), a.z + p.z, 0.0);
+        a = vec4<f32>(a.x + p.x, max(a.y, p.y), a.z + p.z, a.w + p.w);
         b += partials[2u * i + 1u];
     }
     for (var i = lid; i < cg; i += 64u) {
@@ -124,7 +136,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
         if lid < off {
             let x = red2[lid];
             let y = red2[lid + off];
-            red2[lid] = vec4<f32>(x.x + y.x, max(x.y, y.y), x.z + y.z, 0.0);
+            red2[lid] = vec4<f32>(x.x + y.x, max(x.y, y.y), x.z + y.z, x.w + y.w);
         }
         workgroupBarrier();
     }
@@ -175,6 +187,12 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[26] = bitcast<u32>(params.material.y);
     stats_out[27] = bitcast<u32>(sums.z);
     stats_out[28] = body_slots();
+    stats_out[29] = bitcast<u32>(pr.w);
+    stats_out[30] = atomicLoad(&counters[C_OUTSIDE]);
+    stats_out[31] = atomicLoad(&counters[C_NONFINITE]);
+    stats_out[32] = atomicLoad(&counters[C_CHECK_SEQ]);
+    stats_out[33] = atomicLoad(&counters[C_STAT_T_MIN]);
+    stats_out[34] = atomicLoad(&counters[C_STAT_T_MAX]);
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

@@ -423,6 +423,11 @@ impl HeadlessSim {
         }
     }
 
+    /// The CPU's exact particle bookkeeping: spawned, capacity, refused for lack of room.
+    pub fn ledger(&self) -> crate::sim::ParticleLedger {
+        *self.app.world().resource::<crate::sim::ParticleLedger>()
+    }
+
     /// Latest statistics.
     pub fn latest(&self) -> Option<FluidStatsRow> {
         self.app.world().resource::<FluidStats>().latest.clone()

@@ -64,6 +64,10 @@ pub struct PhaseFluidSettings {
     pub heat_flip_alpha: f32,
     /// Stop advancing the simulation (stats keep coming).
     pub paused: bool,
+    /// Scan the particle and grid state for NaN/Inf after every stage, on the GPU, and name
+    /// the first stage that produced one (`FluidStatsRow::nonfinite_stage`). One extra pass
+    /// over particles and cells per stage: meant for validation and debugging.
+    pub check_finite: bool,
     /// Dump every particle every `dump_every` steps through asynchronous readback
     /// (0 = never; meant for the runner, not for games).
     pub dump_every: u32,
@@ -91,6 +95,7 @@ impl Default for PhaseFluidSettings {
             heat_kernel_radius: 1.0,
             heat_flip_alpha: 1.0,
             paused: false,
+            check_finite: false,
             dump_every: 0,
         }
     }

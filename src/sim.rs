@@ -749,6 +749,7 @@ pub(crate) fn publish_frame(
     frame.density_correction = settings.density_correction;
     frame.iterations = (settings.pressure_iterations, settings.density_iterations);
     frame.dump_every = settings.dump_every;
+    frame.check_finite = settings.check_finite;
 }
 
 /// GPU parameters of a domain under the given settings.

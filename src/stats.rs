@@ -105,6 +105,19 @@ pub struct FluidStatsRow {
     /// Σ over particles of stored latent heat / L_f: the liquid fraction in particle units
     /// (a liquid particle counts 1, a half-melted one ½).
     pub latent_particles: f32,
+    /// Potential energy −Σ m g·x relative to the domain's minimum corner, J.
+    pub potential_energy: f32,
+    /// Particles (other than outflow) found outside the domain box.
+    pub outside: u32,
+    /// With `PhaseFluidSettings::check_finite`: the first stage this frame after which a
+    /// NaN or Inf appeared in the particle, grid, solver or body state (`None`: none, or the
+    /// check is off).
+    pub nonfinite_stage: Option<&'static str>,
+    /// Finite checks that ran this frame (0: the check is off).
+    pub finite_checks: u32,
+    /// Coldest and hottest particle after the step, K (NaN is seen as 0 K; `f32::MAX` and
+    /// 0 when there are no particles).
+    pub temperature_range: (f32, f32),
     /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
@@ -203,6 +216,16 @@ impl FluidStatsRow {
             heat_residual: f(25),
             particle_mass: f(26),
             latent_particles: f(27),
+            potential_energy: f(29),
+            outside: w(30),
+            nonfinite_stage: (w(31) != u32::MAX && w(31) > 0).then(|| {
+                pass_layout(substeps_recorded)
+                    .get(w(31) as usize - 1)
+                    .map(|&s| STAGES[s])
+                    .unwrap_or("unknown stage")
+            }),
+            finite_checks: w(32),
+            temperature_range: (f(33), f(34)),
             bodies: (0..w(28).min(crate::gpu::buffers::MAX_BODIES as u32))
                 .map(|b| {
                     let o = STATS_BODY_OFFSET as usize / 4 + 20 * b as usize;

@@ -361,3 +361,59 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
         .resource::<phasefluid::sim::ParticleLedger>();
     assert!(fixed.count > after.count, "the corrected body spawned");
 }
+
+/// Every hard case for numerical stability (issue #5), reduced: no NaN or Inf, no particle
+/// lost or outside the domain, mass closed exactly, energy not created, speeds within the
+/// energy bound, and each case's own checks.
+#[test]
+fn hard_cases_stay_finite_closed_and_inside() {
+    let _g = gpu();
+    for name in validate::case_names(validate::Group::Hard) {
+        let rep = validate::run_case(name, Size::Small).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(
+            rep.metrics.len() >= 6,
+            "{name} reports the stability metrics"
+        );
+        for m in &rep.metrics {
+            assert!(
+                m.pass,
+                "{name}: {} = {} exceeds {:?} ({})",
+                m.metric, m.value, m.tolerance, m.source
+            );
+        }
+    }
+}
+
+/// The GPU-side finite check names the first stage that produced a NaN/Inf: an emitter of
+/// 3e38 W overflows f32 in the heat stage, and every stage before it is clean.
+#[test]
+fn finite_check_names_the_stage_that_made_a_nan() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.08, 0.08, 0.08), resolution: (8, 8, 8), capacity: 8000),
+          solver: (frame_dt: 0.0166666667, check_finite: true),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.08, 0.04, 0.08)),
+            HeatEmitter(region: Box(min: (0.0, 0.0, 0.0), max: (0.02, 0.02, 0.02)),
+                        output: Power(3.0e38)),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(3, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let first = &sim.rows[0];
+    assert!(first.finite_checks > 0, "the check ran");
+    assert_eq!(first.nonfinite_stage, Some("heat"));
+    // and without the overflow the check stays silent
+    let calm = scene(
+        "(domain: (size: (0.08, 0.08, 0.08), resolution: (8, 8, 8), capacity: 8000),
+          solver: (frame_dt: 0.0166666667, check_finite: true),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.08, 0.04, 0.08))])",
+    );
+    let mut sim = HeadlessSim::new(&calm, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(3, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        sim.rows
+            .iter()
+            .all(|r| r.nonfinite_stage.is_none() && r.finite_checks > 0)
+    );
+}

@@ -65,6 +65,23 @@ enum Command {
         /// Reduced resolution and duration.
         #[arg(long)]
         small: bool,
+        /// The hard cases for numerical stability instead (NaN/Inf, lost particles, mass and
+        /// energy drift, largest speed, particles in the domain).
+        #[arg(long)]
+        hard: bool,
+    },
+    /// Speed against error: every validation case across resolutions and CG tolerances and
+    /// every hard case, written to DIR/report.md, DIR/report.json and DIR/plot_<case>.svg.
+    Report {
+        /// Output folder.
+        #[arg(long, default_value = "out/report")]
+        out: PathBuf,
+        /// Fewer sweep points and the reduced hard cases (minutes on a software adapter).
+        #[arg(long)]
+        quick: bool,
+        /// Only these cases (default: all).
+        #[arg(long = "case")]
+        cases: Vec<String>,
     },
     /// Time each stage (median ms per step).
     Bench {
@@ -105,7 +122,13 @@ fn main() -> ExitCode {
                 iso,
             }),
         ),
-        Command::Validate { cases, json, small } => return validate_cmd(cases, json, small),
+        Command::Validate {
+            cases,
+            json,
+            small,
+            hard,
+        } => return validate_cmd(cases, json, small, hard),
+        Command::Report { out, quick, cases } => report_cmd(out, quick, cases),
         Command::Bench {
             scenes,
             steps,
@@ -122,7 +145,7 @@ fn main() -> ExitCode {
 }
 
 fn csv_header() -> String {
-    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped".to_string();
+    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage".to_string();
     for s in STAGES {
         h.push_str(&format!(",ms_{s}"));
     }
@@ -131,7 +154,7 @@ fn csv_header() -> String {
 
 fn csv_row(r: &FluidStatsRow) -> String {
     let mut s = format!(
-        "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e},{}",
+        "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e},{},{:.6e},{},{}",
         r.step,
         r.time,
         r.dt,
@@ -157,7 +180,10 @@ fn csv_row(r: &FluidStatsRow) -> String {
         r.density_residual,
         r.heat_iterations,
         r.heat_residual,
-        u8::from(r.cfl_clamped)
+        u8::from(r.cfl_clamped),
+        r.potential_energy,
+        r.outside,
+        r.nonfinite_stage.unwrap_or("")
     );
     for i in 0..STAGES.len() {
         match r.stage_ms.get(i) {
@@ -344,9 +370,17 @@ fn run(
     Ok(())
 }
 
-fn validate_cmd(cases: Vec<String>, json: bool, small: bool) -> ExitCode {
+fn validate_cmd(cases: Vec<String>, json: bool, small: bool, hard: bool) -> ExitCode {
+    let group = if hard {
+        validate::Group::Hard
+    } else {
+        validate::Group::Validation
+    };
     let cases: Vec<String> = if cases.is_empty() {
-        validate::CASES.iter().map(|s| s.to_string()).collect()
+        validate::case_names(group)
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     } else {
         cases
     };
@@ -393,6 +427,74 @@ fn validate_cmd(cases: Vec<String>, json: bool, small: bool) -> ExitCode {
     } else {
         ExitCode::FAILURE
     }
+}
+
+fn report_cmd(out: PathBuf, quick: bool, only: Vec<String>) -> Result<(), String> {
+    use validate::{Group, report};
+    for c in &only {
+        if !validate::CASES.iter().any(|k| k.name == c) {
+            return Err(format!("--case {c}: unknown case"));
+        }
+    }
+    let mut plan = Vec::new();
+    for c in validate::CASES
+        .iter()
+        .filter(|c| only.is_empty() || only.iter().any(|o| o == c.name))
+    {
+        let sizes = match c.group {
+            Group::Validation => report::sweep(c.name, quick),
+            Group::Hard if quick => vec![Size::Small],
+            Group::Hard => vec![Size::Full],
+        };
+        for s in sizes {
+            plan.push((c, s));
+        }
+    }
+    let bar = ProgressBar::new(plan.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} {msg}")
+            .map_err(|e| e.to_string())?,
+    );
+    let mut entries = Vec::new();
+    for (c, size) in plan {
+        bar.set_message(c.name.to_string());
+        let e = report::Entry::new(c.name, c.group, size, (c.run)(size));
+        bar.println(format!(
+            "{:22} cells {:>5}  error {:>11}  {:>8.2} GPU ms/step  {}",
+            e.case,
+            e.cells
+                .map(|n| n.to_string())
+                .unwrap_or_else(|| "case".into()),
+            e.error_value()
+                .map(|v| format!("{v:.4e}"))
+                .unwrap_or_else(|| "-".into()),
+            e.timing.gpu_ms_per_step,
+            if e.pass() { "pass" } else { "FAIL" }
+        ));
+        entries.push(e);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let adapter = entries
+        .iter()
+        .find(|e| !e.adapter.is_empty())
+        .map(|e| e.adapter.clone())
+        .unwrap_or_else(|| "unknown adapter".into());
+    let commit = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    report::write(&out, &entries, &adapter, &commit)?;
+    let failed = entries.iter().filter(|e| !e.pass()).count();
+    println!(
+        "{} runs on {adapter}, {failed} outside tolerance; wrote {}/report.md",
+        entries.len(),
+        out.display()
+    );
+    Ok(())
 }
 
 fn median(mut v: Vec<f32>) -> f32 {

@@ -65,6 +65,8 @@ pub struct FluidFrame {
     pub body_writes: Vec<(u32, buffers::GpuBody)>,
     /// Run the rigid-body stage (some ice body is dynamic).
     pub rigid: bool,
+    /// Scan for NaN/Inf after every stage.
+    pub check_finite: bool,
 }
 
 /// State shared between the two worlds (adapter, timestamp support, GPU-side failures).
@@ -167,6 +169,8 @@ pub struct FramePlan {
     pub heat_iterations: u32,
     /// Rigid-body stage (some ice body is dynamic).
     pub rigid: bool,
+    /// NaN/Inf check after every stage.
+    pub check_finite: bool,
 }
 
 pub(crate) fn build_render(app: &mut App, shared: FluidShared) {
@@ -359,6 +363,7 @@ fn prepare_fluid(
             0
         },
         rigid: run && frame.rigid,
+        check_finite: frame.check_finite,
     };
     gpu.steps = steps_after;
     if let Ok(mut s) = shared.0.lock() {

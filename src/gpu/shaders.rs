@@ -4,7 +4,7 @@
 use bevy::prelude::*;
 
 /// (file stem, source) of every WGSL file.
-pub const SOURCES: [(&str, &str); 15] = [
+pub const SOURCES: [(&str, &str); 16] = [
     ("common", include_str!("../../shaders/common.wgsl")),
     ("control", include_str!("../../shaders/control.wgsl")),
     (
@@ -55,6 +55,10 @@ pub const SOURCES: [(&str, &str); 15] = [
     (
         "heat_transfer",
         include_str!("../../shaders/heat_transfer.wgsl"),
+    ),
+    (
+        "finite_check",
+        include_str!("../../shaders/finite_check.wgsl"),
     ),
 ];
 

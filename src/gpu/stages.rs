@@ -92,6 +92,16 @@ impl StageCtx<'_> {
         }
     }
 
+    /// With `check_finite`: number this check, then scan the state for NaN/Inf (sizes are
+    /// the CPU's, so it runs even where the GPU ended the frame's substeps early).
+    fn finite_check(&self, pass: &mut ComputePass, enabled: bool, n: u32) {
+        if enabled {
+            self.direct(pass, Kernel::FiniteMark, 1);
+            let size = n.max(self.bufs.cells).max(self.bufs.faces);
+            self.direct(pass, Kernel::FiniteCheck, groups(size));
+        }
+    }
+
     /// Dispatch with GPU-written arguments from slot `slot`.
     fn indirect(&self, pass: &mut ComputePass, k: Kernel, slot: u64) {
         if self.bind(pass, k) {
@@ -312,6 +322,7 @@ pub fn dispatch_frame(
     {
         let mut pass = ctx.begin(encoder, 0);
         stage_spawn(&ctx, &mut pass, plan.spawn_threads, simulate);
+        ctx.finite_check(&mut pass, simulate && plan.check_finite, n);
     }
     if !simulate {
         return;
@@ -338,6 +349,7 @@ pub fn dispatch_frame(
         for (stage, record) in substep.iter() {
             let mut pass = ctx.begin(encoder, *stage);
             record(&ctx, &mut pass, &fref);
+            ctx.finite_check(&mut pass, plan.check_finite, n);
         }
     }
     {
@@ -349,12 +361,14 @@ pub fn dispatch_frame(
             plan.iterations.1,
             plan.density_correction,
         );
+        ctx.finite_check(&mut pass, plan.check_finite, n);
     }
     {
         let mut pass = ctx.begin(encoder, 12);
         if plan.heat_iterations > 0 {
             stage_heat(&ctx, &mut pass, n, plan.heat_iterations);
         }
+        ctx.finite_check(&mut pass, plan.check_finite, n);
     }
     {
         let mut pass = ctx.begin(encoder, 13);

@@ -1,8 +1,7 @@
 //! Heat and phase-change cases: heat-erf, cube-cooling, the three Stefan problems and the
 //! insulated box (REFERENCE.md §2).
 
-use super::{CaseReport, Metric, Size, count_metric, parse};
-use crate::headless::HeadlessSim;
+use super::{CaseReport, Metric, Size, Timing, count_metric, parse, start};
 
 /// The error function, Abramowitz & Stegun 7.1.26 (|error| <= 1.5e-7).
 pub fn erf(x: f64) -> f64 {
@@ -54,7 +53,7 @@ const HEAT_ERF: &str = "(
 pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(HEAT_ERF, "heat-erf")?;
     let steps = match size {
-        Size::Full => 600,
+        Size::Full | Size::Sweep(_) => 600,
         Size::Small => {
             scene.domain.resolution = Some([32, 2, 2]);
             scene.domain.size = bevy::math::Vec3::new(0.032, 0.002, 0.002);
@@ -65,10 +64,20 @@ pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
             300
         }
     };
+    if let Some(n) = size.cells() {
+        // n cells along the same 32 mm, two cells across
+        let h = 0.032 / n as f32;
+        scene.domain.resolution = Some([n, 2, 2]);
+        scene.domain.size = bevy::math::Vec3::new(0.032, 2.0 * h, 2.0 * h);
+        scene.domain.capacity = n * 4 * 8;
+        if let Some(SceneBodyBox { max, .. }) = scene.bodies.first_mut().map(as_box) {
+            *max = scene.domain.size;
+        }
+    }
     scene.solver.dump_every = steps;
     let m = scene.domain.materials;
     let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let dump = sim.dumps.last().ok_or("no particle dump")?;
     let t = sim
@@ -101,6 +110,7 @@ pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
             last.heat_residual
         )],
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }
 
@@ -179,8 +189,13 @@ fn stefan_scene(sp: &StefanSpec, cells: u32) -> String {
 fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
     // Small: half the cells, twice as wide, over half the time (the front stays inside)
     let (cells, seconds, spec) = match size {
-        Size::Full => (sp.cells, sp.seconds, None),
+        Size::Full | Size::Sweep(_) => (sp.cells, sp.seconds, None),
         Size::Small => (sp.cells / 2, sp.seconds / 2.0, Some(2.0 * sp.cell)),
+    };
+    // a sweep keeps the slab's length and changes the cell count
+    let (cells, spec) = match size.cells() {
+        Some(n) => (n, Some(sp.cell * sp.cells as f32 / n as f32)),
+        None => (cells, spec),
     };
     let sp = &StefanSpec {
         cell: spec.unwrap_or(sp.cell),
@@ -213,7 +228,7 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
     let len = (sp.cell * cells as f32) as f64;
     let h = sp.cell as f64;
     let steps = (seconds / scene.solver.frame_dt as f64).round() as u32;
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let mut worst: f64 = 0.0;
     let mut table = vec![
@@ -257,6 +272,7 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
         ],
         table,
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }
 
@@ -328,6 +344,7 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
     let n = match size {
         Size::Full => 20u32,
         Size::Small => 12,
+        Size::Sweep(s) => s.cells,
     };
     let a_side = 0.01f32;
     let (t0, tw) = (303.15f32, 283.15f32);
@@ -348,7 +365,7 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
     let fo_time = |fo: f64| fo * (a_side as f64).powi(2) / a;
     let step_05 = (fo_time(0.05) / dt).round() as u32;
     scene.solver.dump_every = step_05;
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(2 * step_05, |_| {})?;
     let reference = [(0.05, 0.46066, 0.12196), (0.1, 0.10683, 0.02758)];
     let mut metrics = Vec::new();
@@ -402,10 +419,23 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
             "issue #3: within 2 % (of T0 - Tw) of REFERENCE.md §2's table",
         ));
     }
+    // the case's error, first (the report plots the first metric)
+    let worst = metrics.iter().map(|m| m.value).fold(0.0, f64::max);
+    metrics.insert(
+        0,
+        Metric::new(
+            "cube-cooling",
+            "max_error",
+            worst,
+            Some(0.02),
+            "largest of the centre and mean errors at Fo 0.05 and 0.1 (of T0 - Tw)",
+        ),
+    );
     Ok(CaseReport {
         metrics,
         table,
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }
 
@@ -424,10 +454,10 @@ const ENTHALPY_INSULATED: &str = "(
 pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
     let scene = parse(ENTHALPY_INSULATED, "enthalpy-insulated")?;
     let steps = match size {
-        Size::Full => 600,
+        Size::Full | Size::Sweep(_) => 600,
         Size::Small => 150,
     };
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let first = sim.rows.first().ok_or("no statistics")?;
     let last = sim.rows.last().ok_or("no statistics")?;
@@ -464,5 +494,6 @@ pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
             last.enthalpy
         )],
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }

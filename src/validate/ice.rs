@@ -1,7 +1,6 @@
 //! The floating-ice case (REFERENCE.md §4).
 
-use super::{CaseReport, Metric, Size, count_metric, parse};
-use crate::headless::HeadlessSim;
+use super::{CaseReport, Metric, Size, Timing, count_metric, parse, start};
 
 const ICE_FLOAT: &str = "(
     domain: (size: (0.2, 0.2, 0.2), resolution: (32, 32, 32), capacity: 200000),
@@ -55,7 +54,7 @@ fn float_geometry(dump: &crate::stats::ParticleDump, h: f32, s_liquid: f32) -> O
 pub fn ice_float(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(ICE_FLOAT, "ice-float")?;
     let seconds = match size {
-        Size::Full => 4.0,
+        Size::Full | Size::Sweep(_) => 4.0,
         Size::Small => {
             scene.domain.resolution = Some([16, 16, 16]);
             scene.domain.capacity = 40_000;
@@ -70,7 +69,7 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
     let h = domain.cell_size();
     let s_liquid = domain.particle_spacing(crate::domain::SpawnPhase::Liquid);
     let ratio = (domain.materials.solid_density / domain.materials.liquid_density) as f64;
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let mut fractions = Vec::new();
     let mut table = vec!["   t (s)   centre y (m)   vy (m/s)   tilt (deg)".to_string()];
@@ -159,5 +158,6 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
             table
         },
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }

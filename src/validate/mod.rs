@@ -5,8 +5,10 @@ use serde::Serialize;
 
 use crate::{headless::HeadlessSim, scene::FluidScene};
 
+pub mod hard;
 mod heat;
 mod ice;
+pub mod report;
 
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, stefan_freeze, stefan_lambda, stefan_melt,
@@ -75,46 +77,177 @@ pub struct CaseReport {
     pub table: Vec<String>,
     /// Adapter.
     pub adapter: String,
+    /// What the run cost.
+    pub timing: Timing,
 }
 
 /// Size of a case run: `Full` is the specification, `Small` fits a test on a
-/// software adapter.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// software adapter, `Sweep` is `Full` with the resolution and solver settings of one point
+/// of the report's sweep (cases without a resolution parameter run `Full`).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Size {
     /// The specified resolution and duration.
     Full,
     /// A reduced resolution and duration (tests).
     Small,
+    /// One point of a convergence / cost sweep.
+    Sweep(Sweep),
 }
 
-/// Names of the cases, in order.
-pub const CASES: [&str; 9] = [
-    "tank-at-rest",
-    "dam-break",
-    "heat-erf",
-    "cube-cooling",
-    "stefan-melt",
-    "stefan-two-phase",
-    "stefan-freeze",
-    "enthalpy-insulated",
-    "ice-float",
+/// The settings one point of a sweep changes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sweep {
+    /// Cells along the case's main axis.
+    pub cells: u32,
+    /// Relative CG tolerance of the case's solves (heat and pressure), if changed.
+    pub tolerance: Option<f32>,
+    /// Substep CFL number, if changed.
+    pub cfl: Option<f32>,
+}
+
+impl Size {
+    /// The sweep's cell count, if this is a sweep point.
+    pub fn cells(self) -> Option<u32> {
+        match self {
+            Size::Sweep(s) => Some(s.cells),
+            _ => None,
+        }
+    }
+}
+
+/// Start a case's simulation, with the sweep's solver settings applied.
+fn start(scene: &FluidScene, size: Size) -> Result<HeadlessSim, String> {
+    let mut settings = scene.solver.clone();
+    if let Size::Sweep(s) = size {
+        if let Some(t) = s.tolerance {
+            settings.heat_tolerance = t;
+            settings.pressure_tolerance = t;
+        }
+        if let Some(c) = s.cfl {
+            settings.cfl = c;
+        }
+    }
+    HeadlessSim::new(scene, Some(settings))
+}
+
+/// Cost of a case run, from the GPU's timestamp queries.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Timing {
+    /// Steps simulated.
+    pub steps: usize,
+    /// Median GPU ms per step, summed over the stages (NaN without timestamp queries).
+    pub gpu_ms_per_step: f64,
+    /// Median GPU ms per step of each stage, in `stats::STAGES` order.
+    pub stage_ms: Vec<f64>,
+}
+
+impl Timing {
+    /// Medians over the rows (the first step, which includes start-up work, is skipped).
+    pub fn of(rows: &[crate::stats::FluidStatsRow]) -> Self {
+        let rows = if rows.len() > 2 { &rows[1..] } else { rows };
+        let median = |mut v: Vec<f64>| {
+            if v.is_empty() {
+                return f64::NAN;
+            }
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let n = crate::stats::STAGES.len();
+        Self {
+            steps: rows.len(),
+            gpu_ms_per_step: median(
+                rows.iter()
+                    .filter(|r| !r.stage_ms.is_empty())
+                    .map(|r| r.stage_ms.iter().map(|&m| m as f64).sum())
+                    .collect(),
+            ),
+            stage_ms: (0..n)
+                .map(|i| {
+                    median(
+                        rows.iter()
+                            .filter_map(|r| r.stage_ms.get(i).map(|&m| m as f64))
+                            .collect(),
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Which list a case belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Group {
+    /// Accuracy against a reference (`phasefluid validate`).
+    Validation,
+    /// Numerical stability on hard inputs (`phasefluid validate --hard`).
+    Hard,
+}
+
+/// A registered case: new cases are added to [`CASES`] and nothing else changes.
+#[derive(Clone, Copy)]
+pub struct Case {
+    /// Name on the command line and in reports.
+    pub name: &'static str,
+    /// Its list.
+    pub group: Group,
+    /// Run it.
+    pub run: fn(Size) -> Result<CaseReport, String>,
+}
+
+const fn case(
+    name: &'static str,
+    group: Group,
+    run: fn(Size) -> Result<CaseReport, String>,
+) -> Case {
+    Case { name, group, run }
+}
+
+/// Every case, in order.
+pub const CASES: &[Case] = &[
+    case("tank-at-rest", Group::Validation, tank_at_rest),
+    case("dam-break", Group::Validation, dam_break),
+    case("heat-erf", Group::Validation, heat_erf),
+    case("cube-cooling", Group::Validation, cube_cooling),
+    case("stefan-melt", Group::Validation, stefan_melt),
+    case("stefan-two-phase", Group::Validation, stefan_two_phase),
+    case("stefan-freeze", Group::Validation, stefan_freeze),
+    case("enthalpy-insulated", Group::Validation, enthalpy_insulated),
+    case("ice-float", Group::Validation, ice_float),
+    case("dam-break-cfl1", Group::Hard, |s| {
+        hard::dam_break_cfl(s, 1.0)
+    }),
+    case("dam-break-cfl2", Group::Hard, |s| {
+        hard::dam_break_cfl(s, 2.0)
+    }),
+    case("dam-break-cfl5", Group::Hard, |s| {
+        hard::dam_break_cfl(s, 5.0)
+    }),
+    case("hot-emitter-ice", Group::Hard, hard::hot_emitter_ice),
+    case(
+        "diffusivity-contrast",
+        Group::Hard,
+        hard::diffusivity_contrast,
+    ),
+    case("overlapping-spawn", Group::Hard, hard::overlapping_spawn),
+    case("ice-against-wall", Group::Hard, hard::ice_against_wall),
 ];
+
+/// Names of the cases of a group, in order.
+pub fn case_names(group: Group) -> Vec<&'static str> {
+    CASES
+        .iter()
+        .filter(|c| c.group == group)
+        .map(|c| c.name)
+        .collect()
+}
 
 /// Run a case by name.
 pub fn run_case(name: &str, size: Size) -> Result<CaseReport, String> {
-    match name {
-        "tank-at-rest" => tank_at_rest(size),
-        "dam-break" => dam_break(size),
-        "heat-erf" => heat_erf(size),
-        "stefan-melt" => stefan_melt(size),
-        "stefan-two-phase" => stefan_two_phase(size),
-        "stefan-freeze" => stefan_freeze(size),
-        "cube-cooling" => cube_cooling(size),
-        "enthalpy-insulated" => enthalpy_insulated(size),
-        "ice-float" => ice_float(size),
-        _ => Err(format!(
+    match CASES.iter().find(|c| c.name == name) {
+        Some(c) => (c.run)(size),
+        None => Err(format!(
             "unknown case {name:?}; cases: {}",
-            CASES.join(", ")
+            CASES.iter().map(|c| c.name).collect::<Vec<_>>().join(", ")
         )),
     }
 }
@@ -128,17 +261,25 @@ fn parse(text: &str, path: &str) -> Result<FluidScene, String> {
 pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(TANK_AT_REST, "assets/scenes/tank_at_rest.ron")?;
     let seconds = match size {
-        Size::Full => 10.0,
+        Size::Full | Size::Sweep(_) => 10.0,
         Size::Small => {
             scene.domain.resolution = Some([12, 12, 12]);
             scene.domain.capacity = 12 * 6 * 12 * 8;
             2.0
         }
     };
+    let seconds = match size.cells() {
+        Some(n) => {
+            scene.domain.resolution = Some([n, n, n]);
+            scene.domain.capacity = n * n.div_ceil(2) * n * 8;
+            2.0
+        }
+        None => seconds,
+    };
     let steps = (seconds / scene.solver.frame_dt).round() as u32;
     let h_liquid = 0.5f64 * scene.domain.size.y as f64;
     let g = scene.solver.gravity.length() as f64;
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let rows = &sim.rows;
     let first = rows.first().ok_or("no statistics")?;
@@ -195,6 +336,7 @@ pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
             last.pressure_residual
         )],
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }
 
@@ -202,7 +344,7 @@ pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
 pub fn dam_break(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(DAM_BREAK, "assets/scenes/dam_break.ron")?;
     let seconds = match size {
-        Size::Full => 1.5,
+        Size::Full | Size::Sweep(_) => 1.5,
         Size::Small => {
             scene.domain.resolution = Some([32, 16, 4]);
             scene.domain.size = bevy::math::Vec3::new(2.0, 1.0, 0.25);
@@ -219,7 +361,7 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
     };
     let g = scene.solver.gravity.length() as f64;
     let steps = (seconds / scene.solver.frame_dt).round() as u32;
-    let mut sim = HeadlessSim::new(&scene, None)?;
+    let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let rows = &sim.rows;
     let first = rows.first().ok_or("no statistics")?;
@@ -258,6 +400,7 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
         ],
         table,
         adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
     })
 }
 

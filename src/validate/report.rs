@@ -1,0 +1,495 @@
+//! The speed-against-error report (`phasefluid report`, issue #5): every validation case run
+//! across resolutions and solver tolerances, every hard case at its full size, each with its
+//! error against its reference and its GPU cost per step and stage. Written as Markdown
+//! (one table per case, the observed convergence order), JSON, and one SVG plot per case of
+//! error against ms/step with the Pareto front marked.
+
+use std::{fmt::Write as _, path::Path};
+
+use serde::Serialize;
+
+use super::{CaseReport, Group, Metric, Size, Sweep, Timing};
+
+/// One run of one case at one setting.
+#[derive(Clone, Debug, Serialize)]
+pub struct Entry {
+    /// Case name.
+    pub case: String,
+    /// Validation or hard case.
+    pub hard: bool,
+    /// Cells along the main axis (`None`: the case's own full size).
+    pub cells: Option<u32>,
+    /// CG tolerance (`None`: the case's own).
+    pub tolerance: Option<f32>,
+    /// Substep CFL (`None`: the case's own).
+    pub cfl: Option<f32>,
+    /// The metrics; the first one is the case's error against its reference.
+    pub metrics: Vec<Metric>,
+    /// Cost.
+    pub timing: Timing,
+    /// Adapter.
+    pub adapter: String,
+    /// The case's table for people (the last point's is printed).
+    #[serde(skip)]
+    pub table: Vec<String>,
+    /// The run failed to complete: why.
+    pub error: Option<String>,
+}
+
+impl Entry {
+    /// Wrap a case result.
+    pub fn new(case: &str, group: Group, size: Size, result: Result<CaseReport, String>) -> Self {
+        let (cells, tolerance, cfl) = match size {
+            Size::Sweep(s) => (Some(s.cells), s.tolerance, s.cfl),
+            _ => (None, None, None),
+        };
+        let (metrics, timing, adapter, table, error) = match result {
+            Ok(r) => (r.metrics, r.timing, r.adapter, r.table, None),
+            Err(e) => (
+                Vec::new(),
+                Timing::default(),
+                String::new(),
+                Vec::new(),
+                Some(e),
+            ),
+        };
+        Self {
+            case: case.into(),
+            hard: group == Group::Hard,
+            cells,
+            tolerance,
+            cfl,
+            metrics,
+            timing,
+            adapter,
+            table,
+            error,
+        }
+    }
+
+    /// The case's error (its first metric).
+    pub fn error_value(&self) -> Option<f64> {
+        self.metrics.first().map(|m| m.value)
+    }
+
+    /// Every metric within its tolerance, and the run completed.
+    pub fn pass(&self) -> bool {
+        self.error.is_none() && self.metrics.iter().all(|m| m.pass)
+    }
+}
+
+/// The sweep of a validation case: (cells, tolerance, CFL) points. Cases that have no
+/// resolution parameter run once at their full size.
+pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
+    let pts = |cells: &[u32], tols: &[Option<f32>], cfls: &[Option<f32>]| {
+        let mut v = Vec::new();
+        for &c in cells {
+            for &t in tols {
+                for &f in cfls {
+                    v.push(Size::Sweep(Sweep {
+                        cells: c,
+                        tolerance: t,
+                        cfl: f,
+                    }));
+                }
+            }
+        }
+        v
+    };
+    match (case, quick) {
+        ("heat-erf", false) => pts(&[16, 32, 64, 128], &[Some(1e-4), Some(1e-6)], &[None]),
+        ("heat-erf", true) => pts(&[16, 32, 64], &[Some(1e-6)], &[None]),
+        ("stefan-melt" | "stefan-two-phase" | "stefan-freeze", false) => {
+            pts(&[16, 32, 64], &[Some(1e-4), Some(1e-6)], &[None])
+        }
+        ("stefan-melt" | "stefan-two-phase" | "stefan-freeze", true) => {
+            pts(&[16, 32], &[Some(1e-6)], &[None])
+        }
+        ("cube-cooling", false) => pts(&[8, 12, 16, 20], &[Some(1e-6)], &[None]),
+        ("cube-cooling", true) => pts(&[8, 12], &[Some(1e-6)], &[None]),
+        ("tank-at-rest", false) => pts(&[8, 16, 24], &[Some(1e-4)], &[Some(1.0), Some(2.0)]),
+        ("tank-at-rest", true) => pts(&[8, 12], &[Some(1e-4)], &[Some(1.0)]),
+        (_, false) => vec![Size::Full],
+        (_, true) => vec![Size::Small],
+    }
+}
+
+/// Which points are on the Pareto front of (cost, error), both to be minimised: no other
+/// point is at least as good in both and better in one.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    points
+        .iter()
+        .map(|&(c, e)| {
+            c.is_finite()
+                && e.is_finite()
+                && !points.iter().any(|&(c2, e2)| {
+                    c2.is_finite() && e2.is_finite() && c2 <= c && e2 <= e && (c2 < c || e2 < e)
+                })
+        })
+        .collect()
+}
+
+/// Observed order of convergence p in error ≈ C hᵖ, h ∝ 1/cells: the least-squares slope
+/// of log(error) against log(1/cells). `None` with fewer than two usable points.
+pub fn convergence_order(points: &[(u32, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(n, e)| *n > 0 && e.is_finite() && *e > 0.0)
+        .map(|&(n, e)| ((1.0 / n as f64).ln(), e.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let k = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / k;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / k;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+fn fmt_opt<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map(|v| v.to_string()).unwrap_or_else(|| "case".into())
+}
+
+fn fmt_tol(v: Option<f32>) -> String {
+    v.map(|v| format!("{v:.0e}"))
+        .unwrap_or_else(|| "case".into())
+}
+
+/// Markdown for the whole report.
+pub fn markdown(
+    entries: &[Entry],
+    adapter: &str,
+    commit: &str,
+    plots: &[(String, String)],
+) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# phasefluid: speed against error\n");
+    let _ = writeln!(
+        md,
+        "Produced by `phasefluid report` at commit `{commit}` on **{adapter}**. Cost is the \
+         median GPU time per step (timestamp queries, summed over the stages; the first step \
+         is skipped). The error of a case is its first metric; every metric is listed with \
+         its tolerance in `report.json`. A tolerance is the issue's, stated at the case's \
+         specified resolution (`cells` = case): coarser points of a sweep may exceed it, and \
+         are there to show the convergence and the cost. `CG tol` is the relative residual \
+         of the case's heat and pressure solves.\n"
+    );
+    let mut cases: Vec<&str> = Vec::new();
+    for e in entries {
+        if !cases.contains(&e.case.as_str()) {
+            cases.push(&e.case);
+        }
+    }
+    for group in [false, true] {
+        let _ = writeln!(
+            md,
+            "{}",
+            if group {
+                "## Hard cases (numerical stability)\n"
+            } else {
+                "## Validation cases\n"
+            }
+        );
+        for case in cases
+            .iter()
+            .filter(|c| entries.iter().any(|e| e.case == **c && e.hard == group))
+        {
+            let rows: Vec<&Entry> = entries.iter().filter(|e| e.case == *case).collect();
+            let _ = writeln!(md, "### {case}\n");
+            let names: Vec<String> = rows
+                .iter()
+                .find(|e| !e.metrics.is_empty())
+                .map(|e| e.metrics.iter().map(|m| m.metric.clone()).collect())
+                .unwrap_or_default();
+            let mut head = "| cells | CG tol | CFL |".to_string();
+            let mut rule = "|---|---|---|".to_string();
+            for n in &names {
+                head.push_str(&format!(" {n} |"));
+                rule.push_str("---|");
+            }
+            head.push_str(" pass | GPU ms/step | steps |");
+            rule.push_str("---|---|---|");
+            let _ = writeln!(md, "{head}\n{rule}");
+            let front = pareto_front(
+                &rows
+                    .iter()
+                    .map(|e| {
+                        (
+                            e.timing.gpu_ms_per_step,
+                            e.error_value().unwrap_or(f64::NAN),
+                        )
+                    })
+                    .collect::<Vec<_>>(),
+            );
+            for (e, on_front) in rows.iter().zip(front) {
+                let mut line = format!(
+                    "| {} | {} | {} |",
+                    fmt_opt(e.cells),
+                    fmt_tol(e.tolerance),
+                    fmt_opt(e.cfl)
+                );
+                for n in &names {
+                    let v = e.metrics.iter().find(|m| &m.metric == n);
+                    line.push_str(&match v {
+                        Some(m) => match m.tolerance {
+                            Some(t) => format!(" {:.4e} (≤ {t:.1e}) |", m.value),
+                            None => format!(" {:.4e} |", m.value),
+                        },
+                        None => " – |".into(),
+                    });
+                }
+                let _ = writeln!(
+                    md,
+                    "{line} {}{} | {:.2} | {} |",
+                    if e.pass() { "yes" } else { "**NO**" },
+                    if on_front && rows.len() > 1 {
+                        " ◆"
+                    } else {
+                        ""
+                    },
+                    e.timing.gpu_ms_per_step,
+                    e.timing.steps
+                );
+            }
+            for e in rows.iter().filter(|e| e.error.is_some()) {
+                let _ = writeln!(
+                    md,
+                    "\nRun at {} cells failed: {}",
+                    fmt_opt(e.cells),
+                    e.error.as_deref().unwrap_or("")
+                );
+            }
+            // convergence order at each tolerance
+            let mut tols: Vec<Option<f32>> = rows.iter().map(|e| e.tolerance).collect();
+            tols.dedup();
+            for t in tols {
+                let pts: Vec<(u32, f64)> = rows
+                    .iter()
+                    .filter(|e| e.tolerance == t && e.cfl == rows[0].cfl)
+                    .filter_map(|e| Some((e.cells?, e.error_value()?)))
+                    .collect();
+                if pts.len() >= 2
+                    && let Some(p) = convergence_order(&pts)
+                {
+                    let _ = writeln!(
+                        md,
+                        "\nObserved order of convergence of `{}` (CG tol {}): **{p:.2}** over {} resolutions.",
+                        names.first().map(String::as_str).unwrap_or("error"),
+                        fmt_tol(t),
+                        pts.len()
+                    );
+                }
+            }
+            if let Some((_, file)) = plots.iter().find(|(c, _)| c == case) {
+                let _ = writeln!(md, "\n![{case}: error against GPU ms/step]({file})");
+            }
+            if rows.len() > 1 {
+                let _ = writeln!(
+                    md,
+                    "\n◆ marks the Pareto front (no point is both cheaper and more accurate)."
+                );
+            }
+            if let Some(e) = rows.last()
+                && !e.table.is_empty()
+            {
+                let _ = writeln!(md, "\n```text");
+                for l in &e.table {
+                    let _ = writeln!(md, "{l}");
+                }
+                let _ = writeln!(md, "```");
+            }
+            let _ = writeln!(md);
+        }
+    }
+    md
+}
+
+/// Plot a case's error against GPU ms/step (log–log), the Pareto front joined, each point
+/// labelled with its cell count. Returns the SVG text.
+pub fn plot_svg(case: &str, entries: &[&Entry]) -> Result<String, String> {
+    use plotters::prelude::*;
+    let pts: Vec<(f64, f64, String)> = entries
+        .iter()
+        .filter_map(|e| {
+            let err = e.error_value()?;
+            let ms = e.timing.gpu_ms_per_step;
+            (ms.is_finite() && ms > 0.0 && err.is_finite() && err > 0.0).then(|| {
+                (
+                    ms,
+                    err,
+                    format!(
+                        "{}{}",
+                        fmt_opt(e.cells),
+                        e.tolerance
+                            .map(|t| format!(" tol {t:.0e}"))
+                            .unwrap_or_default()
+                    ),
+                )
+            })
+        })
+        .collect();
+    if pts.is_empty() {
+        return Err(format!(
+            "{case}: no point with a positive error and a GPU time"
+        ));
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, y, _) in &pts {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    let tol = entries
+        .iter()
+        .find_map(|e| e.metrics.first().and_then(|m| m.tolerance))
+        .filter(|t| *t > 0.0);
+    if let Some(t) = tol {
+        y0 = y0.min(t);
+        y1 = y1.max(t);
+    }
+    let (x0, x1, y0, y1) = (x0 / 1.5, x1 * 1.5, y0 / 2.0, y1 * 2.0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 420)).into_drawing_area();
+        fn e(e: impl std::fmt::Display) -> String {
+            e.to_string()
+        }
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("{case}: error against cost"), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .bold_line_style(BLACK.mix(0.15))
+            .x_desc("GPU ms per step (median)")
+            .y_desc(
+                entries
+                    .iter()
+                    .find_map(|e| e.metrics.first().map(|m| m.metric.clone()))
+                    .unwrap_or_default(),
+            )
+            .draw()
+            .map_err(e)?;
+        if let Some(t) = tol {
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(x0, t), (x1, t)],
+                    BLACK.mix(0.5).stroke_width(1),
+                ))
+                .map_err(e)?
+                .label("tolerance")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
+        }
+        let front = pareto_front(&pts.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>());
+        let mut line: Vec<(f64, f64)> = pts
+            .iter()
+            .zip(&front)
+            .filter(|(_, f)| **f)
+            .map(|(p, _)| (p.0, p.1))
+            .collect();
+        line.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(line, RED.stroke_width(2)))
+            .map_err(e)?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        chart
+            .draw_series(pts.iter().zip(&front).map(|(p, f)| {
+                Circle::new(
+                    (p.0, p.1),
+                    if *f { 5 } else { 4 },
+                    if *f { RED.filled() } else { BLUE.filled() },
+                )
+            }))
+            .map_err(e)?;
+        chart
+            .draw_series(
+                pts.iter()
+                    .map(|p| Text::new(p.2.clone(), (p.0, p.1), ("sans-serif", 11).into_font())),
+            )
+            .map_err(e)?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+        root.present().map_err(e)?;
+    }
+    Ok(svg)
+}
+
+/// Write `report.md`, `report.json` and `plot_<case>.svg` into `dir`.
+pub fn write(dir: &Path, entries: &[Entry], adapter: &str, commit: &str) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut plots = Vec::new();
+    let mut cases: Vec<&str> = Vec::new();
+    for e in entries {
+        if !cases.contains(&e.case.as_str()) {
+            cases.push(&e.case);
+        }
+    }
+    for case in cases {
+        let rows: Vec<&Entry> = entries.iter().filter(|e| e.case == case).collect();
+        if let Ok(svg) = plot_svg(case, &rows) {
+            let file = format!("plot_{case}.svg");
+            std::fs::write(dir.join(&file), svg).map_err(|e| e.to_string())?;
+            plots.push((case.to_string(), file));
+        }
+    }
+    std::fs::write(
+        dir.join("report.md"),
+        markdown(entries, adapter, commit, &plots),
+    )
+    .map_err(|e| e.to_string())?;
+    #[derive(Serialize)]
+    struct Json<'a> {
+        adapter: &'a str,
+        commit: &'a str,
+        entries: &'a [Entry],
+    }
+    let json = serde_json::to_string_pretty(&Json {
+        adapter,
+        commit,
+        entries,
+    })
+    .map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("report.json"), json).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pareto_front_keeps_only_undominated_points() {
+        let pts = [
+            (1.0, 0.1),
+            (2.0, 0.05),
+            (3.0, 0.08),
+            (4.0, 0.01),
+            (2.0, 0.2),
+        ];
+        assert_eq!(pareto_front(&pts), vec![true, true, false, true, false]);
+    }
+
+    #[test]
+    fn convergence_order_recovers_a_known_slope() {
+        // error = 3 h^2 with h = 1/n
+        let pts: Vec<(u32, f64)> = [16u32, 32, 64]
+            .iter()
+            .map(|&n| (n, 3.0 / (n as f64).powi(2)))
+            .collect();
+        let p = convergence_order(&pts).expect("order");
+        assert!((p - 2.0).abs() < 1e-9, "{p}");
+        assert!(convergence_order(&pts[..1]).is_none());
+    }
+}
