@@ -4,7 +4,8 @@
 // control.wgsl so that convergence is decided on the GPU.
 #import phasefluid::common::{
     cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, cell_coord, cell_total, cell_index,
-    dims, unit,
+    dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, C_CG_BLOCKS,
+    FLAG_CULL,
 }
 
 var<workgroup> red: array<vec2<f32>, 64>;
@@ -23,16 +24,58 @@ fn reduce_store(lid: u32, wg: u32, v: vec2<f32>) {
     }
 }
 
+// Does cell i take part in the solve? Not when its right-hand side and all six couplings are
+// zero: then x, r, z, p and q stay exactly 0 there through every iteration (init makes them
+// so, and nothing reaches it), so skipping it changes no bit of the result.
+fn cell_active(i: u32) -> bool {
+    let a = cg_a[i];
+    if cg_b[i] != 0.0 || a.y != 0.0 || a.z != 0.0 || a.w != 0.0 {
+        return true;
+    }
+    let c = cell_coord(i);
+    for (var ax = 0u; ax < 3u; ax++) {
+        let m = c - unit(ax);
+        if m[ax] >= 0 && cg_a[cell_index(m)][ax + 1u] != 0.0 {
+            return true;
+        }
+    }
+    return false;
+}
+
+// One thread per tile: list the tiles that hold an unknown, so that apply / update_x / update_p run only there. Their
+// partials keep the tile's slot, and an idle tile's slot keeps init's exact zero, so the
+// fixed-order reductions in control.wgsl sum the same numbers as without culling.
+@compute @workgroup_size(64)
+fn blocks(@builtin(global_invocation_id) id: vec3<u32>) {
+    let b = id.x;
+    if b >= tile_count() {
+        return;
+    }
+    var busy = (params.walls.w & FLAG_CULL) == 0u;
+    for (var k = 0u; k < 64u && !busy; k++) {
+        let i = tile_cell(b, k);
+        if i != 0xffffffffu && cell_active(i) {
+            busy = true;
+        }
+    }
+    if busy {
+        partials[cg_block_slot(atomicAdd(&counters[C_CG_BLOCKS], 1u))].x = bitcast<f32>(b);
+    }
+}
+
 fn precond(i: u32, r: f32) -> f32 {
     return r / cg_a[i].x;
 }
 
 // x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b)
 @compute @workgroup_size(64)
-fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    let i = id.x;
+fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    if wg.x >= tile_count() {
+        return;
+    }
+    let i = tile_cell(wg.x, lid);
     var v = vec2<f32>(0.0);
-    if i < cell_total() {
+    if i != 0xffffffffu {
         let b = cg_b[i];
         let z = precond(i, b);
         cg_x[i] = 0.0;
@@ -54,10 +97,11 @@ fn p_at(c: vec3<i32>) -> f32 {
 
 // q = A p; partials = (p.q, 0)
 @compute @workgroup_size(64)
-fn apply(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    let i = id.x;
+fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let blk = cg_block(wg.x);
+    let i = tile_cell(blk, lid);
     var v = vec2<f32>(0.0);
-    if i < cell_total() {
+    if i != 0xffffffffu {
         let c = cell_coord(i);
         let a = cg_a[i];
         var q = a.x * cg_p[i];
@@ -73,15 +117,16 @@ fn apply(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation
         cg_q[i] = q;
         v = vec2<f32>(cg_p[i] * q, 0.0);
     }
-    reduce_store(lid, wg.x, v);
+    reduce_store(lid, blk, v);
 }
 
 // x += alpha p, r -= alpha q, z = M^-1 r; partials = (r.z, r.r)
 @compute @workgroup_size(64)
-fn update_x(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    let i = id.x;
+fn update_x(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let blk = cg_block(wg.x);
+    let i = tile_cell(blk, lid);
     var v = vec2<f32>(0.0);
-    if i < cell_total() {
+    if i != 0xffffffffu {
         let alpha = state.alpha;
         cg_x[i] += alpha * cg_p[i];
         let r = cg_r[i] - alpha * cg_q[i];
@@ -90,14 +135,14 @@ fn update_x(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocat
         cg_z[i] = z;
         v = vec2<f32>(r * z, r * r);
     }
-    reduce_store(lid, wg.x, v);
+    reduce_store(lid, blk, v);
 }
 
 // p = z + beta p
 @compute @workgroup_size(64)
-fn update_p(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i < cell_total() {
+fn update_p(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = tile_cell(cg_block(wg.x), lid);
+    if i != 0xffffffffu {
         cg_p[i] = cg_z[i] + state.beta * cg_p[i];
     }
 }

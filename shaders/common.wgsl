@@ -24,6 +24,8 @@ struct Params {
 
 // params.walls.w bits
 const FLAG_KEEP_REAL_TIME: u32 = 1u;
+// skip idle work: CG runs only over 64-cell blocks that hold unknowns
+const FLAG_CULL: u32 = 2u;
 
 // Simulated seconds this frame advanced (less than frame_dt when substeps ran out).
 fn frame_advanced() -> f32 {
@@ -77,6 +79,8 @@ const C_CHECK_SEQ: u32 = 19u; // finite checks run this frame
 const C_NONFINITE: u32 = 20u; // first check (1-based) that saw NaN/Inf; 0xffffffff: none
 const C_STAT_T_MIN: u32 = 21u; // coldest particle after the frame (statistics)
 const C_STAT_T_MAX: u32 = 22u; // hottest particle after the frame
+const C_CG_BLOCKS: u32 = 23u; // active 64-cell blocks of the CG solve being set up
+const C_CG_BLOCKS_SEEN: u32 = 24u; // most active blocks of any solve this frame
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;
@@ -146,6 +150,38 @@ struct Body {
 }
 
 @group(2) @binding(19) var<storage, read_write> bodies: array<Body>;
+// The CG's active 64-cell blocks (block index = workgroup of a full-grid dispatch), in any
+// order, C_CG_BLOCKS of them: kept in `partials` past the reductions' slots (x, as bits;
+// lavapipe binds at most 32 storage buffers per stage, so no buffer of its own).
+fn cg_block_slot(k: u32) -> u32 {
+    return 2u * ((params.counts.y + 63u) / 64u) + tile_count() + 16u + k;
+}
+
+// The CG works on 4x4x4 tiles of cells, one workgroup each (partials[tile] holds a tile's
+// share of a dot product), so that an idle region is a set of whole idle tiles.
+fn tile_dims() -> vec3<u32> {
+    return (params.dims.xyz + vec3<u32>(3u)) / 4u;
+}
+
+fn tile_count() -> u32 {
+    let t = tile_dims();
+    return t.x * t.y * t.z;
+}
+
+// Cell of thread `lid` of tile `t`, or 0xffffffff where the tile overhangs the grid.
+fn tile_cell(t: u32, lid: u32) -> u32 {
+    let td = tile_dims();
+    let tc = vec3<u32>(t % td.x, (t / td.x) % td.y, t / (td.x * td.y));
+    let c = 4u * tc + vec3<u32>(lid & 3u, (lid >> 2u) & 3u, lid >> 4u);
+    if any(c >= params.dims.xyz) {
+        return 0xffffffffu;
+    }
+    return c.x + params.dims.x * (c.y + params.dims.y * c.z);
+}
+
+fn cg_block(k: u32) -> u32 {
+    return bitcast<u32>(partials[cg_block_slot(k)].x);
+}
 
 const BODY_FREE: f32 = 0.0;
 const BODY_FIXED: f32 = 1.0;

@@ -2,8 +2,8 @@
 // CG with its convergence test. Nothing here is read back to decide what runs next: a
 // finished substep or a converged solve zeroes the indirect arguments of what follows.
 #import phasefluid::common::{
-    params, state, counters, partials, cell_total, particle_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
-    C_CHECK_SEQ, C_NONFINITE,
+    params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
+    C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -37,6 +37,7 @@ fn frame_begin() {
     state.h_iters = 0u;
     state.h_residual = 0.0;
     atomicStore(&counters[C_CHECK_SEQ], 0u);
+    atomicStore(&counters[C_CG_BLOCKS_SEEN], 0u);
     atomicStore(&counters[C_NONFINITE], 0xffffffffu);
     set_args(ARGS_PARTICLES, groups(particle_count()));
     set_args(ARGS_CELLS, groups(cell_total()));
@@ -92,9 +93,9 @@ fn substep_begin() {
 
 var<workgroup> red: array<vec2<f32>, 64>;
 
-// Sum partials[0..groups(cells)) in a fixed order (bitwise reproducible).
+// Sum partials[0..tiles) in a fixed order (bitwise reproducible).
 fn reduce_partials(lid: u32) -> vec2<f32> {
-    let n = groups(cell_total());
+    let n = tile_count();
     var s = vec2<f32>(0.0);
     for (var i = lid; i < n; i += 64u) {
         s += partials[i].xy;
@@ -121,7 +122,13 @@ fn cg_start(lid: u32, gate: bool) {
     state.iters = 0u;
     let done = !gate || s.y <= 0.0;
     state.done = select(0u, 1u, done);
-    set_args(ARGS_CG, select(groups(cell_total()), 0u, done));
+    // the blocks kernel listed the active blocks; take the count and reset it for the next solve
+    let listed = atomicLoad(&counters[C_CG_BLOCKS]);
+    atomicStore(&counters[C_CG_BLOCKS], 0u);
+    if !done {
+        atomicMax(&counters[C_CG_BLOCKS_SEEN], listed);
+    }
+    set_args(ARGS_CG, select(listed, 0u, done));
 }
 
 // Start of a solve inside a substep: skipped when the substep is inactive.

@@ -468,4 +468,9 @@ impl HeadlessSim {
     pub fn adapter(&self) -> String {
         self.shared(|s| s.adapter.clone())
     }
+
+    /// Whether the adapter is a software (CPU) one.
+    pub fn software_adapter(&self) -> bool {
+        self.shared(|s| s.software)
+    }
 }

@@ -62,6 +62,10 @@ pub struct PhaseFluidSettings {
     /// to the physical range (the coldest and hottest particle, held region, wall or the
     /// air), which only acts when a stiff change would overshoot it.
     pub heat_flip_alpha: f32,
+    /// Skip the stages that have no work this frame: heat transfer when every temperature
+    /// is equal and no emitter acts, the rigid-body stage when no ice body is dynamic.
+    /// `false` runs them anyway (for comparison: the result is the same, only slower).
+    pub cull_idle_stages: bool,
     /// Stop advancing the simulation (stats keep coming).
     pub paused: bool,
     /// Scan the particle and grid state for NaN/Inf after every stage, on the GPU, and name
@@ -95,6 +99,7 @@ impl Default for PhaseFluidSettings {
             heat_kernel_radius: 1.0,
             heat_flip_alpha: 1.0,
             paused: false,
+            cull_idle_stages: true,
             check_finite: false,
             dump_every: 0,
         }

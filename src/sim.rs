@@ -715,7 +715,7 @@ pub(crate) fn publish_frame(
     frame.dump = rb.dump.as_ref().map(|(h, _, _)| h.clone());
     frame.spawns = std::mem::take(&mut pending.0);
     frame.body_writes = std::mem::take(&mut pending_bodies.0);
-    frame.rigid = active.bodies.iter().any(|(_, dynamic)| *dynamic);
+    frame.rigid = !settings.cull_idle_stages || active.bodies.iter().any(|(_, dynamic)| *dynamic);
     let settings_ok = match settings.validate() {
         Ok(()) => {
             *last_settings_error = None;
@@ -743,7 +743,8 @@ pub(crate) fn publish_frame(
     if let Some((d, _)) = active.domain.as_ref() {
         frame.thermal = gpu_thermal(d, &settings);
     }
-    frame.heat = settings.heat_transfer && (active.thermal_needed || !frame.emitters.is_empty());
+    frame.heat = settings.heat_transfer
+        && (!settings.cull_idle_stages || active.thermal_needed || !frame.emitters.is_empty());
     frame.heat_iterations = settings.heat_iterations;
     frame.run = settings_ok && !settings.paused && ledger.count > 0;
     frame.density_correction = settings.density_correction;
@@ -773,7 +774,7 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             d.walls.open_mask(),
             s.max_substeps,
             s.extrapolation_layers,
-            u32::from(s.keep_real_time),
+            u32::from(s.keep_real_time) | (u32::from(s.cull_idle_stages) << 1),
         ],
         material: [
             d.materials.liquid_density,

@@ -118,6 +118,8 @@ pub struct FluidStatsRow {
     /// Coldest and hottest particle after the step, K (NaN is seen as 0 K; `f32::MAX` and
     /// 0 when there are no particles).
     pub temperature_range: (f32, f32),
+    /// Most 64-cell blocks any CG solve of this frame worked on (all blocks without culling).
+    pub cg_active_blocks: u32,
     /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
@@ -226,6 +228,7 @@ impl FluidStatsRow {
             }),
             finite_checks: w(32),
             temperature_range: (f(33), f(34)),
+            cg_active_blocks: w(35),
             bodies: (0..w(28).min(crate::gpu::buffers::MAX_BODIES as u32))
                 .map(|b| {
                     let o = STATS_BODY_OFFSET as usize / 4 + 20 * b as usize;

@@ -417,3 +417,36 @@ fn finite_check_names_the_stage_that_made_a_nan() {
             .all(|r| r.nonfinite_stage.is_none() && r.finite_checks > 0)
     );
 }
+
+/// Culling idle stages (issue #5): at one uniform temperature with no emitter and no dynamic
+/// ice, the heat and rigid stages are skipped; forcing them on changes no particle's
+/// position or temperature by a single bit.
+#[test]
+fn culled_stages_change_nothing() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.5, 0.25, 0.125), resolution: (16, 8, 4), capacity: 6000),
+          solver: (frame_dt: 0.0166666667),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.2, 0.125))])",
+    );
+    let run = |cull: bool| {
+        let mut settings = s.solver.clone();
+        settings.cull_idle_stages = cull;
+        settings.dump_every = 12;
+        let mut sim = HeadlessSim::new(&s, Some(settings)).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        let heat_ran = sim.rows.iter().any(|r| r.heat_iterations > 0);
+        (heat_ran, sim.dumps.last().expect("dump").particles.clone())
+    };
+    let (heat_culled, a) = run(true);
+    let (heat_forced, b) = run(false);
+    assert!(
+        !heat_culled,
+        "uniform temperature, no emitter: the heat solve is skipped"
+    );
+    assert!(heat_forced, "cull_idle_stages = false runs it");
+    assert_eq!(a.len(), b.len());
+    for (p, q) in a.iter().zip(&b) {
+        assert_eq!(p, q, "culling changed a particle");
+    }
+}

@@ -93,6 +93,14 @@ enum Command {
         /// Warm-up steps.
         #[arg(long, default_value_t = 5)]
         warmup: u32,
+        /// The paper's Table 3 set (melting, freezing) at its grid sizes and particle counts,
+        /// next to the paper's GTX 1080 figures; halved per axis on a software adapter (and
+        /// said so) unless --full-size.
+        #[arg(long)]
+        paper: bool,
+        /// With --paper: the paper's size even on a software adapter.
+        #[arg(long)]
+        full_size: bool,
     },
 }
 
@@ -133,7 +141,15 @@ fn main() -> ExitCode {
             scenes,
             steps,
             warmup,
-        } => bench(scenes, steps, warmup),
+            paper,
+            full_size,
+        } => {
+            if paper {
+                bench_paper(steps, full_size)
+            } else {
+                bench(scenes, steps, warmup)
+            }
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -459,7 +475,8 @@ fn report_cmd(out: PathBuf, quick: bool, only: Vec<String>) -> Result<(), String
     for (c, size) in plan {
         bar.set_message(c.name.to_string());
         let e = report::Entry::new(c.name, c.group, size, (c.run)(size));
-        bar.println(format!(
+        // (println on a hidden bar, e.g. when piped, prints nothing; suspend always runs)
+        let line = format!(
             "{:22} cells {:>5}  error {:>11}  {:>8.2} GPU ms/step  {}",
             e.case,
             e.cells
@@ -470,11 +487,34 @@ fn report_cmd(out: PathBuf, quick: bool, only: Vec<String>) -> Result<(), String
                 .unwrap_or_else(|| "-".into()),
             e.timing.gpu_ms_per_step,
             if e.pass() { "pass" } else { "FAIL" }
-        ));
+        );
+        bar.suspend(|| println!("{line}"));
         entries.push(e);
         bar.inc(1);
     }
     bar.finish_and_clear();
+    // culling: each shipped scene with and without skipping idle stages
+    let mut cull = Vec::new();
+    if only.is_empty() {
+        let steps = if quick { 6 } else { 30 };
+        for name in ["dam_break", "tank_at_rest", "melting", "freezing"] {
+            let path = PathBuf::from(format!("assets/scenes/{name}.ron"));
+            let scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;
+            match report::culling(name, &scene, steps) {
+                Ok(c) => {
+                    println!(
+                        "culling {name:14} {:8.2} ms/step culled, {:8.2} all stages, skipped [{}], max dx {:.2e} m",
+                        c.ms_culled,
+                        c.ms_all,
+                        c.skipped.join(", "),
+                        c.max_position_diff
+                    );
+                    cull.push(c);
+                }
+                Err(e) => eprintln!("culling {name}: {e}"),
+            }
+        }
+    }
     let adapter = entries
         .iter()
         .find(|e| !e.adapter.is_empty())
@@ -487,12 +527,103 @@ fn report_cmd(out: PathBuf, quick: bool, only: Vec<String>) -> Result<(), String
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into());
-    report::write(&out, &entries, &adapter, &commit)?;
+    report::write(&out, &entries, &cull, &adapter, &commit)?;
     let failed = entries.iter().filter(|e| !e.pass()).count();
     println!(
         "{} runs on {adapter}, {failed} outside tolerance; wrote {}/report.md",
         entries.len(),
         out.display()
+    );
+    Ok(())
+}
+
+/// Medians over the rows of (dynamics, phase transition) ms per step as the paper's Table 3
+/// splits them: the heat stage (heat transfer and latent heat) against every other stage.
+fn split_ms(rows: &[FluidStatsRow]) -> (f32, f32) {
+    let heat = STAGES
+        .iter()
+        .position(|s| *s == "heat")
+        .unwrap_or(usize::MAX);
+    let dynamics = median(
+        rows.iter()
+            .filter(|r| !r.stage_ms.is_empty())
+            .map(|r| {
+                r.stage_ms
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != heat)
+                    .map(|(_, m)| m)
+                    .sum()
+            })
+            .collect(),
+    );
+    let phase = median(
+        rows.iter()
+            .filter_map(|r| r.stage_ms.get(heat).copied())
+            .collect(),
+    );
+    (dynamics, phase)
+}
+
+/// The paper's Table 3 rows this crate has scenes for: (scene, grid, particles, dynamics ms,
+/// phase-transition ms) on a GTX 1080 (Gao et al. 2017, Table 3).
+const PAPER_TABLE3: [(&str, [u32; 3], u32, f32, f32); 2] = [
+    ("melting", [64, 64, 64], 88_800, 81.8, 37.6),
+    ("freezing", [64, 64, 64], 82_500, 80.9, 38.8),
+];
+
+fn bench_paper(steps: u32, full_size: bool) -> Result<(), String> {
+    let mut lines = Vec::new();
+    let mut adapter = String::new();
+    for (name, grid, particles, dyn_ms, phase_ms) in PAPER_TABLE3 {
+        let path = PathBuf::from(format!("assets/scenes/{name}.ron"));
+        let mut scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;
+        // probe the adapter with a throwaway app only when scaling is possible
+        let software = !full_size && HeadlessSim::new(&scene, None)?.software_adapter();
+        let scale = if software { 2 } else { 1 };
+        let res = grid.map(|n| n / scale);
+        scene.domain.resolution = Some(res);
+        let target = particles / scale.pow(3);
+        let mut sim = HeadlessSim::new(&scene, None)?;
+        adapter = sim.adapter();
+        // pour until the paper's particle count is reached (at most 10 s of scene time)
+        let mut warm = 0;
+        while sim.rows.last().map(|r| r.particles).unwrap_or(0) < target && warm < 600 {
+            sim.advance(10, |_| {})?;
+            warm += 10;
+        }
+        let skip = sim.rows.len();
+        sim.advance(steps, |_| {})?;
+        let rows = &sim.rows[skip..];
+        let (d, p) = split_ms(rows);
+        let n = rows.last().map(|r| r.particles).unwrap_or(0);
+        lines.push(format!(
+            "| {name} | {}x{}x{} | {:.1}k | {d:.1} | {p:.1} | {}x{}x{} | {:.1}k | {dyn_ms} | {phase_ms} |{}",
+            res[0],
+            res[1],
+            res[2],
+            n as f32 / 1e3,
+            grid[0],
+            grid[1],
+            grid[2],
+            particles as f32 / 1e3,
+            if software {
+                " scaled 1/2 per axis (software adapter)"
+            } else {
+                ""
+            }
+        ));
+    }
+    println!("# The paper's Table 3 set on {adapter} (median ms per step over {steps} steps)\n");
+    println!(
+        "| scene | grid | particles | dynamics ms | phase transition ms | paper grid | paper particles | paper dynamics ms (GTX 1080) | paper phase transition ms | note\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for l in lines {
+        println!("{l}");
+    }
+    println!(
+        "\nDynamics: every stage but `heat`; phase transition: the `heat` stage (heat transfer, \
+         latent heat, melting and freezing). The gas scenes of Table 3 are added when gas lands."
     );
     Ok(())
 }
@@ -545,6 +676,11 @@ fn bench(scenes: Vec<PathBuf>, steps: u32, warmup: u32) -> Result<(), String> {
             println!("| {s} | {m:.3} |");
         }
         println!("| **total GPU** | {total:.3} |");
+        let (dynamics, phase) = split_ms(rows);
+        println!(
+            "dynamics {dynamics:.2} ms + phase transition (heat stage) {phase:.2} ms per step \
+             (medians; the paper's Table 3 split)"
+        );
         println!(
             "substeps (median) {}, pressure CG iterations (median) {}",
             median(rows.iter().map(|r| r.substeps as f32).collect()),

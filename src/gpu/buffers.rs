@@ -146,6 +146,8 @@ pub struct FluidBuffers {
     pub capacity: u32,
     /// Cells.
     pub cells: u32,
+    /// 4x4x4 tiles of the CG.
+    pub tiles: u32,
     /// Particle positions (for renderers).
     pub pos: Buffer,
     /// Particle velocities (for renderers).
@@ -182,6 +184,11 @@ impl FluidBuffers {
         let cap = params.counts[1] as u64;
         let groups_p = cap.div_ceil(64);
         let groups_c = cells.div_ceil(64);
+        // the CG's 4x4x4 tiles (tile_count in common.wgsl)
+        let tiles = params.dims[..3]
+            .iter()
+            .map(|&n| (n as u64).div_ceil(4))
+            .product::<u64>();
         let uniform = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/params"),
             size: std::mem::size_of::<GpuParams>() as u64,
@@ -231,7 +238,11 @@ impl FluidBuffers {
             ("phasefluid/cg_z", 4 * cells),
             ("phasefluid/cg_p", 4 * cells),
             ("phasefluid/cg_q", 4 * cells),
-            ("phasefluid/partials", 16 * (2 * groups_p + groups_c + 16)),
+            // reduction partials, then the CG's active-block list (see cg_block_slot in common.wgsl)
+            (
+                "phasefluid/partials",
+                16 * (2 * groups_p + 2 * tiles.max(groups_c) + 16),
+            ),
             ("phasefluid/cell_solid", 4 * cells),
             ("phasefluid/heat_cell", 16 * cells),
             ("phasefluid/face_beta", 4 * faces),
@@ -298,6 +309,7 @@ impl FluidBuffers {
             groups: [g0, g1, g2],
             capacity: cap as u32,
             cells: cells as u32,
+            tiles: tiles as u32,
             pos: pos.clone(),
             vel: vel.clone(),
             phase: phase.clone(),

@@ -78,6 +78,8 @@ pub struct FluidShared(pub Arc<Mutex<SharedInfo>>);
 pub struct SharedInfo {
     /// Adapter name.
     pub adapter: String,
+    /// The adapter is a CPU (software) implementation, e.g. lavapipe.
+    pub software: bool,
     /// Timestamp tick length, ns, when the device has timestamp queries.
     pub timestamp_period_ns: Option<f32>,
     /// Every pipeline compiled.
@@ -202,6 +204,7 @@ fn publish_adapter(
 ) {
     if let Ok(mut s) = shared.0.lock() {
         s.adapter = info.name.clone();
+        s.software = info.device_type == wgpu::DeviceType::Cpu;
         if device.features().contains(WgpuFeatures::TIMESTAMP_QUERY) {
             s.timestamp_period_ns = Some(queue.get_timestamp_period());
         }

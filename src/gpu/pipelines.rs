@@ -90,6 +90,7 @@ kernels! {
     HeatFront => ("heat_transfer", "heat_front", true, 0),
     HeatUpdate => ("heat_transfer", "heat_update", true, 0),
     CgFinishHeat => ("control", "cg_finish_heat", true, 0),
+    CgBlocks => ("cg_solve", "blocks", false, 0),
     FiniteMark => ("finite_check", "mark", false, 0),
     FiniteCheck => ("finite_check", "check", false, 0),
 }

@@ -165,17 +165,11 @@ fn stage_forces(ctx: &StageCtx, pass: &mut ComputePass) {
 }
 
 /// The shared PCG: `start` decides (on the GPU) whether the solve runs at all.
-fn record_cg(
-    ctx: &StageCtx,
-    pass: &mut ComputePass,
-    start: Kernel,
-    init_direct: Option<u32>,
-    iterations: u32,
-) {
-    match init_direct {
-        Some(g) => ctx.direct(pass, Kernel::CgInit, g),
-        None => ctx.indirect(pass, Kernel::CgInit, ARGS_CELLS),
-    }
+fn record_cg(ctx: &StageCtx, pass: &mut ComputePass, start: Kernel, iterations: u32) {
+    // one workgroup per 4x4x4 tile (direct: a GPU-skipped substep's init is harmless, its
+    // solve is gated off by `start`), then the list of tiles with work, one thread per tile
+    ctx.direct(pass, Kernel::CgInit, ctx.bufs.tiles);
+    ctx.direct(pass, Kernel::CgBlocks, groups(ctx.bufs.tiles));
     ctx.direct(pass, start, 1);
     for _ in 0..iterations {
         ctx.indirect(pass, Kernel::CgApply, ARGS_CG);
@@ -189,7 +183,7 @@ fn record_cg(
 /// Stage 5: pressure projection.
 fn stage_pressure(ctx: &StageCtx, pass: &mut ComputePass, iterations: u32) {
     ctx.indirect(pass, Kernel::PressureAssemble, ARGS_CELLS);
-    record_cg(ctx, pass, Kernel::CgStartSubstep, None, iterations);
+    record_cg(ctx, pass, Kernel::CgStartSubstep, iterations);
     ctx.direct(pass, Kernel::CgFinishPressure, 1);
     ctx.indirect(pass, Kernel::PressureGradient, ARGS_FACES);
 }
@@ -239,7 +233,7 @@ fn frame_solve(
 ) {
     let cells = groups(ctx.bufs.cells);
     ctx.direct(pass, assemble, cells);
-    record_cg(ctx, pass, Kernel::CgStartFrame, Some(cells), iterations);
+    record_cg(ctx, pass, Kernel::CgStartFrame, iterations);
     ctx.direct(pass, finish, 1);
 }
 

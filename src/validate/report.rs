@@ -78,6 +78,85 @@ impl Entry {
     }
 }
 
+/// A shipped scene run with idle stages skipped and with every stage forced on.
+#[derive(Clone, Debug, Serialize)]
+pub struct CullEntry {
+    /// Scene name.
+    pub scene: String,
+    /// Steps of each run.
+    pub steps: u32,
+    /// Median GPU ms per step with culling.
+    pub ms_culled: f64,
+    /// Median GPU ms per step with every stage run.
+    pub ms_all: f64,
+    /// Stages culling skipped (median ms > 0 without culling, absent with it).
+    pub skipped: Vec<String>,
+    /// Largest difference of any particle's position between the runs, m.
+    pub max_position_diff: f64,
+    /// Largest difference of any particle's temperature, K.
+    pub max_temperature_diff: f64,
+    /// Particles compared.
+    pub particles: usize,
+}
+
+/// Run `scene` for `steps` with and without culling idle stages, and compare the particles.
+pub fn culling(
+    name: &str,
+    scene: &crate::scene::FluidScene,
+    steps: u32,
+) -> Result<CullEntry, String> {
+    let run = |cull: bool| -> Result<(Timing, crate::stats::ParticleDump), String> {
+        let mut s = scene.solver.clone();
+        s.cull_idle_stages = cull;
+        s.dump_every = steps;
+        let mut sim = crate::headless::HeadlessSim::new(scene, Some(s))?;
+        sim.advance(steps, |_| {})?;
+        let dump = sim
+            .dumps
+            .iter()
+            .find(|d| d.step == steps)
+            .cloned()
+            .ok_or("no particle dump at the last step")?;
+        Ok((Timing::of(&sim.rows), dump))
+    };
+    let (t_on, d_on) = run(true)?;
+    let (t_off, d_off) = run(false)?;
+    if d_on.particles.len() != d_off.particles.len() {
+        return Err(format!(
+            "{name}: {} particles with culling, {} without",
+            d_on.particles.len(),
+            d_off.particles.len()
+        ));
+    }
+    let (mut dx, mut dt) = (0.0f64, 0.0f64);
+    for (a, b) in d_on.particles.iter().zip(&d_off.particles) {
+        for k in 1..4 {
+            dx = dx.max((a[k] - b[k]).abs() as f64);
+        }
+        dt = dt.max((a[7] - b[7]).abs() as f64);
+    }
+    let skipped = crate::stats::STAGES
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| {
+            let on = t_on.stage_ms.get(*i).copied().unwrap_or(f64::NAN);
+            let off = t_off.stage_ms.get(*i).copied().unwrap_or(f64::NAN);
+            off > 0.05 && !(on >= 0.1 * off)
+        })
+        .map(|(_, s)| s.to_string())
+        .collect();
+    Ok(CullEntry {
+        scene: name.into(),
+        steps,
+        ms_culled: t_on.gpu_ms_per_step,
+        ms_all: t_off.gpu_ms_per_step,
+        skipped,
+        max_position_diff: dx,
+        max_temperature_diff: dt,
+        particles: d_on.particles.len(),
+    })
+}
+
 /// The sweep of a validation case: (cells, tolerance, CFL) points. Cases that have no
 /// resolution parameter run once at their full size.
 pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
@@ -160,6 +239,7 @@ fn fmt_tol(v: Option<f32>) -> String {
 /// Markdown for the whole report.
 pub fn markdown(
     entries: &[Entry],
+    cull: &[CullEntry],
     adapter: &str,
     commit: &str,
     plots: &[(String, String)],
@@ -303,6 +383,47 @@ pub fn markdown(
             let _ = writeln!(md);
         }
     }
+    if !cull.is_empty() {
+        let _ = writeln!(md, "## Culling idle stages\n");
+        let _ = writeln!(
+            md,
+            "Each shipped scene run twice from the same start: skipping the stages with no work \
+             (`cull_idle_stages`, the default) and with every stage forced on. Identical means \
+             every particle's position and temperature agree bit for bit after the last step.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| scene | steps | GPU ms/step culled | all stages | speed-up | stages skipped | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        for c in cull {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {:.2e} | {:.2e} | {} |",
+                c.scene,
+                c.steps,
+                c.ms_culled,
+                c.ms_all,
+                c.ms_all / c.ms_culled,
+                if c.skipped.is_empty() {
+                    "none".to_string()
+                } else {
+                    c.skipped.join(", ")
+                },
+                c.max_position_diff,
+                c.max_temperature_diff,
+                if c.max_position_diff == 0.0 && c.max_temperature_diff == 0.0 {
+                    "yes"
+                } else {
+                    "**no**"
+                }
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nNot yet culled: the grid passes still run over the whole grid, not only the \
+             region that holds matter (issue #5 item 3, second half)."
+        );
+    }
     md
 }
 
@@ -428,7 +549,13 @@ pub fn plot_svg(case: &str, entries: &[&Entry]) -> Result<String, String> {
 }
 
 /// Write `report.md`, `report.json` and `plot_<case>.svg` into `dir`.
-pub fn write(dir: &Path, entries: &[Entry], adapter: &str, commit: &str) -> Result<(), String> {
+pub fn write(
+    dir: &Path,
+    entries: &[Entry],
+    cull: &[CullEntry],
+    adapter: &str,
+    commit: &str,
+) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut plots = Vec::new();
     let mut cases: Vec<&str> = Vec::new();
@@ -447,7 +574,7 @@ pub fn write(dir: &Path, entries: &[Entry], adapter: &str, commit: &str) -> Resu
     }
     std::fs::write(
         dir.join("report.md"),
-        markdown(entries, adapter, commit, &plots),
+        markdown(entries, cull, adapter, commit, &plots),
     )
     .map_err(|e| e.to_string())?;
     #[derive(Serialize)]
@@ -455,11 +582,13 @@ pub fn write(dir: &Path, entries: &[Entry], adapter: &str, commit: &str) -> Resu
         adapter: &'a str,
         commit: &'a str,
         entries: &'a [Entry],
+        culling: &'a [CullEntry],
     }
     let json = serde_json::to_string_pretty(&Json {
         adapter,
         commit,
         entries,
+        culling: cull,
     })
     .map_err(|e| e.to_string())?;
     std::fs::write(dir.join("report.json"), json).map_err(|e| e.to_string())
