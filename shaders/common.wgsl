@@ -81,6 +81,7 @@ const C_STAT_T_MIN: u32 = 21u; // coldest particle after the frame (statistics)
 const C_STAT_T_MAX: u32 = 22u; // hottest particle after the frame
 const C_CG_BLOCKS: u32 = 23u; // active 64-cell blocks of the CG solve being set up
 const C_CG_BLOCKS_SEEN: u32 = 24u; // most active blocks of any solve this frame
+const C_STAGES_RUN: u32 = 25u; // bit s set: stage s (stats::STAGES) did work this frame
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;

@@ -3,7 +3,7 @@
 // finished substep or a converged solve zeroes the indirect arguments of what follows.
 #import phasefluid::common::{
     params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
-    C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN,
+    C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -38,6 +38,7 @@ fn frame_begin() {
     state.h_residual = 0.0;
     atomicStore(&counters[C_CHECK_SEQ], 0u);
     atomicStore(&counters[C_CG_BLOCKS_SEEN], 0u);
+    atomicStore(&counters[C_STAGES_RUN], 0u);
     atomicStore(&counters[C_NONFINITE], 0xffffffffu);
     set_args(ARGS_PARTICLES, groups(particle_count()));
     set_args(ARGS_CELLS, groups(cell_total()));

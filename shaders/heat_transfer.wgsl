@@ -11,7 +11,7 @@
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, C_T_MIN, C_T_MAX, cell_start, p_sorted, bodies, body_of, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
+    counters, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, p_sorted, bodies, body_of, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -46,6 +46,7 @@ fn kernel(d2: f32) -> f32 {
 fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
     if c == 0u {
+        atomicOr(&counters[C_STAGES_RUN], 1u << 12u);
         atomicStore(&counters[C_T_MIN], 0x7f7fffffu);
         atomicStore(&counters[C_T_MAX], 0u);
     }

@@ -11,7 +11,7 @@
 // removed (an inelastic contact), with any penetration pushed back.
 #import phasefluid::common::{
     params, state, counters, bodies, p_pos, p_vel, p_phase, particle_count, cell_size, dims,
-    wall_open, body_of, body_slots, BODY_DYNAMIC, PHASE_SOLID, C_MAX_SPEED,
+    wall_open, body_of, body_slots, BODY_DYNAMIC, PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN,
 }
 
 const THREADS: u32 = 128u;
@@ -66,6 +66,9 @@ fn rotate(phi: vec3<f32>, r: vec3<f32>) -> vec3<f32> {
 
 @compute @workgroup_size(128)
 fn solve(@builtin(local_invocation_index) lid: u32) {
+    if lid == 0u {
+        atomicOr(&counters[C_STAGES_RUN], 1u << 8u);
+    }
     let n = particle_count();
     let h = cell_size();
     // half the particle spacing: each particle is a small cube of side h/2

@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -194,6 +194,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[33] = atomicLoad(&counters[C_STAT_T_MIN]);
     stats_out[34] = atomicLoad(&counters[C_STAT_T_MAX]);
     stats_out[35] = atomicLoad(&counters[C_CG_BLOCKS_SEEN]);
+    stats_out[36] = atomicLoad(&counters[C_STAGES_RUN]);
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

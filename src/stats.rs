@@ -118,8 +118,11 @@ pub struct FluidStatsRow {
     /// Coldest and hottest particle after the step, K (NaN is seen as 0 K; `f32::MAX` and
     /// 0 when there are no particles).
     pub temperature_range: (f32, f32),
-    /// Most 64-cell blocks any CG solve of this frame worked on (all blocks without culling).
+    /// Most 4×4×4 tiles any CG solve of this frame worked on (all tiles without culling).
     pub cg_active_blocks: u32,
+    /// Optional stages that did work this frame: bit `s` for `STAGES[s]` (`heat` and `rigid`
+    /// are the ones that may be culled; see [`FluidStatsRow::ran`]).
+    pub stages_run: u32,
     /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
@@ -152,6 +155,14 @@ impl FluidStatsRow {
     /// Liquid mass, kg.
     pub fn liquid_mass(&self) -> f32 {
         self.liquid as f32 * self.particle_mass
+    }
+
+    /// Whether the optional stage `name` (`"heat"` or `"rigid"`) did work this frame.
+    pub fn ran(&self, name: &str) -> bool {
+        STAGES
+            .iter()
+            .position(|s| *s == name)
+            .is_some_and(|i| self.stages_run & (1 << i) != 0)
     }
 
     /// Solid mass, kg.
@@ -229,6 +240,7 @@ impl FluidStatsRow {
             finite_checks: w(32),
             temperature_range: (f(33), f(34)),
             cg_active_blocks: w(35),
+            stages_run: w(36),
             bodies: (0..w(28).min(crate::gpu::buffers::MAX_BODIES as u32))
                 .map(|b| {
                     let o = STATS_BODY_OFFSET as usize / 4 + 20 * b as usize;

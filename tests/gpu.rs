@@ -435,7 +435,12 @@ fn culled_stages_change_nothing() {
         settings.dump_every = 12;
         let mut sim = HeadlessSim::new(&s, Some(settings)).unwrap_or_else(|e| panic!("{e}"));
         sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
-        let heat_ran = sim.rows.iter().any(|r| r.heat_iterations > 0);
+        let heat_ran = sim.rows.iter().any(|r| r.ran("heat"));
+        let rigid_ran = sim.rows.iter().any(|r| r.ran("rigid"));
+        assert_eq!(
+            heat_ran, rigid_ran,
+            "both optional stages follow the switch"
+        );
         (heat_ran, sim.dumps.last().expect("dump").particles.clone())
     };
     let (heat_culled, a) = run(true);

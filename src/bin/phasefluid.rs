@@ -82,6 +82,10 @@ enum Command {
         /// Only these cases (default: all).
         #[arg(long = "case")]
         cases: Vec<String>,
+        /// Also write the Markdown here, with plot links into DIR (e.g. `--out
+        /// docs/benchmarks --md docs/BENCHMARKS.md`).
+        #[arg(long)]
+        md: Option<PathBuf>,
     },
     /// Time each stage (median ms per step).
     Bench {
@@ -136,7 +140,12 @@ fn main() -> ExitCode {
             small,
             hard,
         } => return validate_cmd(cases, json, small, hard),
-        Command::Report { out, quick, cases } => report_cmd(out, quick, cases),
+        Command::Report {
+            out,
+            quick,
+            cases,
+            md,
+        } => report_cmd(out, quick, cases, md),
         Command::Bench {
             scenes,
             steps,
@@ -445,7 +454,12 @@ fn validate_cmd(cases: Vec<String>, json: bool, small: bool, hard: bool) -> Exit
     }
 }
 
-fn report_cmd(out: PathBuf, quick: bool, only: Vec<String>) -> Result<(), String> {
+fn report_cmd(
+    out: PathBuf,
+    quick: bool,
+    only: Vec<String>,
+    md: Option<PathBuf>,
+) -> Result<(), String> {
     use validate::{Group, report};
     for c in &only {
         if !validate::CASES.iter().any(|k| k.name == c) {
@@ -527,7 +541,7 @@ fn report_cmd(out: PathBuf, quick: bool, only: Vec<String>) -> Result<(), String
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into());
-    report::write(&out, &entries, &cull, &adapter, &commit)?;
+    report::write(&out, &entries, &cull, &adapter, &commit, md.as_deref())?;
     let failed = entries.iter().filter(|e| !e.pass()).count();
     println!(
         "{} runs on {adapter}, {failed} outside tolerance; wrote {}/report.md",

@@ -301,7 +301,8 @@ pub fn hot_emitter_ice(size: Size) -> Result<CaseReport, String> {
     ))
 }
 
-/// Ice of diffusivity 2e-5 m²/s against water of 1e-7 m²/s (a 200:1 contrast), insulated:
+/// Ice of diffusivity 2e-5 m²/s against water of 1e-7 m²/s (a 200:1 contrast), filling a
+/// closed box (no air cells, whose fixed temperature would exchange heat), so it is insulated:
 /// enthalpy is conserved and no particle leaves the initial temperature range (the maximum
 /// principle of the heat equation; latent heat only pulls temperatures towards T_m).
 pub fn diffusivity_contrast(size: Size) -> Result<CaseReport, String> {
@@ -316,7 +317,7 @@ pub fn diffusivity_contrast(size: Size) -> Result<CaseReport, String> {
           solver: (frame_dt: 0.0166666667, thermal_time_scale: 500.0),
           bodies: [
             IceBox(min: (0.0, 0.0, 0.0), max: (0.1, 0.05, 0.1), temperature: 253.15),
-            LiquidBox(min: (0.0, 0.05, 0.0), max: (0.1, 0.08, 0.1), temperature: 323.15),
+            LiquidBox(min: (0.0, 0.05, 0.0), max: (0.1, 0.1, 0.1), temperature: 323.15),
           ])"
     );
     let scene = parse(&text, "diffusivity-contrast")?;

@@ -97,6 +97,8 @@ pub struct CullEntry {
     pub max_temperature_diff: f64,
     /// Particles compared.
     pub particles: usize,
+    /// Median CG tiles worked per solve, culled and all.
+    pub tiles: (u32, u32),
 }
 
 /// Run `scene` for `steps` with and without culling idle stages, and compare the particles.
@@ -105,7 +107,7 @@ pub fn culling(
     scene: &crate::scene::FluidScene,
     steps: u32,
 ) -> Result<CullEntry, String> {
-    let run = |cull: bool| -> Result<(Timing, crate::stats::ParticleDump), String> {
+    let run = |cull: bool| -> Result<(Timing, crate::stats::ParticleDump, u32), String> {
         let mut s = scene.solver.clone();
         s.cull_idle_stages = cull;
         s.dump_every = steps;
@@ -117,10 +119,13 @@ pub fn culling(
             .find(|d| d.step == steps)
             .cloned()
             .ok_or("no particle dump at the last step")?;
-        Ok((Timing::of(&sim.rows), dump))
+        let mut tiles: Vec<u32> = sim.rows.iter().map(|r| r.cg_active_blocks).collect();
+        tiles.sort_unstable();
+        let tiles = tiles.get(tiles.len() / 2).copied().unwrap_or(0);
+        Ok((Timing::of(&sim.rows), dump, tiles))
     };
-    let (t_on, d_on) = run(true)?;
-    let (t_off, d_off) = run(false)?;
+    let (t_on, d_on, tiles_on) = run(true)?;
+    let (t_off, d_off, tiles_off) = run(false)?;
     if d_on.particles.len() != d_off.particles.len() {
         return Err(format!(
             "{name}: {} particles with culling, {} without",
@@ -154,6 +159,7 @@ pub fn culling(
         max_position_diff: dx,
         max_temperature_diff: dt,
         particles: d_on.particles.len(),
+        tiles: (tiles_on, tiles_off),
     })
 }
 
@@ -176,10 +182,16 @@ pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
         v
     };
     match (case, quick) {
-        ("heat-erf", false) => pts(&[16, 32, 64, 128], &[Some(1e-4), Some(1e-6)], &[None]),
+        ("heat-erf", false) => {
+            let mut v = pts(&[16, 32, 64, 128], &[Some(1e-6)], &[None]);
+            v.extend(pts(&[64], &[Some(1e-3), Some(1e-4)], &[None]));
+            v
+        }
         ("heat-erf", true) => pts(&[16, 32, 64], &[Some(1e-6)], &[None]),
         ("stefan-melt" | "stefan-two-phase" | "stefan-freeze", false) => {
-            pts(&[16, 32, 64], &[Some(1e-4), Some(1e-6)], &[None])
+            let mut v = pts(&[16, 32, 64], &[Some(1e-6)], &[None]);
+            v.extend(pts(&[64], &[Some(1e-4)], &[None]));
+            v
         }
         ("stefan-melt" | "stefan-two-phase" | "stefan-freeze", true) => {
             pts(&[16, 32], &[Some(1e-6)], &[None])
@@ -262,6 +274,47 @@ pub fn markdown(
             cases.push(&e.case);
         }
     }
+    // overview: each case at its specified size (or the finest, tightest point of its sweep)
+    let _ = writeln!(
+        md,
+        "## Summary\n\n| case | kind | run | error metric | value | tolerance | all metrics pass | GPU ms/step |\n|---|---|---|---|---|---|---|---|"
+    );
+    for case in &cases {
+        let rows: Vec<&Entry> = entries.iter().filter(|e| e.case == *case).collect();
+        let pick = rows.iter().copied().max_by(|a, b| {
+            let key = |e: &Entry| {
+                (
+                    e.cells.map_or(u32::MAX, |n| n),
+                    -(e.tolerance.unwrap_or(0.0) as f64),
+                )
+            };
+            let (ka, kb) = (key(a), key(b));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        });
+        if let Some(e) = pick {
+            let m = e.metrics.first();
+            let _ = writeln!(
+                md,
+                "| {case} | {} | {}{} | {} | {} | {} | {} | {:.2} |",
+                if e.hard { "hard" } else { "validation" },
+                e.cells
+                    .map(|n| format!("{n} cells"))
+                    .unwrap_or_else(|| "specified size".into()),
+                e.tolerance
+                    .map(|t| format!(", tol {t:.0e}"))
+                    .unwrap_or_default(),
+                m.map(|m| m.metric.as_str()).unwrap_or("-"),
+                m.map(|m| format!("{:.4e}", m.value))
+                    .unwrap_or_else(|| "-".into()),
+                m.and_then(|m| m.tolerance)
+                    .map(|t| format!("{t:.1e}"))
+                    .unwrap_or_else(|| "reported".into()),
+                if e.pass() { "yes" } else { "**no**" },
+                e.timing.gpu_ms_per_step
+            );
+        }
+    }
+    let _ = writeln!(md);
     for group in [false, true] {
         let _ = writeln!(
             md,
@@ -388,17 +441,17 @@ pub fn markdown(
         let _ = writeln!(
             md,
             "Each shipped scene run twice from the same start: skipping the stages with no work \
-             (`cull_idle_stages`, the default) and with every stage forced on. Identical means \
+             (`cull_idle_stages`, the default) and with every stage and every CG tile forced on. Identical means \
              every particle's position and temperature agree bit for bit after the last step.\n"
         );
         let _ = writeln!(
             md,
-            "| scene | steps | GPU ms/step culled | all stages | speed-up | stages skipped | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|"
+            "| scene | steps | GPU ms/step culled | not culled | speed-up | stages skipped | CG tiles worked (culled / all) | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|---|"
         );
         for c in cull {
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {:.2e} | {:.2e} | {} |",
+                "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {} / {} | {:.2e} | {:.2e} | {} |",
                 c.scene,
                 c.steps,
                 c.ms_culled,
@@ -409,6 +462,8 @@ pub fn markdown(
                 } else {
                     c.skipped.join(", ")
                 },
+                c.tiles.0,
+                c.tiles.1,
                 c.max_position_diff,
                 c.max_temperature_diff,
                 if c.max_position_diff == 0.0 && c.max_temperature_diff == 0.0 {
@@ -420,8 +475,11 @@ pub fn markdown(
         }
         let _ = writeln!(
             md,
-            "\nNot yet culled: the grid passes still run over the whole grid, not only the \
-             region that holds matter (issue #5 item 3, second half)."
+            "\nCulling has two parts: stages with no work are skipped (heat at one uniform \
+             temperature with no emitter, the rigid stage without dynamic ice), and every CG \
+             solve (pressure, position correction, heat) works only on the 4×4×4 tiles that \
+             hold an unknown. The other grid passes (classification, transfers, extrapolation, \
+             heat assembly) still cover the whole grid."
         );
     }
     md
@@ -548,13 +606,16 @@ pub fn plot_svg(case: &str, entries: &[&Entry]) -> Result<String, String> {
     Ok(svg)
 }
 
-/// Write `report.md`, `report.json` and `plot_<case>.svg` into `dir`.
+/// Write `report.md`, `report.json` and `plot_<case>.svg` into `dir`, and with `md` a copy
+/// of the Markdown there too (its plot links point into `dir`, which must lie under the
+/// copy's folder).
 pub fn write(
     dir: &Path,
     entries: &[Entry],
     cull: &[CullEntry],
     adapter: &str,
     commit: &str,
+    md: Option<&Path>,
 ) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut plots = Vec::new();
@@ -577,6 +638,22 @@ pub fn write(
         markdown(entries, cull, adapter, commit, &plots),
     )
     .map_err(|e| e.to_string())?;
+    if let Some(md) = md {
+        let base = md.parent().unwrap_or(Path::new(""));
+        let rel = dir.strip_prefix(base).map_err(|_| {
+            format!(
+                "--md {}: the report folder {} must lie under the Markdown file's folder",
+                md.display(),
+                dir.display()
+            )
+        })?;
+        let linked: Vec<(String, String)> = plots
+            .iter()
+            .map(|(c, f)| (c.clone(), rel.join(f).to_string_lossy().replace('\\', "/")))
+            .collect();
+        std::fs::write(md, markdown(entries, cull, adapter, commit, &linked))
+            .map_err(|e| format!("{}: {e}", md.display()))?;
+    }
     #[derive(Serialize)]
     struct Json<'a> {
         adapter: &'a str,
