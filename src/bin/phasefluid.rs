@@ -510,7 +510,7 @@ fn report_cmd(
     // culling: each shipped scene with and without skipping idle stages
     let mut cull = Vec::new();
     if only.is_empty() {
-        let steps = if quick { 6 } else { 30 };
+        let steps = if quick { 6 } else { 20 };
         for name in ["dam_break", "tank_at_rest", "melting", "freezing"] {
             let path = PathBuf::from(format!("assets/scenes/{name}.ron"));
             let scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;

@@ -231,6 +231,8 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
     let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let mut worst: f64 = 0.0;
+    // a grid so coarse that the front never spans 8 cells is judged at the end of the run
+    let (mut resolved, mut last_err) = (false, f64::NAN);
     let mut table = vec![
         format!("{label}, lambda = {lambda:.6}"),
         "   t (s)   front (mm)   exact (mm)   rel. error".to_string(),
@@ -249,7 +251,9 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
         // the front is resolved once it has crossed 8 cells
         if exact >= 8.0 * h {
             worst = worst.max(err);
+            resolved = true;
         }
+        last_err = err;
         if k % (sim.rows.len() / 8).max(1) == 0 || k + 1 == sim.rows.len() {
             table.push(format!(
                 "{t:8.0} {:12.3} {:12.3} {err:12.4}",
@@ -257,6 +261,10 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
                 exact * 1e3
             ));
         }
+    }
+    if !resolved {
+        worst = last_err;
+        table.push("the front never spanned 8 cells: the error is the final one".into());
     }
     let counts_constant = sim.rows.iter().all(|r| r.liquid + r.solid == r.particles);
     Ok(CaseReport {

@@ -188,14 +188,20 @@ pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
             v
         }
         ("heat-erf", true) => pts(&[16, 32, 64], &[Some(1e-6)], &[None]),
-        ("stefan-melt" | "stefan-two-phase" | "stefan-freeze", false) => {
+        // the two-phase slab is 256 cells long (the far field); its front spans 8 cells only
+        // at 0.25 mm cells or finer
+        ("stefan-two-phase", false) => {
+            let mut v = pts(&[64, 128, 256], &[Some(1e-6)], &[None]);
+            v.extend(pts(&[256], &[Some(1e-4)], &[None]));
+            v
+        }
+        ("stefan-two-phase", true) => pts(&[128, 256], &[Some(1e-6)], &[None]),
+        ("stefan-melt" | "stefan-freeze", false) => {
             let mut v = pts(&[16, 32, 64], &[Some(1e-6)], &[None]);
             v.extend(pts(&[64], &[Some(1e-4)], &[None]));
             v
         }
-        ("stefan-melt" | "stefan-two-phase" | "stefan-freeze", true) => {
-            pts(&[16, 32], &[Some(1e-6)], &[None])
-        }
+        ("stefan-melt" | "stefan-freeze", true) => pts(&[16, 32], &[Some(1e-6)], &[None]),
         ("cube-cooling", false) => pts(&[8, 12, 16, 20], &[Some(1e-6)], &[None]),
         ("cube-cooling", true) => pts(&[8, 12], &[Some(1e-6)], &[None]),
         ("tank-at-rest", false) => pts(&[8, 16, 24], &[Some(1e-4)], &[Some(1.0), Some(2.0)]),

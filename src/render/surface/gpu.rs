@@ -173,12 +173,13 @@ pub(super) fn prepare_surface(
     let key = (gpu.generation(), dims, f);
     if surface.buffers.as_ref().is_none_or(|b| b.key != key) {
         // Triangles: marching tetrahedra makes ~10 per surface cube; room for a liquid surface
-        // twice the area of the box's walls, and an ice surface a third of that.
+        // twice the area of the box's walls, and as much ice (freezing.ron covers the floor
+        // with ice: 412k triangles overflowed a third of it).
         let area = (dims[0] * dims[1] + dims[1] * dims[2] + dims[2] * dims[0]) as u64;
         let cap = (area * 24).clamp(65_536, 4_000_000);
         let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
-        let cap = cap.min(max_binding / (TRIANGLE_BYTES * 4 / 3)) as u32;
-        let caps = [cap, cap / 3];
+        let cap = cap.min(max_binding / (TRIANGLE_BYTES * 2)) as u32;
+        let caps = [cap, cap];
         let storage = BufferUsages::STORAGE | BufferUsages::COPY_DST | BufferUsages::COPY_SRC;
         let params = buffer(
             &device,
