@@ -86,6 +86,9 @@ enum Command {
         /// docs/benchmarks --md docs/BENCHMARKS.md`).
         #[arg(long)]
         md: Option<PathBuf>,
+        /// Run nothing: rewrite the Markdown and the plots from an earlier run's report.json.
+        #[arg(long, value_name = "REPORT_JSON")]
+        from_json: Option<PathBuf>,
     },
     /// Time each stage (median ms per step).
     Bench {
@@ -145,7 +148,15 @@ fn main() -> ExitCode {
             quick,
             cases,
             md,
-        } => report_cmd(out, quick, cases, md),
+            from_json,
+        } => match from_json {
+            Some(json) => validate::report::read_json(&json).and_then(|(a, c, e, k)| {
+                validate::report::write(&out, &e, &k, &a, &c, md.as_deref())?;
+                println!("rewrote {} from {}", out.display(), json.display());
+                Ok(())
+            }),
+            None => report_cmd(out, quick, cases, md),
+        },
         Command::Bench {
             scenes,
             steps,

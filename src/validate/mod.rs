@@ -1,7 +1,7 @@
 //! Validation cases: each is a scene plus a probe of its statistics, shared by the runner
 //! (`phasefluid validate`), the tests and the benchmarks.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::{headless::HeadlessSim, scene::FluidScene};
 
@@ -22,7 +22,7 @@ pub const TANK_AT_REST: &str = include_str!("../../assets/scenes/tank_at_rest.ro
 pub const DAM_BREAK: &str = include_str!("../../assets/scenes/dam_break.ron");
 
 /// One measured quantity of a case.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Metric {
     /// Case name.
     pub case: String,
@@ -131,7 +131,7 @@ fn start(scene: &FluidScene, size: Size) -> Result<HeadlessSim, String> {
 }
 
 /// Cost of a case run, from the GPU's timestamp queries.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Timing {
     /// Steps simulated.
     pub steps: usize,

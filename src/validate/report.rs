@@ -6,12 +6,12 @@
 
 use std::{fmt::Write as _, path::Path};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{CaseReport, Group, Metric, Size, Sweep, Timing};
 
 /// One run of one case at one setting.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Entry {
     /// Case name.
     pub case: String,
@@ -30,7 +30,7 @@ pub struct Entry {
     /// Adapter.
     pub adapter: String,
     /// The case's table for people (the last point's is printed).
-    #[serde(skip)]
+    #[serde(default)]
     pub table: Vec<String>,
     /// The run failed to complete: why.
     pub error: Option<String>,
@@ -79,7 +79,7 @@ impl Entry {
 }
 
 /// A shipped scene run with idle stages skipped and with every stage forced on.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CullEntry {
     /// Scene name.
     pub scene: String,
@@ -612,6 +612,108 @@ pub fn plot_svg(case: &str, entries: &[&Entry]) -> Result<String, String> {
     Ok(svg)
 }
 
+/// A hard case's plot: each metric with a tolerance as value / tolerance (log scale; 1 is
+/// the limit, zeros are drawn at 1e-6), so the plot shows how far the case is from failing.
+pub fn plot_margins_svg(case: &str, entry: &Entry) -> Result<String, String> {
+    use plotters::prelude::*;
+    let bars: Vec<(String, f64)> = entry
+        .metrics
+        .iter()
+        .filter_map(|m| {
+            let t = m.tolerance?;
+            let r = if t > 0.0 {
+                m.value / t
+            } else if m.value == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            };
+            Some((
+                m.metric.clone(),
+                if r.is_finite() { r.max(1e-6) } else { 1e3 },
+            ))
+        })
+        .collect();
+    if bars.is_empty() {
+        return Err(format!("{case}: no metric with a tolerance"));
+    }
+    let n = bars.len();
+    let mut svg = String::new();
+    {
+        fn e(e: impl std::fmt::Display) -> String {
+            e.to_string()
+        }
+        let root = SVGBackend::with_string(&mut svg, (640, 360)).into_drawing_area();
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "{case}: metric / tolerance ({:.1} GPU ms/step)",
+                    entry.timing.gpu_ms_per_step
+                ),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), (1e-6f64..1e3).log_scale())
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .bold_line_style(BLACK.mix(0.15))
+            .x_labels(0)
+            .y_desc("value / tolerance (1 = limit)")
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(LineSeries::new(
+                vec![(-0.5, 1.0), (n as f64 - 0.5, 1.0)],
+                RED.stroke_width(1),
+            ))
+            .map_err(e)?;
+        chart
+            .draw_series(bars.iter().enumerate().map(|(i, (_, r))| {
+                let x = i as f64;
+                Rectangle::new(
+                    [(x - 0.3, 1e-6), (x + 0.3, *r)],
+                    if *r <= 1.0 {
+                        BLUE.mix(0.6).filled()
+                    } else {
+                        RED.filled()
+                    },
+                )
+            }))
+            .map_err(e)?;
+        chart
+            .draw_series(bars.iter().enumerate().map(|(i, (name, _))| {
+                Text::new(
+                    name.clone(),
+                    (i as f64 - 0.3, 3e2),
+                    ("sans-serif", 10).into_font(),
+                )
+            }))
+            .map_err(e)?;
+        root.present().map_err(e)?;
+    }
+    Ok(svg)
+}
+
+/// Read a report back from its `report.json` (adapter, commit, entries, culling).
+pub fn read_json(path: &Path) -> Result<(String, String, Vec<Entry>, Vec<CullEntry>), String> {
+    #[derive(Deserialize)]
+    struct Json {
+        adapter: String,
+        commit: String,
+        entries: Vec<Entry>,
+        #[serde(default)]
+        culling: Vec<CullEntry>,
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let j: Json = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((j.adapter, j.commit, j.entries, j.culling))
+}
+
 /// Write `report.md`, `report.json` and `plot_<case>.svg` into `dir`, and with `md` a copy
 /// of the Markdown there too (its plot links point into `dir`, which must lie under the
 /// copy's folder).
@@ -633,7 +735,11 @@ pub fn write(
     }
     for case in cases {
         let rows: Vec<&Entry> = entries.iter().filter(|e| e.case == case).collect();
-        if let Ok(svg) = plot_svg(case, &rows) {
+        let svg = match rows.first() {
+            Some(e) if e.hard => plot_margins_svg(case, e),
+            _ => plot_svg(case, &rows),
+        };
+        if let Ok(svg) = svg {
             let file = format!("plot_{case}.svg");
             std::fs::write(dir.join(&file), svg).map_err(|e| e.to_string())?;
             plots.push((case.to_string(), file));
@@ -691,6 +797,32 @@ mod tests {
             (2.0, 0.2),
         ];
         assert_eq!(pareto_front(&pts), vec![true, true, false, true, false]);
+    }
+
+    #[test]
+    fn plots_render_for_sweeps_and_hard_cases() {
+        let m = |name: &str, v: f64, t: Option<f64>| Metric::new("c", name, v, t, "test");
+        let mk = |cells, err, ms, hard| Entry {
+            case: "c".into(),
+            hard,
+            cells: Some(cells),
+            tolerance: None,
+            cfl: None,
+            metrics: vec![m("error", err, Some(0.01)), m("count", 0.0, Some(0.0))],
+            timing: Timing {
+                steps: 10,
+                gpu_ms_per_step: ms,
+                stage_ms: vec![],
+            },
+            adapter: "test".into(),
+            table: vec![],
+            error: None,
+        };
+        let sweep = [mk(16, 0.02, 1.0, false), mk(32, 0.005, 3.0, false)];
+        let svg = plot_svg("c", &sweep.iter().collect::<Vec<_>>()).expect("sweep plot");
+        assert!(svg.contains("<svg") && svg.contains("Pareto front"));
+        let svg = plot_margins_svg("c", &mk(16, 0.002, 1.0, true)).expect("margins plot");
+        assert!(svg.contains("<svg") && svg.contains("count"));
     }
 
     #[test]
