@@ -176,6 +176,13 @@ fn row_finite(r: &FluidStatsRow) -> bool {
             .all(|b| b.center.is_finite() && b.linear_velocity.is_finite())
 }
 
+/// Coldest and hottest particle over the run, K.
+fn temperature_extremes(rows: &[FluidStatsRow]) -> (f32, f32) {
+    rows.iter().fold((f32::MAX, 0.0f32), |(lo, hi), r| {
+        (lo.min(r.temperature_range.0), hi.max(r.temperature_range.1))
+    })
+}
+
 /// Table lines shared by every hard case: where a NaN appeared and the run's extremes.
 fn summary(rows: &[FluidStatsRow]) -> Vec<String> {
     let mut t = Vec::new();
@@ -196,14 +203,7 @@ fn summary(rows: &[FluidStatsRow]) -> Vec<String> {
             a.step, b.step, b.time, a.particles, b.particles, a.liquid, b.liquid, a.solid, b.solid,
             b.rejected, checks
         ));
-        let tmin = rows
-            .iter()
-            .map(|r| r.temperature_range.0)
-            .fold(f32::MAX, f32::min);
-        let tmax = rows
-            .iter()
-            .map(|r| r.temperature_range.1)
-            .fold(0.0, f32::max);
+        let (tmin, tmax) = temperature_extremes(rows);
         if let Some(v) = rows
             .iter()
             .max_by(|a, b| a.max_speed.total_cmp(&b.max_speed))
@@ -333,14 +333,7 @@ pub fn diffusivity_contrast(size: Size) -> Result<CaseReport, String> {
             mass_drift: 0.0,
         },
     );
-    let tmin = rows
-        .iter()
-        .map(|r| r.temperature_range.0)
-        .fold(f32::MAX, f32::min);
-    let tmax = rows
-        .iter()
-        .map(|r| r.temperature_range.1)
-        .fold(0.0, f32::max);
+    let (tmin, tmax) = temperature_extremes(&rows);
     let overshoot = (tmax as f64 - 323.15).max(253.15 - tmin as f64).max(0.0);
     rep.metrics.push(Metric::new(
         case,

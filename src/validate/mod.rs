@@ -8,6 +8,7 @@ use crate::{headless::HeadlessSim, scene::FluidScene};
 pub mod hard;
 mod heat;
 mod ice;
+mod plot;
 pub mod report;
 
 pub use heat::{
