@@ -86,9 +86,13 @@ enum Command {
         /// docs/benchmarks --md docs/BENCHMARKS.md`).
         #[arg(long)]
         md: Option<PathBuf>,
-        /// Run nothing: rewrite the Markdown and the plots from an earlier run's report.json.
-        #[arg(long, value_name = "REPORT_JSON")]
-        from_json: Option<PathBuf>,
+        /// Run nothing: rewrite the Markdown and the plots from earlier runs' report.json
+        /// files, merged in order (e.g. runs of disjoint `--case` sets made in parallel).
+        #[arg(long, value_name = "REPORT_JSON", num_args = 1..)]
+        from_json: Vec<PathBuf>,
+        /// Only the culling comparison of the shipped scenes (no cases).
+        #[arg(long)]
+        culling_only: bool,
     },
     /// Time each stage (median ms per step).
     Bench {
@@ -149,14 +153,14 @@ fn main() -> ExitCode {
             cases,
             md,
             from_json,
-        } => match from_json {
-            Some(json) => validate::report::read_json(&json).and_then(|(a, c, e, k)| {
-                validate::report::write(&out, &e, &k, &a, &c, md.as_deref())?;
-                println!("rewrote {} from {}", out.display(), json.display());
-                Ok(())
-            }),
-            None => report_cmd(out, quick, cases, md),
-        },
+            culling_only,
+        } => {
+            if from_json.is_empty() {
+                report_cmd(out, quick, cases, md, culling_only)
+            } else {
+                merge_reports(&from_json, &out, md.as_deref())
+            }
+        }
         Command::Bench {
             scenes,
             steps,
@@ -465,11 +469,38 @@ fn validate_cmd(cases: Vec<String>, json: bool, small: bool, hard: bool) -> Exit
     }
 }
 
+/// Rewrite a report from one or more report.json files (adapter and commit of the first).
+fn merge_reports(
+    files: &[PathBuf],
+    out: &std::path::Path,
+    md: Option<&std::path::Path>,
+) -> Result<(), String> {
+    let (mut adapter, mut commit) = (String::new(), String::new());
+    let (mut entries, mut cull) = (Vec::new(), Vec::new());
+    for f in files {
+        let (a, c, e, k) = validate::report::read_json(f)?;
+        if adapter.is_empty() {
+            (adapter, commit) = (a, c);
+        } else if a != adapter {
+            return Err(format!(
+                "{}: ran on {a}, the first file on {adapter}; merge runs of one adapter",
+                f.display()
+            ));
+        }
+        entries.extend(e);
+        cull.extend(k);
+    }
+    validate::report::write(out, &entries, &cull, &adapter, &commit, md)?;
+    println!("rewrote {} from {} report(s)", out.display(), files.len());
+    Ok(())
+}
+
 fn report_cmd(
     out: PathBuf,
     quick: bool,
     only: Vec<String>,
     md: Option<PathBuf>,
+    culling_only: bool,
 ) -> Result<(), String> {
     use validate::{Group, report};
     for c in &only {
@@ -480,7 +511,7 @@ fn report_cmd(
     let mut plan = Vec::new();
     for c in validate::CASES
         .iter()
-        .filter(|c| only.is_empty() || only.iter().any(|o| o == c.name))
+        .filter(|c| !culling_only && (only.is_empty() || only.iter().any(|o| o == c.name)))
     {
         let sizes = match c.group {
             Group::Validation => report::sweep(c.name, quick),

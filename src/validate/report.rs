@@ -183,29 +183,23 @@ pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
         v
     };
     match (case, quick) {
-        ("heat-erf", false) => {
-            let mut v = pts(&[16, 32, 64, 128], &[Some(1e-6)], &[None]);
-            v.extend(pts(&[64], &[Some(1e-3), Some(1e-4)], &[None]));
-            v
-        }
+        ("heat-erf", false) => pts(&[16, 32, 64, 128], &[Some(1e-6)], &[None]),
         ("heat-erf", true) => pts(&[16, 32, 64], &[Some(1e-6)], &[None]),
         // the two-phase slab is 256 cells long (the far field); its front spans 8 cells only
         // at 0.25 mm cells or finer
-        ("stefan-two-phase", false) => {
-            let mut v = pts(&[64, 128, 256], &[Some(1e-6)], &[None]);
-            v.extend(pts(&[256], &[Some(1e-4)], &[None]));
-            v
-        }
+        ("stefan-two-phase", false) => pts(&[64, 128, 256], &[Some(1e-6)], &[None]),
         ("stefan-two-phase", true) => pts(&[128, 256], &[Some(1e-6)], &[None]),
-        ("stefan-melt" | "stefan-freeze", false) => {
-            let mut v = pts(&[16, 32, 64], &[Some(1e-6)], &[None]);
-            v.extend(pts(&[64], &[Some(1e-4)], &[None]));
-            v
-        }
+        ("stefan-melt" | "stefan-freeze", false) => pts(&[16, 32, 64], &[Some(1e-6)], &[None]),
         ("stefan-melt" | "stefan-freeze", true) => pts(&[16, 32], &[Some(1e-6)], &[None]),
         ("cube-cooling", false) => pts(&[8, 12, 16, 20], &[Some(1e-6)], &[None]),
         ("cube-cooling", true) => pts(&[8, 12], &[Some(1e-6)], &[None]),
-        ("tank-at-rest", false) => pts(&[8, 16, 24], &[Some(1e-4)], &[Some(1.0), Some(2.0)]),
+        // the CG tolerance and the substep CFL, on the tank
+        ("tank-at-rest", false) => {
+            let mut v = pts(&[8, 16, 24], &[Some(1e-4)], &[Some(1.0)]);
+            v.extend(pts(&[16], &[Some(1e-3), Some(1e-5)], &[Some(1.0)]));
+            v.extend(pts(&[16], &[Some(1e-4)], &[Some(2.0)]));
+            v
+        }
         ("tank-at-rest", true) => pts(&[8, 12], &[Some(1e-4)], &[Some(1.0)]),
         (_, false) => vec![Size::Full],
         (_, true) => vec![Size::Small],
@@ -402,8 +396,12 @@ pub fn markdown(
                 );
             }
             // convergence order at each tolerance
-            let mut tols: Vec<Option<f32>> = rows.iter().map(|e| e.tolerance).collect();
-            tols.dedup();
+            let mut tols: Vec<Option<f32>> = Vec::new();
+            for e in &rows {
+                if !tols.contains(&e.tolerance) {
+                    tols.push(e.tolerance);
+                }
+            }
             for t in tols {
                 let pts: Vec<(u32, f64)> = rows
                     .iter()
