@@ -247,7 +247,11 @@ pub(crate) fn plan_spawns(
     mut pending: ResMut<PendingSpawns>,
     mut frame_counter: Local<u32>,
 ) {
-    *frame_counter = frame_counter.wrapping_add(1);
+    // the random emitters' seed counts simulated frames only, so a run is reproducible
+    // however many paused frames (pipeline compilation, a paused game) came before
+    if !settings.paused {
+        *frame_counter = frame_counter.wrapping_add(1);
+    }
     let Some((domain, origin)) = active.domain.clone() else {
         return;
     };
