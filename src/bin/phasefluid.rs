@@ -481,7 +481,7 @@ fn merge_reports(
         let (a, c, e, k) = validate::report::read_json(f)?;
         if adapter.is_empty() {
             (adapter, commit) = (a, c);
-        } else if a != adapter {
+        } else if a != adapter && !e.is_empty() {
             return Err(format!(
                 "{}: ran on {a}, the first file on {adapter}; merge runs of one adapter",
                 f.display()

@@ -90,7 +90,8 @@ pub struct CullEntry {
     pub ms_culled: f64,
     /// Median GPU ms per step with every stage run.
     pub ms_all: f64,
-    /// Stages culling skipped (median ms > 0 without culling, absent with it).
+    /// Stages at least 10× cheaper with culling: skipped outright (heat, rigid), or whose CG
+    /// ran on few tiles (pressure, correct).
     pub skipped: Vec<String>,
     /// Largest difference of any particle's position between the runs, m.
     pub max_position_diff: f64,
@@ -451,7 +452,7 @@ pub fn markdown(
         );
         let _ = writeln!(
             md,
-            "| scene | steps | GPU ms/step culled | not culled | speed-up | stages skipped | CG tiles worked (culled / all) | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|---|"
+            "| scene | steps | GPU ms/step culled | not culled | speed-up | stages ≥ 10× cheaper (skipped, or culled to few tiles) | CG tiles worked (culled / all) | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|---|"
         );
         for c in cull {
             let _ = writeln!(
