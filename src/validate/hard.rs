@@ -312,7 +312,7 @@ pub fn diffusivity_contrast(size: Size) -> Result<CaseReport, String> {
     };
     // k = alpha rho c: ice 2e-5 * 916.7 * 2101 = 38.52 W/(m K); water 1e-7 * 998.2 * 4182
     let text = format!(
-        "(domain: (size: (0.1, 0.1, 0.1), resolution: ({res}, {res}, {res}), capacity: 200000,
+        "(domain: (size: (0.1, 0.1, 0.1), resolution: ({res}, {res}, {res}), capacity: 300000,
                    materials: (solid_conductivity: 38.52, liquid_conductivity: 0.41745)),
           solver: (frame_dt: 0.0166666667, thermal_time_scale: 500.0),
           bodies: [
