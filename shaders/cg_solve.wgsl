@@ -42,8 +42,8 @@ fn cell_active(i: u32) -> bool {
     return false;
 }
 
-// One thread per tile: list the tiles that hold an unknown, so that apply / update_x / update_p run only there. Their
-// partials keep the tile's slot, and an idle tile's slot keeps init's exact zero, so the
+// One thread per tile: list the tiles that hold an unknown, so that apply / update_x /
+// update_p run only there. Their partials keep the tile's slot, and an idle tile's slot keeps init's exact zero, so the
 // fixed-order reductions in control.wgsl sum the same numbers as without culling.
 @compute @workgroup_size(64)
 fn blocks(@builtin(global_invocation_id) id: vec3<u32>) {
