@@ -78,7 +78,8 @@ fn particle_weight_sum(g: vec3<f32>) -> f32 {
     return ws;
 }
 
-// Per cell: [sum w C (T - Tref)], [sum w C], [sum w f_solid], [sum w], fixed point.
+// Per cell: [sum w C (T - Tref)], [sum w C], [sum w f_solid], [sum w C at T_m], [sum w]
+// over sensible particles, fixed point.
 @compute @workgroup_size(64)
 fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -115,7 +116,7 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicAdd(&face_acc[5u * ci], i32(round(w * cap * t * T_SCALE)));
         atomicAdd(&face_acc[5u * ci + 1u], i32(round(w * cap * W_SCALE)));
         atomicAdd(&face_acc[5u * ci + 2u], i32(round(w * ksw * fsolid * W_SCALE)));
-        atomicAdd(&face_acc[5u * ci + 3u], i32(round(w * W_SCALE)));
+        atomicAdd(&face_acc[5u * ci + 3u], i32(round(w * (1.0 - ksw) * cap * W_SCALE)));
         atomicAdd(&face_acc[5u * ci + 4u], i32(round(w * ksw * W_SCALE)));
     }
 }
@@ -145,9 +146,9 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let cap = f32(atomicLoad(&face_acc[5u * i + 1u])) / W_SCALE;
-    let w = f32(atomicLoad(&face_acc[5u * i + 3u])) / W_SCALE;
+    let cap_m = f32(atomicLoad(&face_acc[5u * i + 3u])) / W_SCALE;
     let w_sensible = f32(atomicLoad(&face_acc[5u * i + 4u])) / W_SCALE;
-    if cap <= 0.0 || w <= 0.0 {
+    if cap <= 0.0 {
         heat_cell[i] = vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
         return;
     }
@@ -161,11 +162,14 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
     let h = params.origin_h.w;
     let rc = cap * params.material.y * thermal.liquid.z / (h * h * h);
     var cell = vec4<f32>(t, k, rc, HEAT_MATTER);
-    if abs(t - thermal.phase.x) < FRONT_EPS {
+    if abs(t - thermal.phase.x) < FRONT_EPS && cap_m >= 0.5 * cap {
         // sharp-front enthalpy method: the cell stays at T_m in the solve (a capacity-only
         // cell would pass sensible heat on into ice at T_m within the step and smear the
-        // front by sqrt(a_ice dt)); what flows in becomes latent heat below (heat_front)
-        cell = vec4<f32>(thermal.phase.x, k, rc, HEAT_FRONT);
+        // front by sqrt(a_ice dt)); what flows in becomes latent heat below (heat_front).
+        // Only its particles at T_m (mostly so) can take it as latent heat, so .z holds their
+        // capacity: a liquid or ice particle of the kernel's fringe must not be heated (or
+        // cooled) by the latent share, or the front lags while the melt overheats.
+        cell = vec4<f32>(thermal.phase.x, k, cap_m * rc / cap, HEAT_FRONT);
     }
     let x = world_center(cell_coord(i));
     for (var e = 0u; e < emitter_count(); e++) {
@@ -294,8 +298,9 @@ fn solved_temperature(j: u32) -> f32 {
 }
 
 // After the solve: a front cell (held at T_m) takes the heat its neighbours gave it through
-// the same faces, as an equivalent temperature change Q / C that the particle update below
-// stores as latent heat. Its neighbours lost exactly this, so heat is conserved.
+// the same faces, as an equivalent temperature change Q / C_m of its particles at T_m
+// (capacity C_m), which the particle update below stores as their latent heat. Its
+// neighbours lost exactly this, so heat is conserved.
 @compute @workgroup_size(64)
 fn heat_front(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -359,6 +364,8 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let g = to_grid(p_pos[i].xyz);
     let base = vec3<i32>(floor(g));
+    // the splat's test: this particle's capacity counts in the fronts' C_m
+    let at_melting_point = abs(p_temp[i] - thermal.phase.x) <= 1e-4;
     var flip = 0.0;
     var pic = 0.0;
     var wsum = 0.0;
@@ -371,7 +378,11 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
         let w = kernel(dot(d, d));
         if w > 0.0 {
             let ci = cell_index(c);
-            let tc = cell_temperatures(ci);
+            var tc = cell_temperatures(ci);
+            if heat_cell[ci].w == HEAT_FRONT && !at_melting_point {
+                // a front's heat is latent, for its particles at T_m only
+                tc.y = tc.x;
+            }
             flip += w * (tc.y - tc.x);
             pic += w * tc.y;
             wsum += w;

@@ -51,6 +51,13 @@ pub struct PhaseFluidSettings {
     pub heat_iterations: u32,
     /// Relative residual at which the heat solve stops.
     pub heat_tolerance: f32,
+    /// Most heat substeps a frame may take. A front cell holds its melting point for the
+    /// whole solve, so it can take up only its own latent heat within one: the frame's heat
+    /// step is split into N ≤ `max_heat_substeps` substeps so that the hottest and coldest
+    /// temperatures present move a front by at most half a cell each (see
+    /// [`heat_substeps`](crate::sim::heat_substeps)). Game scenes at h = 1 cm need 1 or 2;
+    /// fine laboratory grids more. 1 turns it off.
+    pub max_heat_substeps: u32,
     /// Radius r of the eq. 5 kernel W = max(0, 1 − d²/r²), in cells (0.5..=1.5). Every
     /// particle reaches its own cell's centre from r ≥ √3/2; larger radii smooth the
     /// temperature field and smear phase fronts.
@@ -96,6 +103,7 @@ impl Default for PhaseFluidSettings {
             thermal_time_scale: 1.0,
             heat_iterations: 60,
             heat_tolerance: 1e-5,
+            max_heat_substeps: 8,
             heat_kernel_radius: 1.0,
             heat_flip_alpha: 1.0,
             paused: false,
@@ -130,6 +138,12 @@ impl PhaseFluidSettings {
             return Err(format!(
                 "heat_kernel_radius = {}: must be 0.5..=1.5 cells",
                 self.heat_kernel_radius
+            ));
+        }
+        if !(1..=64).contains(&self.max_heat_substeps) {
+            return Err(format!(
+                "max_heat_substeps = {}: must be 1..=64",
+                self.max_heat_substeps
             ));
         }
         if !(1..=1000).contains(&self.heat_iterations) {

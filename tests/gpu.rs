@@ -223,6 +223,18 @@ fn stefan_melt_front_tracks_the_neumann_solution() {
     assert_all_pass(&rep);
 }
 
+/// The two-phase Stefan problem (ice at −10 °C melted from a 10 °C wall) and freezing
+/// (water at 0 °C frozen from a −10 °C wall): the front within issue #3's 5 % of the
+/// Neumann solutions (REFERENCE.md §2), ice + water conserved particle for particle.
+#[test]
+fn stefan_two_phase_and_freeze_fronts_track_the_neumann_solutions() {
+    let _g = gpu();
+    for run in [validate::stefan_two_phase, validate::stefan_freeze] {
+        let rep = run(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+        assert_all_pass(&rep);
+    }
+}
+
 /// A frame far beyond the CFL bound with one substep allowed (REFERENCE.md §5 hard case):
 /// the frame advances only a CFL step, says so, and the tank stays at rest
 /// (max|u| <= 0.01 sqrt(gH), volume within 2 %, particles conserved).

@@ -527,6 +527,20 @@ fn report_cmd(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} {msg}")
             .map_err(|e| e.to_string())?,
     );
+    let commit = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let adapter_of = |entries: &[report::Entry]| {
+        entries
+            .iter()
+            .find(|e| !e.adapter.is_empty())
+            .map(|e| e.adapter.clone())
+            .unwrap_or_else(|| "unknown adapter".into())
+    };
     let mut entries = Vec::new();
     for (c, size) in plan {
         bar.set_message(c.name.to_string());
@@ -546,6 +560,8 @@ fn report_cmd(
         );
         bar.suspend(|| println!("{line}"));
         entries.push(e);
+        // written after every run, so an interrupted report keeps what it measured
+        report::write(&out, &entries, &[], &adapter_of(&entries), &commit, None)?;
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -571,18 +587,7 @@ fn report_cmd(
             }
         }
     }
-    let adapter = entries
-        .iter()
-        .find(|e| !e.adapter.is_empty())
-        .map(|e| e.adapter.clone())
-        .unwrap_or_else(|| "unknown adapter".into());
-    let commit = std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into());
+    let adapter = adapter_of(&entries);
     report::write(&out, &entries, &cull, &adapter, &commit, md.as_deref())?;
     let failed = entries.iter().filter(|e| !e.pass()).count();
     println!(

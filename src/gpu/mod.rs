@@ -61,6 +61,8 @@ pub struct FluidFrame {
     pub heat: bool,
     /// CG budget of the heat solve.
     pub heat_iterations: u32,
+    /// Heat substeps this frame (`thermal.phase[3]` is one substep's step).
+    pub heat_substeps: u32,
     /// Initial states of ice bodies created this frame, by slot.
     pub body_writes: Vec<(u32, buffers::GpuBody)>,
     /// Run the rigid-body stage (some ice body is dynamic).
@@ -169,6 +171,8 @@ pub struct FramePlan {
     pub layers: u32,
     /// Heat stage with this CG budget (0: skipped).
     pub heat_iterations: u32,
+    /// Heat stage repeats (substeps) this frame.
+    pub heat_substeps: u32,
     /// Rigid-body stage (some ice body is dynamic).
     pub rigid: bool,
     /// NaN/Inf check after every stage.
@@ -365,6 +369,7 @@ fn prepare_fluid(
         } else {
             0
         },
+        heat_substeps: frame.heat_substeps.max(1),
         rigid: run && frame.rigid,
         check_finite: frame.check_finite,
     };

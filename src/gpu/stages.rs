@@ -360,7 +360,9 @@ pub fn dispatch_frame(
     {
         let mut pass = ctx.begin(encoder, 12);
         if plan.heat_iterations > 0 {
-            stage_heat(&ctx, &mut pass, n, plan.heat_iterations);
+            for _ in 0..plan.heat_substeps {
+                stage_heat(&ctx, &mut pass, n, plan.heat_iterations);
+            }
         }
         ctx.finite_check(&mut pass, plan.check_finite, n);
     }

@@ -233,6 +233,7 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
     let mut worst: f64 = 0.0;
     // a grid so coarse that the front never spans 8 cells is judged at the end of the run
     let (mut resolved, mut last_err) = (false, f64::NAN);
+    let mut worst_row = String::new();
     let mut table = vec![
         format!("{label}, lambda = {lambda:.6}"),
         "   t (s)   front (mm)   exact (mm)   rel. error".to_string(),
@@ -249,11 +250,20 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
         let front = fraction * len;
         let err = (front - exact).abs() / exact;
         // the front is resolved once it has crossed 8 cells
+        let mut new_worst = false;
         if exact >= 8.0 * h {
+            new_worst = err > worst;
             worst = worst.max(err);
             resolved = true;
         }
         last_err = err;
+        if new_worst {
+            worst_row = format!(
+                "worst: t = {t:.0} s, front {:.3} mm, exact {:.3} mm, rel. error {err:.4}",
+                front * 1e3,
+                exact * 1e3
+            );
+        }
         if k % (sim.rows.len() / 8).max(1) == 0 || k + 1 == sim.rows.len() {
             table.push(format!(
                 "{t:8.0} {:12.3} {:12.3} {err:12.4}",
@@ -262,7 +272,9 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
             ));
         }
     }
-    if !resolved {
+    if resolved {
+        table.push(worst_row);
+    } else {
         worst = last_err;
         table.push("the front never spanned 8 cells: the error is the final one".into());
     }
