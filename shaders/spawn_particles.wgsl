@@ -17,7 +17,7 @@ struct Spawn {
     info: vec4<u32>,
     // lattice dims, seed
     lat: vec4<u32>,
-    // phase (0 liquid, 1 solid), -, -, -
+    // phase (0 liquid, 1 solid), body slot + 1, first mask word (mask shape), -
     extra: vec4<u32>,
 }
 
@@ -26,6 +26,24 @@ const SHAPE_BOX: u32 = 0u;
 const SHAPE_SPHERE: u32 = 1u;
 const SHAPE_RANDOM_BOX: u32 = 2u;
 const SHAPE_RANDOM_SPHERE: u32 = 3u;
+// a box lattice of which only the points whose bit is set are filled (a voxelised mesh)
+const SHAPE_MASK: u32 = 4u;
+// Records before the masks: MAX_SPAWNS_PER_FRAME in src/gpu/buffers.rs (a test checks it).
+const MASK_BASE: u32 = 8u;
+
+// Word w of this frame's masks: 12 per record after the commands, in the u32 fields only.
+fn mask_word(w: u32) -> u32 {
+    let r = spawns[MASK_BASE + w / 12u];
+    let q = w % 12u;
+    let c = q % 4u;
+    if q < 4u {
+        return r.info[c];
+    }
+    if q < 8u {
+        return r.lat[c];
+    }
+    return r.extra[c];
+}
 
 @group(3) @binding(3) var<storage, read_write> spawns: array<Spawn>;
 
@@ -74,6 +92,11 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
         // GPU's test agrees with its count
         let d = vec3<f32>(idx) - s.b.xyz;
         if dot(d, d) > s.b.w {
+            return;
+        }
+        slot = atomicAdd(&counters[C_SPAWN_CURSOR + k], 1u);
+    } else if s.info.x == SHAPE_MASK {
+        if (mask_word(s.extra.z + local / 32u) & (1u << (local % 32u))) == 0u {
             return;
         }
         slot = atomicAdd(&counters[C_SPAWN_CURSOR + k], 1u);

@@ -255,7 +255,7 @@ impl FluidDomain {
 }
 
 /// Shape filled by a [`FluidSpawner`], centred on the spawner's `Transform` translation.
-#[derive(Reflect, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Reflect, Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum SpawnShape {
     /// An axis-aligned box.
     Box {
@@ -267,6 +267,22 @@ pub enum SpawnShape {
         /// Radius, m.
         radius: f32,
     },
+    /// A closed triangle mesh, centred on its bounding box (see [`crate::mesh::TriMesh`]):
+    /// filled once on the lattice, voxelised on the CPU when spawned (not for
+    /// `SpawnMode::Rate`). Scenes give it as `IceMesh(path: ...)`.
+    #[serde(skip)]
+    Mesh(crate::mesh::MeshShape),
+}
+
+impl SpawnShape {
+    /// Half the extent of the shape's bounding box, m.
+    pub fn half_extents(&self) -> Vec3 {
+        match self {
+            SpawnShape::Box { half_extents } => *half_extents,
+            SpawnShape::Sphere { radius } => Vec3::splat(*radius),
+            SpawnShape::Mesh(m) => m.0.half_extents,
+        }
+    }
 }
 
 /// When a [`FluidSpawner`] emits.
@@ -330,14 +346,19 @@ impl FluidSpawner {
         if !self.velocity.is_finite() {
             return Err(format!("velocity = {}: must be finite", self.velocity));
         }
-        match self.shape {
+        match &self.shape {
             SpawnShape::Box { half_extents }
                 if !half_extents.is_finite() || half_extents.min_element() <= 0.0 =>
             {
                 return Err(format!("shape.half_extents = {half_extents}: must be > 0"));
             }
-            SpawnShape::Sphere { radius } if !radius.is_finite() || radius <= 0.0 => {
+            SpawnShape::Sphere { radius } if !radius.is_finite() || *radius <= 0.0 => {
                 return Err(format!("shape.radius = {radius}: must be > 0"));
+            }
+            SpawnShape::Mesh(_) if matches!(self.mode, SpawnMode::Rate { .. }) => {
+                return Err(
+                    "shape: a mesh fills once (mode: Once); emit from a box or sphere".into(),
+                );
             }
             _ => {}
         }
@@ -408,7 +429,7 @@ impl IceBody {
     /// The equivalent one-off solid spawner (validation and lattice planning).
     pub fn spawner(&self) -> FluidSpawner {
         FluidSpawner {
-            shape: self.shape,
+            shape: self.shape.clone(),
             temperature: self.temperature,
             velocity: Vec3::ZERO,
             mode: SpawnMode::Once,
@@ -486,10 +507,7 @@ pub fn plan_lattice_spaced(
     shape: SpawnShape,
     s: f32,
 ) -> LatticePlan {
-    let half = match shape {
-        SpawnShape::Box { half_extents } => half_extents,
-        SpawnShape::Sphere { radius } => Vec3::splat(radius),
-    };
+    let half = shape.half_extents();
     let lo = (center - half).max(origin);
     let hi = (center + half).min(origin + domain.size);
     let k0 = ((lo - origin) / s - 0.5 - 1e-4).ceil().max(Vec3::ZERO);
@@ -498,7 +516,8 @@ pub fn plan_lattice_spaced(
     let dims = UVec3::new(n.x as u32, n.y as u32, n.z as u32);
     let first = origin + (k0 + 0.5) * s;
     match shape {
-        SpawnShape::Box { .. } => LatticePlan {
+        // a mesh: its bounding box's lattice, masked when spawned (crate::mesh)
+        SpawnShape::Box { .. } | SpawnShape::Mesh(_) => LatticePlan {
             first,
             dims,
             spacing: s,
@@ -548,10 +567,7 @@ pub fn plan_lattice_spaced(
 
 /// Does the shape lie within the domain box (with a small tolerance)?
 pub fn shape_inside(origin: Vec3, domain: &FluidDomain, center: Vec3, shape: SpawnShape) -> bool {
-    let half = match shape {
-        SpawnShape::Box { half_extents } => half_extents,
-        SpawnShape::Sphere { radius } => Vec3::splat(radius),
-    };
+    let half = shape.half_extents();
     let tol = 1e-4 * domain.size.max_element();
     (center - half).cmpge(origin - tol).all()
         && (center + half).cmple(origin + domain.size + tol).all()

@@ -37,6 +37,7 @@ pub mod gpu;
 pub mod headless;
 #[cfg(feature = "inspector")]
 pub mod inspector;
+pub mod mesh;
 pub mod render;
 pub mod scene;
 pub mod settings;

@@ -130,6 +130,26 @@ pub enum SceneBody {
         #[serde(default)]
         dynamic: bool,
     },
+    /// Ice in the shape of a closed triangle mesh (Wavefront OBJ, read with `tobj`), scaled
+    /// uniformly to fit the box `min`..`max`, centred in x and z and standing on `min.y`:
+    /// an [`IceBody`], fixed unless `dynamic: true`. A relative `path` is relative to the
+    /// scene file (`assets/` for scenes loaded as assets). The lattice is voxelised once, on
+    /// the CPU, when the body spawns.
+    IceMesh {
+        /// OBJ file.
+        path: String,
+        /// Minimum corner of the box the mesh is fitted into, m.
+        #[serde(with = "vec3_serde")]
+        min: Vec3,
+        /// Maximum corner, m.
+        #[serde(with = "vec3_serde")]
+        max: Vec3,
+        /// Temperature, K (at most the melting point).
+        temperature: f32,
+        /// A rigid body coupled with the liquid rather than fixed.
+        #[serde(default)]
+        dynamic: bool,
+    },
     /// A heat emitter: a region or wall held at a temperature or heating with a power.
     HeatEmitter {
         /// Where it acts.
@@ -271,7 +291,7 @@ pub enum SceneError {
 impl FluidScene {
     /// Parse and validate RON text; `path` is used in error messages.
     pub fn from_ron(text: &str, path: &str) -> Result<Self, SceneError> {
-        let scene: FluidScene = ron::Options::default()
+        let mut scene: FluidScene = ron::Options::default()
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
             .from_str(text)
             .map_err(|e| SceneError::Parse {
@@ -280,8 +300,24 @@ impl FluidScene {
                 column: e.span.start.col,
                 message: e.code.to_string(),
             })?;
+        // mesh files are found next to the scene
+        if let Some(dir) = std::path::Path::new(path).parent() {
+            for b in scene.bodies.iter_mut() {
+                if let SceneBody::IceMesh { path: mesh, .. } = b
+                    && std::path::Path::new(mesh.as_str()).is_relative()
+                {
+                    *mesh = dir.join(mesh.as_str()).display().to_string();
+                }
+            }
+        }
         scene.validate(path)?;
         Ok(scene)
+    }
+
+    /// The meshes of the `IceMesh` bodies, loaded (and cached) and fitted to their boxes.
+    fn mesh_of(min: Vec3, max: Vec3, path: &str) -> Result<crate::mesh::MeshShape, String> {
+        crate::mesh::load_obj_cached(std::path::Path::new(path), max - min)
+            .map(crate::mesh::MeshShape)
     }
 
     /// Read, parse and validate a file.
@@ -397,6 +433,20 @@ impl FluidScene {
                         temperature,
                         ..
                     } => (ice(SpawnShape::Sphere { radius }, temperature), at(center)),
+                    SceneBody::IceMesh {
+                        ref path,
+                        min,
+                        max,
+                        temperature,
+                        ..
+                    } => {
+                        // a mesh that does not load is reported by validate()
+                        let m = Self::mesh_of(min, max, path).ok()?;
+                        let half = m.0.half_extents;
+                        let c = 0.5 * (min + max);
+                        let centre = Vec3::new(c.x, min.y + half.y, c.z);
+                        (ice(SpawnShape::Mesh(m), temperature), at(centre))
+                    }
                     SceneBody::HeatEmitter { .. } => return None,
                 };
                 Some((i, s, t))
@@ -470,6 +520,24 @@ impl FluidScene {
                 invalid(&format!("bodies[{i}].{f}"), m.clone())
             })?;
         }
+        for (i, b) in self.bodies.iter().enumerate() {
+            if let SceneBody::IceMesh {
+                path: mesh,
+                min,
+                max,
+                ..
+            } = b
+            {
+                if !(*max - *min).cmpgt(Vec3::ZERO).all() {
+                    return Err(invalid(
+                        &format!("bodies[{i}].max"),
+                        format!("max = {max} must exceed min = {min} on every axis"),
+                    ));
+                }
+                Self::mesh_of(*min, *max, mesh)
+                    .map_err(|m| invalid(&format!("bodies[{i}].path"), m))?;
+            }
+        }
         for (i, sp, tf) in self.spawners().iter() {
             let i = *i;
             if let SceneBody::LiquidBox { min, max, .. } | SceneBody::LiquidSource { min, max, .. } =
@@ -495,7 +563,7 @@ impl FluidScene {
                     ),
                 ));
             }
-            if !shape_inside(self.domain.min, &domain, tf.translation, sp.shape) {
+            if !shape_inside(self.domain.min, &domain, tf.translation, sp.shape.clone()) {
                 return Err(invalid(
                     &format!("bodies[{i}]"),
                     format!(
@@ -523,7 +591,9 @@ impl FluidScene {
         for (i, s, t) in self.spawners() {
             let name = Name::new(format!("phasefluid/body{i}"));
             match self.bodies[i] {
-                SceneBody::IceBox { dynamic, .. } | SceneBody::IceSphere { dynamic, .. } => {
+                SceneBody::IceBox { dynamic, .. }
+                | SceneBody::IceSphere { dynamic, .. }
+                | SceneBody::IceMesh { dynamic, .. } => {
                     let motion = if dynamic {
                         IceMotion::Dynamic
                     } else {
@@ -579,7 +649,8 @@ impl AssetLoader for FluidSceneLoader {
             path: path.clone(),
             message: e.to_string(),
         })?;
-        FluidScene::from_ron(&text, &path)
+        // mesh paths are relative to the scene, under the asset folder
+        FluidScene::from_ron(&text, &format!("assets/{path}"))
     }
 
     fn extensions(&self) -> &[&str] {
@@ -694,6 +765,7 @@ mod tests {
             "assets/scenes/tank_at_rest.ron",
             "assets/scenes/melting.ron",
             "assets/scenes/freezing.ron",
+            "assets/scenes/ice_sculpture.ron",
         ] {
             FluidScene::from_file(f).unwrap_or_else(|e| panic!("{e}"));
         }

@@ -18,7 +18,10 @@ use crate::{
     },
     gpu::{
         FluidFrame, FluidShared,
-        buffers::{GpuBody, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_BODIES, MAX_EMITTERS},
+        buffers::{
+            GpuBody, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_BODIES, MAX_EMITTERS,
+            SpawnCmd,
+        },
     },
     settings::PhaseFluidSettings,
     stats::{
@@ -77,7 +80,7 @@ pub struct FluidSpawnerState {
 
 /// Spawn commands planned this frame.
 #[derive(Resource, Default)]
-pub(crate) struct PendingSpawns(pub Vec<GpuSpawn>);
+pub(crate) struct PendingSpawns(pub Vec<SpawnCmd>);
 
 /// The read-back buffers.
 #[derive(Resource, Default)]
@@ -301,7 +304,7 @@ pub(crate) fn plan_spawns(
     let air = domain.materials.air_temperature;
     if pending.0[before..]
         .iter()
-        .any(|c| c.extra[0] != 0 || (c.a[3] - air).abs() > 1e-3)
+        .any(|c| c.gpu.extra[0] != 0 || (c.gpu.a[3] - air).abs() > 1e-3)
     {
         active.thermal_needed = true;
     }
@@ -360,7 +363,7 @@ pub(crate) fn plan_ice_bodies(
             origin,
             &domain,
             transform.translation,
-            body.shape,
+            body.shape.clone(),
             domain.particle_spacing(SpawnPhase::Solid),
         );
         let center = match plan.sphere {
@@ -390,7 +393,7 @@ pub(crate) fn plan_ice_bodies(
             continue;
         }
         for cmd in &mut pending.0[before..] {
-            cmd.extra[1] = slot + 1;
+            cmd.gpu.extra[1] = slot + 1;
         }
         let dynamic = body.motion == IceMotion::Dynamic;
         active.bodies.push((entity, dynamic));
@@ -472,7 +475,7 @@ fn plan_one(
         state.done = true;
         return;
     }
-    if !shape_inside(origin, domain, center, spawner.shape) {
+    if !shape_inside(origin, domain, center, spawner.shape.clone()) {
         diag.warn(format!(
             "FluidSpawner at {center}: the shape reaches outside the domain [{origin}, {}]; it is clipped to the domain",
             origin + domain.size
@@ -480,20 +483,37 @@ fn plan_one(
     }
     let t = spawner.temperature;
     let v = spawner.velocity;
+    let mut mask = None;
     let (mut cmd, want) = match spawner.mode {
         SpawnMode::Once => {
             state.done = true;
-            let plan = plan_lattice_spaced(
+            let mut plan = plan_lattice_spaced(
                 origin,
                 domain,
                 center,
-                spawner.shape,
+                spawner.shape.clone(),
                 domain.particle_spacing(spawner.phase),
             );
-            let (b, shape) = match plan.sphere {
+            let (b, mut shape) = match plan.sphere {
                 Some((c, r2)) => ([c.x, c.y, c.z, r2], 1),
                 None => ([0.0; 4], 0),
             };
+            if let SpawnShape::Mesh(m) = &spawner.shape {
+                match m
+                    .0
+                    .lattice_mask(center, plan.first, plan.dims, plan.spacing)
+                {
+                    Ok((words, count)) => {
+                        mask = Some(words);
+                        plan.count = count;
+                        shape = 4;
+                    }
+                    Err(msg) => {
+                        diag.error(format!("FluidSpawner: {msg}; the spawner is skipped"));
+                        return;
+                    }
+                }
+            }
             (
                 GpuSpawn {
                     a: [plan.first.x, plan.first.y, plan.first.z, t],
@@ -529,6 +549,8 @@ fn plan_one(
                     [center.x, center.y, center.z, radius],
                     3,
                 ),
+                // refused by validate(): a mesh fills once
+                SpawnShape::Mesh(_) => return,
             };
             (
                 GpuSpawn {
@@ -568,7 +590,7 @@ fn plan_one(
     };
     ledger.count += count;
     state.emitted += count as u64;
-    pending.0.push(cmd);
+    pending.0.push(SpawnCmd { gpu: cmd, mask });
 }
 
 /// GPU form of the enabled, valid emitters (invalid ones are reported once and skipped).
@@ -758,8 +780,8 @@ pub(crate) fn publish_frame(
             *spawned = (active.generation, f32::INFINITY, f32::NEG_INFINITY);
         }
         for c in &frame.spawns {
-            spawned.1 = spawned.1.min(c.a[3]);
-            spawned.2 = spawned.2.max(c.a[3]);
+            spawned.1 = spawned.1.min(c.gpu.a[3]);
+            spawned.2 = spawned.2.max(c.gpu.a[3]);
         }
         temps.extend([spawned.1, spawned.2]);
         temps.extend(

@@ -235,6 +235,71 @@ fn stefan_two_phase_and_freeze_fronts_track_the_neumann_solutions() {
     }
 }
 
+/// An `IceMesh` is voxelised on the CPU and filled on the GPU through the spawn kernel's bit
+/// mask: a wedge (x + y <= L over a square footprint) spawns exactly the particles the CPU
+/// counted, every one of them inside the wedge, about half of its bounding box's lattice;
+/// a missing mesh file is an error naming the body's field.
+#[test]
+fn ice_mesh_fills_exactly_its_voxelised_lattice() {
+    let _g = gpu();
+    let dir = std::env::temp_dir().join(format!("phasefluid-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let obj = dir.join("wedge.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 0 1 1\n\
+         f 1 3 2\nf 4 5 6\nf 1 2 5\nf 1 5 4\nf 1 4 6\nf 1 6 3\nf 2 3 6\nf 2 6 5\n",
+    )
+    .expect("write the wedge");
+    let text = format!(
+        "(domain: (size: (0.4, 0.4, 0.4), resolution: (16, 16, 16), capacity: 20000),
+          solver: (gravity: (0.0, 0.0, 0.0), dump_every: 1),
+          bodies: [IceMesh(path: \"{}\", min: (0.1, 0.0, 0.1), max: (0.3, 0.2, 0.3),
+                           temperature: 263.15)])",
+        obj.display()
+    );
+    let s = scene(&text);
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(2, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let last = sim.rows.last().expect("rows");
+    let planned = sim.ledger().count;
+    assert_eq!(
+        last.solid, planned,
+        "GPU and CPU disagree on the mesh's particles"
+    );
+    assert_eq!(last.rejected, 0);
+    let dump = sim.dumps.last().expect("a particle dump");
+    let spacing = s
+        .fluid_domain()
+        .unwrap()
+        .particle_spacing(phasefluid::domain::SpawnPhase::Solid);
+    let box_points = (0.2 / spacing).round().powi(3);
+    let frac = planned as f32 / box_points;
+    assert!((0.4..0.6).contains(&frac), "wedge fills {frac} of its box");
+    for p in dump.particles.iter().filter(|p| p[0] == 1.0) {
+        let (x, y) = (p[1] - 0.1, p[2]);
+        assert!(
+            x >= 0.0 && y >= 0.0 && x + y <= 0.2 + 1e-4,
+            "ice particle at ({}, {}, {}) is outside the wedge",
+            p[1],
+            p[2],
+            p[3]
+        );
+    }
+    let missing = text.replace("wedge.obj", "no-such-mesh.obj");
+    match FluidScene::from_ron(&missing, "test.ron") {
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("bodies[0].path") && msg.contains("no-such-mesh.obj"),
+                "{msg}"
+            );
+        }
+        Ok(_) => panic!("a missing mesh file was accepted"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A frame far beyond the CFL bound with one substep allowed (REFERENCE.md §5 hard case):
 /// the frame advances only a CFL step, says so, and the tank stays at rest
 /// (max|u| <= 0.01 sqrt(gH), volume within 2 %, particles conserved).

@@ -109,6 +109,49 @@ impl GpuSpawn {
 /// Most spawn commands per frame (one spawn cursor each).
 pub const MAX_SPAWNS_PER_FRAME: usize = 8;
 
+/// Words of mesh bit masks one frame's spawns may carry. They follow the commands in the
+/// spawn buffer, 12 per record (in a record's `info`, `lat` and `extra`, which are u32, so
+/// no bit pattern passes through a float); see `mask_word` in `spawn_particles.wgsl`.
+pub const MAX_MASK_WORDS: u32 = 1 << 16;
+
+/// Mask words per spawn record.
+pub const MASK_WORDS_PER_RECORD: u32 = 12;
+
+/// A spawn command and, for a mesh, its lattice bit mask (x fastest, then y, then z).
+#[derive(Clone, Debug)]
+pub struct SpawnCmd {
+    /// The command as the GPU reads it.
+    pub gpu: GpuSpawn,
+    /// Lattice points to fill (`SHAPE_MASK`), one bit each.
+    pub mask: Option<std::sync::Arc<[u32]>>,
+}
+
+impl From<GpuSpawn> for SpawnCmd {
+    fn from(gpu: GpuSpawn) -> Self {
+        Self { gpu, mask: None }
+    }
+}
+
+/// The spawn buffer's image of `masks` laid end to end from record `MAX_SPAWNS_PER_FRAME`:
+/// 12 mask words in the u32 fields of each record.
+pub fn mask_records(words: &[u32]) -> Vec<GpuSpawn> {
+    words
+        .chunks(MASK_WORDS_PER_RECORD as usize)
+        .map(|w| {
+            let mut u = [0u32; 12];
+            u[..w.len()].copy_from_slice(w);
+            GpuSpawn {
+                a: [0.0; 4],
+                b: [0.0; 4],
+                vel: [0.0; 4],
+                info: [u[0], u[1], u[2], u[3]],
+                lat: [u[4], u[5], u[6], u[7]],
+                extra: [u[8], u[9], u[10], u[11]],
+            }
+        })
+        .collect()
+}
+
 /// Slots of the indirect-argument buffer (u32 offsets, 3 per slot); see `control.wgsl`.
 pub const ARGS_PARTICLES: u64 = 0;
 /// Cell-sized dispatches.
@@ -272,7 +315,9 @@ impl FluidBuffers {
         let spawns = storage(
             device,
             "phasefluid/spawns",
-            (std::mem::size_of::<GpuSpawn>() * MAX_SPAWNS_PER_FRAME) as u64,
+            (std::mem::size_of::<GpuSpawn>()
+                * (MAX_SPAWNS_PER_FRAME + MAX_MASK_WORDS.div_ceil(MASK_WORDS_PER_RECORD) as usize))
+                as u64,
         );
         let thermal = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/thermal"),

@@ -40,7 +40,7 @@ pub struct FluidFrame {
     /// Parameters of the active domain (`None`: nothing to simulate).
     pub params: Option<GpuParams>,
     /// Spawn commands issued this frame.
-    pub spawns: Vec<GpuSpawn>,
+    pub spawns: Vec<buffers::SpawnCmd>,
     /// Simulate this frame.
     pub run: bool,
     /// Density correction enabled.
@@ -111,7 +111,7 @@ pub struct FluidGpu {
     group3_has_dump: bool,
     generation: u64,
     last_frame: u64,
-    pending: Vec<GpuSpawn>,
+    pending: Vec<buffers::SpawnCmd>,
     pending_bodies: Vec<(u32, buffers::GpuBody)>,
     particles: u32,
     steps: u32,
@@ -284,7 +284,7 @@ fn prepare_fluid(
     }
     if frame.frame_id != gpu.last_frame {
         gpu.last_frame = frame.frame_id;
-        gpu.pending.extend(frame.spawns.iter().copied());
+        gpu.pending.extend(frame.spawns.iter().cloned());
         gpu.pending_bodies.extend(frame.body_writes.iter().copied());
     }
     let Some(bufs) = gpu.buffers.as_ref() else {
@@ -327,18 +327,39 @@ fn prepare_fluid(
     if let Ok(mut s) = shared.0.lock() {
         s.ready = true;
     }
-    // take this frame's spawns (one cursor each), lay their threads end to end
-    let take = gpu.pending.len().min(MAX_SPAWNS_PER_FRAME);
-    let mut spawns: Vec<GpuSpawn> = gpu.pending.drain(..take).collect();
+    // take this frame's spawns (one cursor each, and their masks' words within the
+    // buffer's room), lay their threads end to end and their masks after the commands
+    let mut take = 0;
+    let mut words = 0u32;
+    for c in gpu.pending.iter().take(MAX_SPAWNS_PER_FRAME) {
+        let w = c.mask.as_ref().map_or(0, |m| m.len() as u32);
+        if take > 0 && words + w > buffers::MAX_MASK_WORDS {
+            break;
+        }
+        words += w;
+        take += 1;
+    }
+    let mut spawns: Vec<GpuSpawn> = Vec::with_capacity(take);
+    let mut mask_words: Vec<u32> = Vec::new();
     let mut threads = 0u32;
-    for s in spawns.iter_mut() {
-        s.info[3] = threads;
-        threads += s.threads();
-        gpu.particles += s.count();
+    for mut c in gpu.pending.drain(..take) {
+        c.gpu.info[3] = threads;
+        threads += c.gpu.threads();
+        gpu.particles += c.gpu.count();
+        if let Some(m) = c.mask.as_ref() {
+            c.gpu.extra[2] = mask_words.len() as u32;
+            mask_words.extend_from_slice(m);
+        }
+        spawns.push(c.gpu);
     }
     let run = frame.run;
     if !spawns.is_empty() {
         queue.write_buffer(&bufs.spawns, 0, bytemuck::cast_slice(&spawns));
+    }
+    if !mask_words.is_empty() {
+        let at = (std::mem::size_of::<GpuSpawn>() * MAX_SPAWNS_PER_FRAME) as u64;
+        let records = buffers::mask_records(&mask_words);
+        queue.write_buffer(&bufs.spawns, at, bytemuck::cast_slice(&records));
     }
     gpu.params = params;
     gpu.params.counts[0] = gpu.particles;

@@ -114,6 +114,17 @@ mod tests {
     };
     use std::collections::HashMap;
 
+    /// The spawn shader finds the mesh masks right after the commands.
+    #[test]
+    fn spawn_mask_base_matches_the_command_count() {
+        let src = include_str!("../../shaders/spawn_particles.wgsl");
+        let want = format!(
+            "const MASK_BASE: u32 = {}u;",
+            crate::gpu::buffers::MAX_SPAWNS_PER_FRAME
+        );
+        assert!(src.contains(&want), "spawn_particles.wgsl lacks `{want}`");
+    }
+
     /// Every compute shader under `shaders/` is embedded (a file missing from `SOURCES` would
     /// not load).
     #[test]
