@@ -93,6 +93,10 @@ enum Command {
         /// Only the culling comparison of the shipped scenes (no cases).
         #[arg(long)]
         culling_only: bool,
+        /// The culling comparison for only these scenes of assets/scenes (e.g. `melting`;
+        /// default: every shipped scene).
+        #[arg(long = "scene", value_name = "NAME")]
+        scenes: Vec<String>,
     },
     /// Time each stage (median ms per step).
     Bench {
@@ -154,9 +158,10 @@ fn main() -> ExitCode {
             md,
             from_json,
             culling_only,
+            scenes,
         } => {
             if from_json.is_empty() {
-                report_cmd(out, quick, cases, md, culling_only)
+                report_cmd(out, quick, cases, md, culling_only, scenes)
             } else {
                 merge_reports(&from_json, &out, md.as_deref())
             }
@@ -501,6 +506,7 @@ fn report_cmd(
     only: Vec<String>,
     md: Option<PathBuf>,
     culling_only: bool,
+    scenes: Vec<String>,
 ) -> Result<(), String> {
     use validate::{Group, report};
     for c in &only {
@@ -569,7 +575,20 @@ fn report_cmd(
     let mut cull = Vec::new();
     if only.is_empty() {
         let steps = if quick { 6 } else { 20 };
-        for name in ["dam_break", "tank_at_rest", "melting", "freezing"] {
+        let mut names: Vec<String> = std::fs::read_dir("assets/scenes")
+            .map_err(|e| format!("assets/scenes: {e}"))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+            .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+            .filter(|n| scenes.is_empty() || scenes.contains(n))
+            .collect();
+        names.sort();
+        for s in &scenes {
+            if !names.contains(s) {
+                return Err(format!("--scene {s}: no assets/scenes/{s}.ron"));
+            }
+        }
+        for name in &names {
             let path = PathBuf::from(format!("assets/scenes/{name}.ron"));
             let scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;
             match report::culling(name, &scene, steps) {
