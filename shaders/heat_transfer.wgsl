@@ -432,8 +432,12 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
         body = 0.0;
     } else if !solid && ph == PHASE_SOLID {
         // frozen: it joins the body of the nearest ice within one cell (the ice grows,
-        // paper Fig. 8), moving with it; away from any body it becomes static ice
-        let b = nearest_body(i, g);
+        // paper Fig. 8), moving with it; away from any body it joins the domain's fixed
+        // FrozenIce body (params.rigid.y = its slot + 1; 0: none, body-less static ice)
+        var b = nearest_body(i, g);
+        if b < 0 {
+            b = i32(params.rigid.y) - 1;
+        }
         body = f32(b + 1);
         v = vec3<f32>(0.0);
         if b >= 0 && bodies[u32(b)].vel.w == BODY_DYNAMIC {

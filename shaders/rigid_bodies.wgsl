@@ -172,7 +172,8 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
                 var shift = vec3<f32>(0.0);
                 let v_free = vel;
                 var normal = vec3<f32>(0.0);
-                for (var a = 0u; a < 3u; a++) {
+                // (a fixed body is where its particles are: only its state is reported)
+                for (var a = 0u; a < 3u && body.vel.w == BODY_DYNAMIC; a++) {
                     let next_lo = com[a] + lo[a] + dt * vel[a];
                     let next_hi = com[a] + hi[a] + dt * vel[a];
                     if !wall_open(2u * a) && next_lo < wall_lo[a] {

@@ -96,10 +96,15 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         slot = atomicAdd(&counters[C_SPAWN_CURSOR + k], 1u);
     } else if s.info.x == SHAPE_MASK {
-        if (mask_word(s.extra.z + local / 32u) & (1u << (local % 32u))) == 0u {
+        // (mask word, set bits before it) pairs: the slot is the point's rank among the set
+        // bits, so particle order does not depend on thread timing
+        let w = s.extra.z + 2u * (local / 32u);
+        let bits = mask_word(w);
+        let b = local % 32u;
+        if (bits & (1u << b)) == 0u {
             return;
         }
-        slot = atomicAdd(&counters[C_SPAWN_CURSOR + k], 1u);
+        slot = mask_word(w + 1u) + countOneBits(bits & ((1u << b) - 1u));
     } else if s.info.x == SHAPE_RANDOM_BOX {
         p = mix(s.a.xyz, s.b.xyz, rand3(s.lat.w, local));
     } else if s.info.x == SHAPE_RANDOM_SPHERE {

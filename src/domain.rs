@@ -438,6 +438,14 @@ impl IceBody {
     }
 }
 
+/// Marks the fixed [`IceBody`] the plugin creates, once a domain holds something colder than
+/// the melting point, to collect liquid that freezes away from every other body (within a
+/// cell of a body, frozen liquid joins that body instead). Its [`IceBodyState`] reports the
+/// frozen mass and particle count. One per domain; it spawns no particles of its own.
+#[derive(Component, Reflect, Clone, Copy, Debug, Default, PartialEq)]
+#[reflect(Component)]
+pub struct FrozenIce;
+
 /// What the simulation says about an [`IceBody`] (inserted by the plugin; one or two frames
 /// late).
 #[derive(Component, Reflect, Clone, Debug, Default, PartialEq)]

@@ -28,7 +28,8 @@
 //! | open and closed walls, GPU spawning, capacity clamping | yes |
 //! | RON scenes as Bevy assets, headless runner (`phasefluid run/validate/bench`) | yes |
 //! | heat transfer (implicit CG), latent-heat melting/freezing, heat emitters, static ice | yes |
-//! | dynamic ice rigid bodies (two-way coupling) | not yet |
+//! | ice from meshes (`IceMesh`), frozen liquid collected in a `FrozenIce` body | yes |
+//! | dynamic ice rigid bodies (two-way coupling through the pressure solve) | yes (floats ~0.1 too high) |
 //! | boiling, bubbles, MultiFLIP gas | not yet |
 #![warn(missing_docs)]
 
@@ -134,7 +135,11 @@ impl Plugin for PhaseFluidPlugin {
                 (
                     sim::configure_domain.in_set(FluidSystems::Configure),
                     // spawns need the validated domain and its generation
-                    (sim::plan_spawns, sim::plan_ice_bodies)
+                    (
+                        sim::plan_spawns,
+                        sim::plan_ice_bodies,
+                        sim::reserve_frozen_body,
+                    )
                         .chain()
                         .in_set(FluidSystems::Spawn),
                     // bodies follow the latest readback

@@ -18,7 +18,7 @@ pub struct TriMesh {
 }
 
 /// Most lattice points one mesh spawn may cover (its bit mask travels in the spawn buffer).
-pub const MAX_MASK_POINTS: u32 = 32 * crate::gpu::buffers::MAX_MASK_WORDS;
+pub const MAX_MASK_POINTS: u32 = 16 * crate::gpu::buffers::MAX_MASK_WORDS;
 
 impl TriMesh {
     /// Triangles given in any frame: recentred on their bounding box and scaled uniformly so

@@ -65,12 +65,16 @@ pub struct PhaseFluidSettings {
     /// PIC/FLIP blend of the heat update back to particles (1, the default = pure FLIP: add
     /// the grid's ΔT, no numerical smoothing; 0 = pure PIC: copy the grid's T). Both parts
     /// conserve heat exactly; a PIC share damps sub-cell deviations but smooths fronts
-    /// (heat-erf: 0.94 % error at 1.0, 1.23 % at 0.95). Either way each particle is clamped
+    /// (heat-erf: 0.94 % error at 1.0, 1.23 % at 0.95). Pure FLIP never evens out particles
+    /// that share a cell: an ice particle at T_m in a cell of warm water whose mean no longer
+    /// changes gets no heat, and the last fragments of a melting body can stall. The shipped
+    /// game scenes use 0.95 (an 8³ block in 60 °C water melts completely instead of keeping
+    /// 14 % of its particles). Either way each particle is clamped
     /// to the physical range (the coldest and hottest particle, held region, wall or the
     /// air), which only acts when a stiff change would overshoot it.
     pub heat_flip_alpha: f32,
     /// Skip the stages that have no work this frame: heat transfer when every temperature
-    /// is equal and no emitter acts, the rigid-body stage when no ice body is dynamic.
+    /// is equal and no emitter acts, the rigid-body stage when there is no ice body.
     /// `false` runs them anyway (for comparison: the result is the same, only slower).
     pub cull_idle_stages: bool,
     /// Stop advancing the simulation (stats keep coming).

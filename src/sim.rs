@@ -44,6 +44,8 @@ pub struct ActiveDomain {
     pub thermal_needed: bool,
     /// Ice bodies by GPU slot: the entity and whether it is dynamic.
     pub bodies: Vec<(Entity, bool)>,
+    /// Slot of the [`FrozenIce`](crate::domain::FrozenIce) body, once reserved.
+    pub frozen_slot: Option<u32>,
 }
 
 /// Initial states of bodies created this frame, by slot.
@@ -171,6 +173,7 @@ pub(crate) fn configure_domain(
     active.generation += 1;
     active.thermal_needed = false;
     active.bodies.clear();
+    active.frozen_slot = None;
     *ledger = ParticleLedger::default();
     stats.latest = None;
     let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
@@ -315,7 +318,10 @@ pub(crate) fn plan_spawns(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn plan_ice_bodies(
     mut commands: Commands,
-    bodies: Query<(Entity, Ref<IceBody>, &Transform, Option<&IceBodyState>)>,
+    bodies: Query<
+        (Entity, Ref<IceBody>, &Transform, Option<&IceBodyState>),
+        Without<crate::domain::FrozenIce>,
+    >,
     mut active: ResMut<ActiveDomain>,
     settings: Res<PhaseFluidSettings>,
     mut ledger: ResMut<ParticleLedger>,
@@ -418,6 +424,81 @@ pub(crate) fn plan_ice_bodies(
             ..default()
         });
     }
+}
+
+/// Reserve the [`FrozenIce`](crate::domain::FrozenIce) body slot once liquid can freeze in
+/// the domain: something colder than the melting point was spawned, an emitter holds a
+/// colder temperature, or the air is colder. Liquid that freezes away from every body then
+/// joins it (before that, or with all slots taken, it becomes body-less static ice).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn reserve_frozen_body(
+    mut commands: Commands,
+    mut active: ResMut<ActiveDomain>,
+    settings: Res<PhaseFluidSettings>,
+    pending: Res<PendingSpawns>,
+    emitters: Query<&HeatEmitter>,
+    mut pending_bodies: ResMut<PendingBodies>,
+    mut entity: Local<Option<Entity>>,
+    existing: Query<(), With<crate::domain::FrozenIce>>,
+) {
+    let Some((domain, _)) = active.domain.as_ref() else {
+        return;
+    };
+    if active.frozen_slot.is_some() || !settings.heat_transfer || active.bodies.len() >= MAX_BODIES
+    {
+        return;
+    }
+    let tm = domain.materials.melting_point - 1e-3;
+    let cold = domain.materials.air_temperature < tm
+        || pending.0.iter().any(|c| c.gpu.a[3] < tm)
+        || emitters.iter().any(|e| {
+            e.enabled && matches!(e.output, crate::domain::HeatOutput::Temperature(t) if t < tm)
+        });
+    if !cold {
+        return;
+    }
+    let slot = active.bodies.len() as u32;
+    let generation = active.generation;
+    let state = IceBodyState {
+        slot,
+        generation,
+        ..default()
+    };
+    let body = IceBody {
+        shape: SpawnShape::Box {
+            half_extents: Vec3::ZERO,
+        },
+        temperature: domain.materials.melting_point,
+        motion: IceMotion::Fixed,
+    };
+    let e = match *entity {
+        Some(e) if existing.get(e).is_ok() => {
+            commands.entity(e).insert(state);
+            e
+        }
+        _ => commands
+            .spawn((
+                Name::new("phasefluid/frozen ice"),
+                crate::domain::FrozenIce,
+                body,
+                state,
+            ))
+            .id(),
+    };
+    *entity = Some(e);
+    active.bodies.push((e, false));
+    active.frozen_slot = Some(slot);
+    active.thermal_needed = true;
+    pending_bodies.0.push((
+        slot,
+        GpuBody {
+            com: [0.0; 4],
+            vel: [0.0, 0.0, 0.0, 1.0],
+            omega: [0.0; 4],
+            rot: [0.0, 0.0, 0.0, 1.0],
+            shift: [0.0; 4],
+        },
+    ));
 }
 
 /// Copy the latest body states into [`IceBodyState`] and, for dynamic bodies, the entity's
@@ -743,7 +824,9 @@ pub(crate) fn publish_frame(
     frame.dump = rb.dump.as_ref().map(|(h, _, _)| h.clone());
     frame.spawns = std::mem::take(&mut pending.0);
     frame.body_writes = std::mem::take(&mut pending_bodies.0);
-    frame.rigid = !settings.cull_idle_stages || active.bodies.iter().any(|(_, dynamic)| *dynamic);
+    // static bodies too: the solve keeps every body's mass, centre and particle count (the
+    // game's IceBodyState) as it melts or grows; only dynamic ones are moved
+    frame.rigid = !settings.cull_idle_stages || !active.bodies.is_empty();
     let settings_ok = match settings.validate() {
         Ok(()) => {
             *last_settings_error = None;
@@ -762,6 +845,8 @@ pub(crate) fn publish_frame(
     frame.params = active.domain.as_ref().map(|(d, origin)| {
         let mut p = gpu_params(d, *origin, &settings);
         p.walls[3] |= (active.bodies.len() as u32) << 8;
+        // liquid freezing away from every body joins this one (slot + 1; 0: none)
+        p.rigid[1] = active.frozen_slot.map_or(0.0, |s| (s + 1) as f32);
         p
     });
     frame.emitters = match active.domain.as_ref() {

@@ -300,6 +300,66 @@ fn ice_mesh_fills_exactly_its_voxelised_lattice() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Ice bodies keep their books (issue #3): a fixed block melting in warm water loses
+/// particles and its `IceBodyState` follows; liquid frozen by a cold wall away from any body
+/// joins the domain's `FrozenIce` body; and every solid particle belongs to some body.
+#[test]
+fn ice_bodies_track_melting_and_freezing() {
+    use phasefluid::domain::{FrozenIce, IceBodyState};
+    let _g = gpu();
+    let melt = scene(
+        "(domain: (size: (0.1, 0.1, 0.1), resolution: (8, 8, 8), capacity: 8000),
+          solver: (thermal_time_scale: 20000.0, heat_flip_alpha: 0.95),
+          bodies: [LiquidBox(min: (0.0, 0.045, 0.0), max: (0.1, 0.09, 0.1), temperature: 333.15),
+                   IceBox(min: (0.03, 0.0, 0.03), max: (0.07, 0.04, 0.07), temperature: 268.15)])",
+    );
+    let mut sim = HeadlessSim::new(&melt, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(60, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let first = sim.rows.first().expect("rows").clone();
+    let last = sim.rows.last().expect("rows").clone();
+    assert!(
+        last.solid < first.solid,
+        "the block melts: {} -> {}",
+        first.solid,
+        last.solid
+    );
+    let in_bodies: u32 = last.bodies.iter().map(|b| b.particles).sum();
+    let prev = &sim.rows[sim.rows.len() - 2];
+    assert_eq!(in_bodies, prev.solid, "every solid particle is in a body");
+    let world = sim.app.world_mut();
+    let mut q = world.query_filtered::<&IceBodyState, Without<FrozenIce>>();
+    let block: Vec<IceBodyState> = q.iter(world).cloned().collect();
+    assert_eq!(block.len(), 1);
+    let row = &last.bodies[block[0].slot as usize];
+    assert!(block[0].particles <= row.particles + 64 && block[0].particles < first.solid);
+    assert!((block[0].mass - block[0].particles as f32 * last.particle_mass).abs() < 1e-6);
+
+    // water at 0 °C frozen from a wall at -20 °C, no ice body at all
+    let freeze = scene(
+        "(domain: (size: (0.004, 0.002, 0.002), resolution: (8, 4, 4), capacity: 2000),
+          solver: (frame_dt: 5.0, gravity: (0.0, 0.0, 0.0), density_correction: false),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.004, 0.002, 0.002), temperature: 273.15),
+                   HeatEmitter(region: Wall(XMin), output: Temperature(253.15))])",
+    );
+    let mut sim = HeadlessSim::new(&freeze, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let last = sim.rows.last().expect("rows").clone();
+    assert!(
+        last.solid > 0 && last.liquid > 0,
+        "a frozen layer: {} solid",
+        last.solid
+    );
+    let world = sim.app.world_mut();
+    let mut q = world.query_filtered::<&IceBodyState, With<FrozenIce>>();
+    let frozen: Vec<IceBodyState> = q.iter(world).cloned().collect();
+    assert_eq!(frozen.len(), 1, "one FrozenIce body");
+    // the rigid stage counts before the frame's heat stage: the bodies lag the frame's
+    // phase change by one row
+    let prev = &sim.rows[sim.rows.len() - 2];
+    assert_eq!(last.bodies[frozen[0].slot as usize].particles, prev.solid);
+    assert!(frozen[0].particles > 0 && frozen[0].particles <= last.solid);
+}
+
 /// A frame far beyond the CFL bound with one substep allowed (REFERENCE.md §5 hard case):
 /// the frame advances only a CFL step, says so, and the tank stays at rest
 /// (max|u| <= 0.01 sqrt(gH), volume within 2 %, particles conserved).

@@ -109,8 +109,9 @@ impl GpuSpawn {
 /// Most spawn commands per frame (one spawn cursor each).
 pub const MAX_SPAWNS_PER_FRAME: usize = 8;
 
-/// Words of mesh bit masks one frame's spawns may carry. They follow the commands in the
-/// spawn buffer, 12 per record (in a record's `info`, `lat` and `extra`, which are u32, so
+/// Words of mesh bit masks one frame's spawns may carry: each mask word, then the number of
+/// set bits before it (so a point's particle slot is its rank, the same on every run). They
+/// follow the commands in the spawn buffer, 12 per record (in a record's `info`, `lat` and `extra`, which are u32, so
 /// no bit pattern passes through a float); see `mask_word` in `spawn_particles.wgsl`.
 pub const MAX_MASK_WORDS: u32 = 1 << 16;
 

@@ -332,7 +332,8 @@ fn prepare_fluid(
     let mut take = 0;
     let mut words = 0u32;
     for c in gpu.pending.iter().take(MAX_SPAWNS_PER_FRAME) {
-        let w = c.mask.as_ref().map_or(0, |m| m.len() as u32);
+        // each mask word travels with the count of set bits before it
+        let w = c.mask.as_ref().map_or(0, |m| 2 * m.len() as u32);
         if take > 0 && words + w > buffers::MAX_MASK_WORDS {
             break;
         }
@@ -348,7 +349,11 @@ fn prepare_fluid(
         gpu.particles += c.gpu.count();
         if let Some(m) = c.mask.as_ref() {
             c.gpu.extra[2] = mask_words.len() as u32;
-            mask_words.extend_from_slice(m);
+            let mut before = 0u32;
+            for &word in m.iter() {
+                mask_words.extend([word, before]);
+                before += word.count_ones();
+            }
         }
         spawns.push(c.gpu);
     }

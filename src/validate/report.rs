@@ -482,7 +482,7 @@ pub fn markdown(
         let _ = writeln!(
             md,
             "\nCulling has two parts: stages with no work are skipped (heat at one uniform \
-             temperature with no emitter, the rigid stage without dynamic ice), and every CG \
+             temperature with no emitter, the rigid stage without ice bodies), and every CG \
              solve (pressure, position correction, heat) works only on the 4×4×4 tiles that \
              hold an unknown. The other grid passes (classification, transfers, extrapolation, \
              heat assembly) still cover the whole grid."
