@@ -484,8 +484,15 @@ fn merge_reports(
     let (mut entries, mut cull) = (Vec::new(), Vec::new());
     for f in files {
         let (a, c, e, k) = validate::report::read_json(f)?;
+        // runs made at several commits name them all
+        if !commit.split(", ").any(|x| x == c) {
+            if !commit.is_empty() {
+                commit.push_str(", ");
+            }
+            commit.push_str(&c);
+        }
         if adapter.is_empty() {
-            (adapter, commit) = (a, c);
+            adapter = a;
         } else if a != adapter && !e.is_empty() {
             return Err(format!(
                 "{}: ran on {a}, the first file on {adapter}; merge runs of one adapter",
