@@ -427,8 +427,8 @@ pub(crate) fn plan_ice_bodies(
 }
 
 /// Reserve the [`FrozenIce`](crate::domain::FrozenIce) body slot once liquid can freeze in
-/// the domain: something colder than the melting point was spawned, an emitter holds a
-/// colder temperature, or the air is colder. Liquid that freezes away from every body then
+/// the domain: liquid was spawned, and something colder than the melting point was spawned,
+/// an emitter holds a colder temperature, or the air is colder. Liquid that freezes away from every body then
 /// joins it (before that, or with all slots taken, it becomes body-less static ice).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn reserve_frozen_body(
@@ -439,6 +439,7 @@ pub(crate) fn reserve_frozen_body(
     emitters: Query<&HeatEmitter>,
     mut pending_bodies: ResMut<PendingBodies>,
     mut entity: Local<Option<Entity>>,
+    mut seen: Local<(u64, bool, bool)>,
     existing: Query<(), With<crate::domain::FrozenIce>>,
 ) {
     let Some((domain, _)) = active.domain.as_ref() else {
@@ -449,12 +450,18 @@ pub(crate) fn reserve_frozen_body(
         return;
     }
     let tm = domain.materials.melting_point - 1e-3;
+    // what this domain has spawned so far: liquid, and anything colder than T_m
+    if seen.0 != active.generation {
+        *seen = (active.generation, false, false);
+    }
+    seen.1 |= pending.0.iter().any(|c| c.gpu.extra[0] == 0);
+    seen.2 |= pending.0.iter().any(|c| c.gpu.a[3] < tm);
     let cold = domain.materials.air_temperature < tm
-        || pending.0.iter().any(|c| c.gpu.a[3] < tm)
+        || seen.2
         || emitters.iter().any(|e| {
             e.enabled && matches!(e.output, crate::domain::HeatOutput::Temperature(t) if t < tm)
         });
-    if !cold {
+    if !cold || !seen.1 {
         return;
     }
     let slot = active.bodies.len() as u32;

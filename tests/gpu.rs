@@ -436,7 +436,8 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
     let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
     sim.advance(40, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let world = sim.app.world_mut();
-    let mut q = world.query::<(&IceBody, &IceBodyState, &Transform)>();
+    let mut q = world
+        .query_filtered::<(&IceBody, &IceBodyState, &Transform), Without<phasefluid::domain::FrozenIce>>();
     let states: Vec<(IceBodyState, Transform)> =
         q.iter(world).map(|(_, s, t)| (s.clone(), *t)).collect();
     assert_eq!(states.len(), 1, "only the valid body was created");
