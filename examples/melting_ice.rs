@@ -1,6 +1,7 @@
-//! Melting ice (paper Fig. 7): a block of ice at −5 °C stands on the floor of a tank. Hold
-//! the left mouse button to pour 60 °C water where the cursor points and watch the block
-//! melt away; right click drops a 5 cm ice cube (−15 °C), which floats in the melt water
+//! Melting ice (paper Fig. 7): an ice sculpture at −10 °C (a twisted spire, loaded from
+//! `assets/meshes/ice_sculpture.obj` as an `IceMesh`) stands on the floor of a tank. Hold
+//! the left mouse button to pour 60 °C water where the cursor points and watch it melt
+//! away (the paper-sized block scene, `assets/scenes/melting.ron`, runs in `phasefluid run`); right click drops a 5 cm ice cube (−15 °C), which floats in the melt water
 //! and melts too. Heat runs 2·10⁴ times faster than physical so it happens in seconds.
 //!
 //! Controls: left mouse pours, right click drops ice, `V` cycles the view (surface, phase
@@ -15,11 +16,11 @@ mod game;
 
 fn main() -> bevy::app::AppExit {
     game::run(game::Example {
-        scene: include_str!("../assets/scenes/melting.ron"),
-        path: "assets/scenes/melting.ron",
+        scene: include_str!("../assets/scenes/ice_sculpture.ron"),
+        path: "assets/scenes/ice_sculpture.ron",
         pour: Some(333.15),
         ice_drop: Some(0.05),
-        cold: 268.15,
+        cold: 263.15,
         hot: 333.15,
     })
 }
