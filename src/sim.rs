@@ -315,13 +315,18 @@ pub(crate) fn plan_spawns(
 
 /// Turn new [`IceBody`] entities into a GPU body slot and a solid spawn whose particles carry
 /// the slot.
+/// What `plan_ice_bodies` reads of each ice body.
+type IceBodyItem = (
+    Entity,
+    Ref<'static, IceBody>,
+    &'static Transform,
+    Option<&'static IceBodyState>,
+);
+
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn plan_ice_bodies(
     mut commands: Commands,
-    bodies: Query<
-        (Entity, Ref<IceBody>, &Transform, Option<&IceBodyState>),
-        Without<crate::domain::FrozenIce>,
-    >,
+    bodies: Query<IceBodyItem, Without<crate::domain::FrozenIce>>,
     mut active: ResMut<ActiveDomain>,
     settings: Res<PhaseFluidSettings>,
     mut ledger: ResMut<ParticleLedger>,
