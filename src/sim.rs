@@ -409,16 +409,9 @@ pub(crate) fn plan_ice_bodies(
         let dynamic = body.motion == IceMotion::Dynamic;
         active.bodies.push((entity, dynamic));
         active.thermal_needed = true;
-        pending_bodies.0.push((
-            slot,
-            GpuBody {
-                com: [center.x, center.y, center.z, 0.0],
-                vel: [0.0, 0.0, 0.0, if dynamic { 2.0 } else { 1.0 }],
-                omega: [0.0; 4],
-                rot: [0.0, 0.0, 0.0, 1.0],
-                shift: [0.0; 4],
-            },
-        ));
+        pending_bodies
+            .0
+            .push((slot, GpuBody::at_rest(center, dynamic)));
         commands.entity(entity).insert(IceBodyState {
             slot,
             generation: active.generation,
@@ -501,16 +494,9 @@ pub(crate) fn reserve_frozen_body(
     active.bodies.push((e, false));
     active.frozen_slot = Some(slot);
     active.thermal_needed = true;
-    pending_bodies.0.push((
-        slot,
-        GpuBody {
-            com: [0.0; 4],
-            vel: [0.0, 0.0, 0.0, 1.0],
-            omega: [0.0; 4],
-            rot: [0.0, 0.0, 0.0, 1.0],
-            shift: [0.0; 4],
-        },
-    ));
+    pending_bodies
+        .0
+        .push((slot, GpuBody::at_rest(Vec3::ZERO, false)));
 }
 
 /// Copy the latest body states into [`IceBodyState`] and, for dynamic bodies, the entity's

@@ -45,6 +45,18 @@ pub struct GpuBody {
     pub shift: [f32; 4],
 }
 
+impl GpuBody {
+    /// A new body at rest, unrotated, centred at `center`: fixed or dynamic.
+    pub fn at_rest(center: bevy::math::Vec3, dynamic: bool) -> Self {
+        Self {
+            com: [center.x, center.y, center.z, 0.0],
+            vel: [0.0, 0.0, 0.0, if dynamic { 2.0 } else { 1.0 }],
+            rot: [0.0, 0.0, 0.0, 1.0],
+            ..Self::default()
+        }
+    }
+}
+
 /// Most ice bodies per domain.
 pub const MAX_BODIES: usize = 16;
 
