@@ -4,9 +4,10 @@
 // control.wgsl so that convergence is decided on the GPU.
 #import phasefluid::common::{
     cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, cell_coord, cell_total, cell_index,
-    dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, C_CG_BLOCKS,
-    FLAG_CULL,
+    dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, face_index,
+    face_body, C_CG_BLOCKS, FLAG_CULL,
 }
+#import phasefluid::coupling::{cell_row, row_diag}
 
 var<workgroup> red: array<vec2<f32>, 64>;
 
@@ -39,7 +40,20 @@ fn cell_active(i: u32) -> bool {
             return true;
         }
     }
+    // a row of the rigid-fluid coupling: reached through the body, not through a neighbour
+    if state.couple_groups != 0u && a.x != 1.0 {
+        for (var ax = 0u; ax < 3u; ax++) {
+            if face_body(face_index(ax, c)) >= 0 || face_body(face_index(ax, c + unit(ax))) >= 0 {
+                return true;
+            }
+        }
+    }
     return false;
+}
+
+// Is row a of the operator the identity of a cell without an unknown?
+fn identity_row(a: vec4<f32>) -> bool {
+    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
 }
 
 // One thread per tile: list the tiles that hold an unknown, so that apply / update_x /
@@ -113,6 +127,12 @@ fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: v
                 let j = cell_index(m);
                 q += cg_a[j][ax + 1u] * cg_p[j];
             }
+        }
+        if state.couple_groups != 0u && !identity_row(a) {
+            // J^T M^-1 J p: the bodies' response (couple_sum), less its diagonal, which a.x
+            // holds for the preconditioner
+            let row = cell_row(c);
+            q += row.ydot - row_diag(row) * cg_p[i];
         }
         cg_q[i] = q;
         v = vec2<f32>(cg_p[i] * q, 0.0);

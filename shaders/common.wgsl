@@ -50,7 +50,9 @@ struct State {
     beta: f32,
     iters: u32,
     done: u32,
-    padding: u32,
+    // workgroups of the rigid-fluid coupling's reduction this substep (0: no dynamic ice in
+    // the pressure solve; zeroed by every once-per-frame solve)
+    couple_groups: u32,
     // per-frame solver statistics
     p_iters: u32,
     p_residual: f32,
@@ -94,7 +96,10 @@ const CELL_AIR: u32 = 0u;
 const CELL_LIQUID: u32 = 1u;
 const CELL_SOLID: u32 = 2u;
 
-// The heat splat reuses face_acc (free after the frame's transfers) as 5 accumulators per cell (3 per face are allocated).
+// face_acc holds 4 accumulators per face (see transfer_p2g): water momentum, water weight,
+// dynamic-ice volume weight, and the slot + 1 of the dynamic body that touches the face. The
+// heat splat reuses it (free after the frame's transfers) as 5 accumulators per cell.
+const FACE_ACC: u32 = 4u;
 
 // Fixed-point scale of the deterministic particle-to-grid atomics: 2^16. A face receives at
 // most ~64 contributions of weight <= 1, so |v| up to 512 m/s fits in an i32.
@@ -132,7 +137,9 @@ const FIXED_SCALE: f32 = 65536.0;
 @group(2) @binding(16) var<storage, read_write> cell_solid: array<atomic<u32>>;
 // heat solve: (temperature, conductivity, rho*c, kind) per cell
 @group(2) @binding(17) var<storage, read_write> heat_cell: array<vec4<f32>>;
-// rho_liquid / rho_face per MAC face (1 in pure liquid, > 1 where dynamic ice is lighter)
+// Liquid share of each MAC face, 1 - phi (1 in pure liquid, 0 inside dynamic ice): the
+// weight of the face in the pressure operator (Batty et al. 2007). phi is the dynamic ice's
+// share of the particle volume splatted onto the face.
 @group(2) @binding(18) var<storage, read_write> face_beta: array<f32>;
 
 // Mirrors `GpuBody` in src/gpu/buffers.rs: one ice body. The CPU writes a slot once when the
@@ -148,6 +155,19 @@ struct Body {
     rot: vec4<f32>,
     // wall push-back of the last step (m), -
     shift: vec4<f32>,
+    // inverse inertia tensor (world frame, diagonal xx yy zz), inverse mass (1/kg)
+    inv_a: vec4<f32>,
+    // inverse inertia tensor, off-diagonal xy xz yz; -
+    inv_b: vec4<f32>,
+    // the coupling's body response to the CG direction: rho h^3 M^-1 J p (linear, angular)
+    y_lin: vec4<f32>,
+    y_ang: vec4<f32>,
+    // bounding box of the particles, relative to the centre of mass (m)
+    lo: vec4<f32>,
+    hi: vec4<f32>,
+    // the coupling's tiles: first workgroup, workgroup count, tile box min (packed 10 bits
+    // per axis), tile box extent (packed)
+    tiles: vec4<u32>,
 }
 
 @group(2) @binding(19) var<storage, read_write> bodies: array<Body>;
@@ -156,6 +176,14 @@ struct Body {
 // lavapipe binds at most 32 storage buffers per stage, so no buffer of its own).
 fn cg_block_slot(k: u32) -> u32 {
     return 2u * ((params.counts.y + 63u) / 64u) + tile_count() + 16u + k;
+}
+
+// The rigid-fluid coupling's per-(body, tile) sums, two slots each (linear, angular), after
+// the block list (sized in src/gpu/buffers.rs: MAX_BODIES * tiles pairs).
+fn couple_slot(k: u32) -> u32 {
+    let gp = (params.counts.y + 63u) / 64u;
+    let gc = (cell_total() + 63u) / 64u;
+    return 2u * gp + 2u * max(tile_count(), gc) + 16u + 2u * k;
 }
 
 // The CG works on 4x4x4 tiles of cells, one workgroup each (partials[tile] holds a tile's
@@ -191,6 +219,42 @@ const BODY_DYNAMIC: f32 = 2.0;
 // Body slot of particle i (-1: none); stored as slot + 1 in p_pos.w.
 fn body_of(i: u32) -> i32 {
     return i32(round(p_pos[i].w)) - 1;
+}
+
+// Dynamic-ice volume share phi of face f (0 where no dynamic ice reaches).
+fn face_phi(f: u32) -> f32 {
+    return 1.0 - face_beta[f];
+}
+
+// Slot of the dynamic body whose ice reaches face f, or -1.
+fn face_body(f: u32) -> i32 {
+    return atomicLoad(&face_acc[FACE_ACC * f + 3u]) - 1;
+}
+
+// World position of the centre of face f.
+fn face_position(f: u32) -> vec3<f32> {
+    let fc = face_decode(f);
+    var g = vec3<f32>(fc.xyz) + vec3<f32>(0.5);
+    g[u32(fc.w)] -= 0.5;
+    return params.origin_h.xyz + g * cell_size();
+}
+
+// Normal velocity of body b's rigid motion at face f.
+fn rigid_face_velocity(b: u32, f: u32) -> f32 {
+    let body = bodies[b];
+    let v = body.vel.xyz + cross(body.omega.xyz, face_position(f) - body.com.xyz);
+    return v[u32(face_decode(f).w)];
+}
+
+// Inverse inertia of body b times w.
+fn inv_inertia(b: u32, w: vec3<f32>) -> vec3<f32> {
+    let a = bodies[b].inv_a;
+    let o = bodies[b].inv_b;
+    return vec3<f32>(
+        a.x * w.x + o.x * w.y + o.y * w.z,
+        o.x * w.x + a.y * w.y + o.z * w.z,
+        o.y * w.x + o.z * w.y + a.z * w.z,
+    );
 }
 
 // Body slots in use (params.walls.w >> 8).

@@ -14,6 +14,7 @@ const ARGS_CELLS: u32 = 3u;
 const ARGS_FACES: u32 = 6u;
 const ARGS_ONE: u32 = 9u;
 const ARGS_CG: u32 = 12u;
+const ARGS_BODY: u32 = 15u;
 
 fn groups(n: u32) -> u32 {
     return (n + 63u) / 64u;
@@ -36,6 +37,7 @@ fn frame_begin() {
     state.d_residual = 0.0;
     state.h_iters = 0u;
     state.h_residual = 0.0;
+    state.couple_groups = 0u;
     atomicStore(&counters[C_CHECK_SEQ], 0u);
     atomicStore(&counters[C_CG_BLOCKS_SEEN], 0u);
     atomicStore(&counters[C_STAGES_RUN], 0u);
@@ -56,6 +58,7 @@ fn substep_begin() {
         set_args(ARGS_FACES, 0u);
         set_args(ARGS_ONE, 0u);
         set_args(ARGS_CG, 0u);
+        set_args(ARGS_BODY, 0u);
         return;
     }
     let h = params.origin_h.w;
@@ -130,6 +133,7 @@ fn cg_start(lid: u32, gate: bool) {
         atomicMax(&counters[C_CG_BLOCKS_SEEN], listed);
     }
     set_args(ARGS_CG, select(listed, 0u, done));
+    set_args(ARGS_BODY, select(state.couple_groups, 0u, done));
 }
 
 // Start of a solve inside a substep: skipped when the substep is inactive.
@@ -141,6 +145,11 @@ fn cg_start_substep(@builtin(local_invocation_index) lid: u32) {
 // Start of a once-per-frame solve.
 @compute @workgroup_size(64)
 fn cg_start_frame(@builtin(local_invocation_index) lid: u32) {
+    // the rigid-fluid coupling belongs to the pressure solve only
+    if lid == 0u {
+        state.couple_groups = 0u;
+    }
+    workgroupBarrier();
     cg_start(lid, true);
 }
 
@@ -156,6 +165,7 @@ fn cg_alpha(@builtin(local_invocation_index) lid: u32) {
     if s.x <= 0.0 {
         state.done = 1u;
         set_args(ARGS_CG, 0u);
+        set_args(ARGS_BODY, 0u);
         state.alpha = 0.0;
         return;
     }
@@ -177,6 +187,7 @@ fn cg_beta(@builtin(local_invocation_index) lid: u32) {
     if s.y <= tol * tol * state.bb {
         state.done = 1u;
         set_args(ARGS_CG, 0u);
+        set_args(ARGS_BODY, 0u);
         state.beta = 0.0;
         return;
     }
@@ -198,6 +209,9 @@ fn cg_finish_pressure() {
     }
     state.p_iters = max(state.p_iters, state.iters);
     state.p_residual = max(state.p_residual, relative_residual());
+    // the coupling's last pass reads the solution (rigid_coupling.wgsl: done selects x)
+    state.done = 1u;
+    set_args(ARGS_BODY, state.couple_groups);
 }
 
 @compute @workgroup_size(1)

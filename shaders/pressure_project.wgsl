@@ -1,17 +1,20 @@
 // Stage 5: pressure projection. `assemble` writes the 7-point Poisson operator and the
 // divergence right-hand side for the shared CG solver; `gradient` subtracts the pressure
-// gradient from the face velocities. Pressure is scaled: s = p dt / (rho_liquid h), and each
-// face weighs the gradient by beta = rho_liquid / rho_face, so lighter dynamic ice is pushed
-// up by the liquid around it (buoyancy emerges; Carlson et al. 2004, "Rigid fluid").
+// gradient from the face velocities. Pressure is scaled: s = p dt / (rho_liquid h). Dynamic
+// ice bodies are coupled in (coupling.wgsl, Batty et al. 2007): each face weighs the liquid
+// by its liquid share 1 - phi, the divergence is that of the mixture of liquid and rigid
+// body velocity, and the body's row term J^T M^-1 J is applied inside the CG, so buoyancy
+// and the liquid's push on the ice come out of the same pressure.
 // The free surface is a ghost-fluid Dirichlet condition (Gibou et al. 2002; Enright et al.
 // 2003): p = 0 where the level set phi = 1/2 - rho/rho0 (from the particle density) crosses
 // zero between a liquid cell and an air cell, not at the air cell's centre, so a thin or
 // half-filled surface cell does not shift the hydrostatic pressure by a cell.
 #import phasefluid::common::{
-    params, face_vel, face_valid, face_beta, cg_a, cg_b, cg_x, cell_coord, cell_total, cell_flag,
-    cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit, FIXED_SCALE,
-    CELL_LIQUID, CELL_SOLID, CELL_AIR,
+    params, state, face_vel, face_valid, face_beta, cg_a, cg_b, cg_x, cell_coord, cell_total,
+    cell_flag, cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit,
+    face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
 }
+#import phasefluid::coupling::{cell_row, row_diag}
 
 // Smallest interface fraction: keeps the operator's diagonal bounded.
 const THETA_MIN: f32 = 0.1;
@@ -38,10 +41,26 @@ fn theta(l: vec3<i32>, a: vec3<i32>) -> f32 {
     return clamp(pl / (pl - pa), THETA_MIN, 1.0);
 }
 
+// Normal velocity through face f: the liquid's, mixed with the rigid motion of the dynamic
+// body whose ice covers the share phi of the face (the body's velocity before the solve).
+fn face_flux(f: u32) -> f32 {
+    let b = face_body(f);
+    if b < 0 {
+        return face_vel[f];
+    }
+    let phi = face_phi(f);
+    return (1.0 - phi) * face_vel[f] + phi * rigid_face_velocity(u32(b), f);
+}
+
 fn divergence(c: vec3<i32>) -> f32 {
     var d = 0.0;
     for (var a = 0u; a < 3u; a++) {
-        d += face_vel[face_index(a, c + unit(a))] - face_vel[face_index(a, c)];
+        let e = unit(a);
+        let f_hi = face_index(a, c + e);
+        let f_lo = face_index(a, c);
+        // faces on solids keep their own (zero) velocity
+        d += select(face_flux(f_hi), face_vel[f_hi], flag_at(c + e) == CELL_SOLID);
+        d -= select(face_flux(f_lo), face_vel[f_lo], flag_at(c - e) == CELL_SOLID);
     }
     return d;
 }
@@ -56,7 +75,10 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     if cell_flag[i] == CELL_LIQUID {
-        let op = beta_operator(c);
+        var op = beta_operator(c);
+        if state.couple_groups != 0u {
+            op.x += row_diag(cell_row(c));
+        }
         if op.x > 0.0 {
             a = op;
             b = -divergence(c);
@@ -66,7 +88,7 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     cg_b[i] = b;
 }
 
-// The 7-point operator of liquid_operator, each face weighted by its beta.
+// The 7-point operator of liquid_operator, each face weighted by its liquid share.
 fn beta_operator(c: vec3<i32>) -> vec4<f32> {
     var a = vec4<f32>(0.0);
     for (var ax = 0u; ax < 3u; ax++) {
@@ -124,7 +146,13 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
         } else if fl == CELL_AIR {
             s_lo = s_hi * (1.0 - 1.0 / theta(hi, lo));
         }
-        face_vel[f] -= face_beta[f] * (s_hi - s_lo);
+        let b = face_body(f);
+        if b >= 0 && face_beta[f] <= 0.0 {
+            // all ice: the face moves with its body (couple_velocity set its velocity)
+            face_vel[f] = rigid_face_velocity(u32(b), f);
+        } else {
+            face_vel[f] -= s_hi - s_lo;
+        }
         face_valid[f] = 0u;
     } else {
         face_valid[f] = 0xffffu;

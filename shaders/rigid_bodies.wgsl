@@ -1,49 +1,25 @@
-// Stage 8 (before advection): rigid ice bodies, the paper's §5.1 ("we sum up solid
-// particles' velocities to obtain the global linear and angular velocities for rigid
-// constraint"). Dynamic ice takes part in the pressure solve as a lighter fluid (face
-// densities from the particle mix, see transfer_p2g / pressure_project), so buoyancy and the
-// push of the liquid emerge from the projection. After G2P gave every ice particle the grid
-// velocity, `solve` reduces each body's mass, centre of mass, momentum, angular momentum and
-// inertia tensor, and `apply` moves the particles rigidly: v = V + w x r.
+// Ice bodies, the paper's §5.1-5.2. `measure` (before the pressure solve, stage 5) reduces
+// each body's particles to its mass, centre of mass, inertia tensor and bounding box, adds
+// gravity to a dynamic body's velocity, and lays out the coupling's tiles (coupling.wgsl):
+// the pressure solve then gives the body its new linear and angular velocity, so buoyancy
+// and the push of the liquid come from the same pressure that moves the liquid (Batty et
+// al. 2007). `solve` (stage 8) applies the walls and integrates each body; `apply` moves
+// its particles rigidly: v = V + w x r.
 //
 // Closed domain walls are a virtual boundary for the body as a whole (paper §5.2): the body
 // keeps its shape, and the velocity that would carry its bounding box through a wall is
 // removed (an inelastic contact), with any penetration pushed back.
 #import phasefluid::common::{
     params, state, counters, bodies, p_pos, p_vel, p_phase, particle_count, cell_size, dims,
-    wall_open, body_of, body_slots, BODY_DYNAMIC, PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN,
+    wall_open, body_of, body_slots, tile_dims, BODY_DYNAMIC, PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN,
 }
 
 const THREADS: u32 = 128u;
 // Coulomb friction coefficient of ice against the domain walls.
 const WALL_FRICTION: f32 = 0.1;
-// per-thread sums: n, sum r (3), sum r r^T (6: xx yy zz xy xz yz), sum v (3), sum r x v (3),
-// bounding box min (3) and max (3) of r
-const SUMS: u32 = 22u;
-
-var<workgroup> red: array<array<f32, 22>, 128>;
-
-fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
-    return cross(a, b);
-}
-
-// Inverse of the symmetric matrix [[a.x, b.x, b.y], [b.x, a.y, b.z], [b.y, b.z, a.z]] times v.
-fn solve_sym(a: vec3<f32>, b: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
-    let m = mat3x3<f32>(
-        vec3<f32>(a.x, b.x, b.y),
-        vec3<f32>(b.x, a.y, b.z),
-        vec3<f32>(b.y, b.z, a.z),
-    );
-    let det = determinant(m);
-    if abs(det) < 1e-30 {
-        return vec3<f32>(0.0);
-    }
-    // adjugate / det (m is symmetric, so the cofactor matrix is its own transpose)
-    let c0 = cross(m[1], m[2]);
-    let c1 = cross(m[2], m[0]);
-    let c2 = cross(m[0], m[1]);
-    return vec3<f32>(dot(c0, v), dot(c1, v), dot(c2, v)) / det;
-}
+// per-thread sums: n, sum r (3), sum r r^T (6: xx yy zz xy xz yz), bounding box min (3) and
+// max (3) of r
+var<workgroup> red: array<array<f32, 16>, 128>;
 
 fn quat_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(
@@ -64,8 +40,28 @@ fn rotate(phi: vec3<f32>, r: vec3<f32>) -> vec3<f32> {
     return r * c + cross(n, r) * s + n * dot(n, r) * (1.0 - c);
 }
 
+// Inverse of the symmetric matrix [[a.x, b.x, b.y], [b.x, a.y, b.z], [b.y, b.z, a.z]], as
+// (diagonal, off-diagonal); zero when singular.
+fn inverse_sym(a: vec3<f32>, b: vec3<f32>) -> array<vec3<f32>, 2> {
+    let m0 = vec3<f32>(a.x, b.x, b.y);
+    let m1 = vec3<f32>(b.x, a.y, b.z);
+    let m2 = vec3<f32>(b.y, b.z, a.z);
+    let c0 = cross(m1, m2);
+    let c1 = cross(m2, m0);
+    let c2 = cross(m0, m1);
+    let det = dot(m0, c0);
+    if abs(det) < 1e-30 {
+        return array<vec3<f32>, 2>(vec3<f32>(0.0), vec3<f32>(0.0));
+    }
+    return array<vec3<f32>, 2>(vec3<f32>(c0.x, c1.y, c2.z) / det, vec3<f32>(c0.y, c0.z, c1.z) / det);
+}
+
+fn pack10(v: vec3<u32>) -> u32 {
+    return v.x | (v.y << 10u) | (v.z << 20u);
+}
+
 @compute @workgroup_size(128)
-fn solve(@builtin(local_invocation_index) lid: u32) {
+fn measure(@builtin(local_invocation_index) lid: u32) {
     if lid == 0u {
         atomicOr(&counters[C_STAGES_RUN], 1u << 8u);
     }
@@ -74,13 +70,15 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
     // half the particle spacing: each particle is a small cube of side h/2
     let s = 0.5 * h;
     let dt = state.dt;
+    // the coupling's next free workgroup (kept by thread 0)
+    var groups = 0u;
     for (var b = 0u; b < body_slots(); b++) {
         let ref_c = bodies[b].com.xyz;
-        var acc: array<f32, 22>;
-        for (var k = 0u; k < 16u; k++) {
+        var acc: array<f32, 16>;
+        for (var k = 0u; k < 10u; k++) {
             acc[k] = 0.0;
         }
-        for (var k = 16u; k < 19u; k++) {
+        for (var k = 10u; k < 13u; k++) {
             acc[k] = 1e30;
             acc[k + 3u] = -1e30;
         }
@@ -89,8 +87,6 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
                 continue;
             }
             let r = p_pos[i].xyz - ref_c;
-            let v = p_vel[i].xyz;
-            let l = cross3(r, v);
             acc[0] += 1.0;
             acc[1] += r.x;
             acc[2] += r.y;
@@ -101,27 +97,21 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
             acc[7] += r.x * r.y;
             acc[8] += r.x * r.z;
             acc[9] += r.y * r.z;
-            acc[10] += v.x;
-            acc[11] += v.y;
-            acc[12] += v.z;
-            acc[13] += l.x;
-            acc[14] += l.y;
-            acc[15] += l.z;
-            acc[16] = min(acc[16], r.x);
-            acc[17] = min(acc[17], r.y);
-            acc[18] = min(acc[18], r.z);
-            acc[19] = max(acc[19], r.x);
-            acc[20] = max(acc[20], r.y);
-            acc[21] = max(acc[21], r.z);
+            acc[10] = min(acc[10], r.x);
+            acc[11] = min(acc[11], r.y);
+            acc[12] = min(acc[12], r.z);
+            acc[13] = max(acc[13], r.x);
+            acc[14] = max(acc[14], r.y);
+            acc[15] = max(acc[15], r.z);
         }
         red[lid] = acc;
         workgroupBarrier();
         for (var stride = THREADS / 2u; stride > 0u; stride = stride / 2u) {
             if lid < stride {
-                for (var k = 0u; k < 16u; k++) {
+                for (var k = 0u; k < 10u; k++) {
                     red[lid][k] += red[lid + stride][k];
                 }
-                for (var k = 16u; k < 19u; k++) {
+                for (var k = 10u; k < 13u; k++) {
                     red[lid][k] = min(red[lid][k], red[lid + stride][k]);
                     red[lid][k + 3u] = max(red[lid][k + 3u], red[lid + stride][k + 3u]);
                 }
@@ -133,12 +123,14 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
             let cnt = t[0];
             var body = bodies[b];
             body.omega.w = cnt;
+            body.tiles = vec4<u32>(groups, 0u, 0u, 0u);
             if cnt < 0.5 {
                 // every particle melted: the body is gone
                 body.com.w = 0.0;
                 body.vel = vec4<f32>(0.0, 0.0, 0.0, body.vel.w);
                 body.omega = vec4<f32>(0.0);
-                bodies[b] = body;
+                body.inv_a = vec4<f32>(0.0);
+                body.inv_b = vec4<f32>(0.0);
             } else {
                 // every particle has the same mass (ice is spawned on a wider lattice)
                 let m_p = params.material.y;
@@ -152,69 +144,103 @@ fn solve(@builtin(local_invocation_index) lid: u32) {
                 let cxz = t[8] - cnt * d.x * d.z;
                 let cyz = t[9] - cnt * d.y * d.z;
                 let own = cnt * s * s / 6.0;
-                let ia = vec3<f32>(cyy + czz + own, cxx + czz + own, cxx + cyy + own);
-                let ib = vec3<f32>(-cxy, -cxz, -cyz);
-                let p = vec3<f32>(t[10], t[11], t[12]);
-                var vel = p / cnt;
-                let lmom = vec3<f32>(t[13], t[14], t[15]) - cross(d, p);
-                var omega = vec3<f32>(0.0);
+                let ia = m_p * vec3<f32>(cyy + czz + own, cxx + czz + own, cxx + cyy + own);
+                let ib = -m_p * vec3<f32>(cxy, cxz, cyz);
+                let inv = inverse_sym(ia, ib);
+                body.com = vec4<f32>(com, cnt * m_p);
+                body.inv_a = vec4<f32>(inv[0], 1.0 / (cnt * m_p));
+                body.inv_b = vec4<f32>(inv[1], 0.0);
+                body.lo = vec4<f32>(vec3<f32>(t[10], t[11], t[12]) - d, 0.0);
+                body.hi = vec4<f32>(vec3<f32>(t[13], t[14], t[15]) - d, 0.0);
                 if body.vel.w == BODY_DYNAMIC {
-                    omega = solve_sym(ia, ib, lmom);
+                    // gravity, then the pressure solve's push (coupling.wgsl)
+                    body.vel = vec4<f32>(body.vel.xyz + params.gravity_dt.xyz * dt, body.vel.w);
+                    // tiles that hold a face the body's ice reaches: its box and 2 cells more
+                    let g_lo = (com + body.lo.xyz - params.origin_h.xyz) / h - vec3<f32>(2.0);
+                    let g_hi = (com + body.hi.xyz - params.origin_h.xyz) / h + vec3<f32>(2.0);
+                    let top = vec3<i32>(tile_dims()) - vec3<i32>(1);
+                    let t_lo = clamp(vec3<i32>(floor(g_lo / 4.0)), vec3<i32>(0), top);
+                    let t_hi = clamp(vec3<i32>(floor(g_hi / 4.0)), vec3<i32>(0), top);
+                    let ext = vec3<u32>(t_hi - t_lo + vec3<i32>(1));
+                    let count = ext.x * ext.y * ext.z;
+                    body.tiles = vec4<u32>(groups, count, pack10(vec3<u32>(t_lo)), pack10(ext));
+                    groups += count;
                 } else {
-                    vel = vec3<f32>(0.0);
+                    body.vel = vec4<f32>(0.0, 0.0, 0.0, body.vel.w);
+                    body.omega = vec4<f32>(0.0, 0.0, 0.0, cnt);
                 }
-                // virtual boundary: the bounding box (relative to the centre) against the
-                // closed walls after this step's translation
-                let lo = vec3<f32>(t[16], t[17], t[18]) - d;
-                let hi = vec3<f32>(t[19], t[20], t[21]) - d;
-                let wall_lo = params.origin_h.xyz + vec3<f32>(0.25 * h);
-                let wall_hi = params.origin_h.xyz + vec3<f32>(dims()) * h - vec3<f32>(0.25 * h);
-                var shift = vec3<f32>(0.0);
-                let v_free = vel;
-                var normal = vec3<f32>(0.0);
-                // (a fixed body is where its particles are: only its state is reported)
-                for (var a = 0u; a < 3u && body.vel.w == BODY_DYNAMIC; a++) {
-                    let next_lo = com[a] + lo[a] + dt * vel[a];
-                    let next_hi = com[a] + hi[a] + dt * vel[a];
-                    if !wall_open(2u * a) && next_lo < wall_lo[a] {
-                        normal[a] = 1.0;
-                        vel[a] = max(vel[a], 0.0);
-                        shift[a] = max(0.0, wall_lo[a] - (com[a] + lo[a]));
-                    }
-                    if !wall_open(2u * a + 1u) && next_hi > wall_hi[a] {
-                        normal[a] = 1.0;
-                        vel[a] = min(vel[a], 0.0);
-                        shift[a] = min(0.0, wall_hi[a] - (com[a] + hi[a]));
-                    }
-                }
-                // Coulomb friction at the contact: the tangential velocity loses at most
-                // mu times the normal velocity the wall took away (ice on a wall, mu = 0.1)
-                let dvn = length((v_free - vel) * normal);
-                if dvn > 0.0 {
-                    let vt = vel * (vec3<f32>(1.0) - normal);
-                    let speed_t = length(vt);
-                    let keep = select(0.0, max(0.0, 1.0 - WALL_FRICTION * dvn / speed_t), speed_t > 1e-12);
-                    vel = vel * normal + vt * keep;
-                    omega *= keep;
-                }
-                let q = body.rot;
-                let phi = omega * dt;
-                let th = length(phi);
-                var dq = vec4<f32>(0.0, 0.0, 0.0, 1.0);
-                if th > 1e-12 {
-                    dq = vec4<f32>(sin(0.5 * th) * phi / th, cos(0.5 * th));
-                }
-                body.rot = normalize(quat_mul(dq, q));
-                // the centre after this step, and its shift for the particles (in vel's w)
-                body.com = vec4<f32>(com + dt * vel + shift, cnt * m_p);
-                body.vel = vec4<f32>(vel, body.vel.w);
-                body.omega = vec4<f32>(omega, cnt);
-                body.shift = vec4<f32>(shift, 0.0);
-                bodies[b] = body;
-                atomicMax(&counters[C_MAX_SPEED], bitcast<u32>(length(vel) + length(omega) * length(max(abs(lo), abs(hi)))));
             }
+            bodies[b] = body;
         }
         workgroupBarrier();
+    }
+    if lid == 0u {
+        state.couple_groups = groups;
+    }
+}
+
+// After the pressure solve gave each dynamic body its velocity: the walls, then the step.
+@compute @workgroup_size(1)
+fn solve() {
+    let h = cell_size();
+    let dt = state.dt;
+    for (var b = 0u; b < body_slots(); b++) {
+        var body = bodies[b];
+        if body.omega.w < 0.5 {
+            continue;
+        }
+        let com = body.com.xyz;
+        var vel = body.vel.xyz;
+        var omega = body.omega.xyz;
+        let lo = body.lo.xyz;
+        let hi = body.hi.xyz;
+        // virtual boundary: the bounding box (relative to the centre) against the closed
+        // walls after this step's translation
+        let wall_lo = params.origin_h.xyz + vec3<f32>(0.25 * h);
+        let wall_hi = params.origin_h.xyz + vec3<f32>(dims()) * h - vec3<f32>(0.25 * h);
+        var shift = vec3<f32>(0.0);
+        let v_free = vel;
+        var normal = vec3<f32>(0.0);
+        // (a fixed body is where its particles are: only its state is reported)
+        for (var a = 0u; a < 3u && body.vel.w == BODY_DYNAMIC; a++) {
+            let next_lo = com[a] + lo[a] + dt * vel[a];
+            let next_hi = com[a] + hi[a] + dt * vel[a];
+            if !wall_open(2u * a) && next_lo < wall_lo[a] {
+                normal[a] = 1.0;
+                vel[a] = max(vel[a], 0.0);
+                shift[a] = max(0.0, wall_lo[a] - (com[a] + lo[a]));
+            }
+            if !wall_open(2u * a + 1u) && next_hi > wall_hi[a] {
+                normal[a] = 1.0;
+                vel[a] = min(vel[a], 0.0);
+                shift[a] = min(0.0, wall_hi[a] - (com[a] + hi[a]));
+            }
+        }
+        // Coulomb friction at the contact: the tangential velocity loses at most
+        // mu times the normal velocity the wall took away (ice on a wall, mu = 0.1)
+        let dvn = length((v_free - vel) * normal);
+        if dvn > 0.0 {
+            let vt = vel * (vec3<f32>(1.0) - normal);
+            let speed_t = length(vt);
+            let keep = select(0.0, max(0.0, 1.0 - WALL_FRICTION * dvn / speed_t), speed_t > 1e-12);
+            vel = vel * normal + vt * keep;
+            omega *= keep;
+        }
+        let q = body.rot;
+        let phi = omega * dt;
+        let th = length(phi);
+        var dq = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+        if th > 1e-12 {
+            dq = vec4<f32>(sin(0.5 * th) * phi / th, cos(0.5 * th));
+        }
+        body.rot = normalize(quat_mul(dq, q));
+        // the centre after this step, and its shift for the particles
+        body.com = vec4<f32>(com + dt * vel + shift, body.com.w);
+        body.vel = vec4<f32>(vel, body.vel.w);
+        body.omega = vec4<f32>(omega, body.omega.w);
+        body.shift = vec4<f32>(shift, 0.0);
+        bodies[b] = body;
+        atomicMax(&counters[C_MAX_SPEED], bitcast<u32>(length(vel) + length(omega) * length(max(abs(lo), abs(hi)))));
     }
 }
 

@@ -3,7 +3,7 @@
 #import phasefluid::common::{
     params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
     dynamic_ice,
-    to_grid, dims, cell_index, cell_total, particle_count, PHASE_OUTFLOW, PHASE_SOLID,
+    to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_OUTFLOW, PHASE_SOLID,
 }
 
 fn particle_cell(i: u32) -> u32 {
@@ -22,9 +22,9 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicStore(&cell_solid[i], 0u);
     }
     if i < params.counts.z {
-        atomicStore(&face_acc[3u * i], 0);
-        atomicStore(&face_acc[3u * i + 1u], 0);
-        atomicStore(&face_acc[3u * i + 2u], 0);
+        for (var k = 0u; k < FACE_ACC; k++) {
+            atomicStore(&face_acc[FACE_ACC * i + k], 0);
+        }
     }
 }
 

@@ -2,7 +2,6 @@
 // Particles are visited in cell order (from the counting sort) for memory coherence.
 #import phasefluid::common::{
     params, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face, to_grid, PHASE_SOLID,
-    dynamic_ice,
 }
 
 @compute @workgroup_size(64)
@@ -14,10 +13,7 @@ fn g2p(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = p_sorted[t];
     let g = to_grid(p_pos[i].xyz);
     if p_phase[i] == PHASE_SOLID {
-        if dynamic_ice(i) {
-            // the rigid solve averages the grid velocity over the body
-            p_vel[i] = vec4<f32>(interp_face(g, false), p_vel[i].w);
-        }
+        // ice moves with its body (rigid_bodies.wgsl: the pressure solve gave it its velocity)
         return;
     }
     let v_new = interp_face(g, false);

@@ -2,7 +2,7 @@
 // sum does not depend on the order particles arrive in) and cell classification.
 #import phasefluid::common::{
     params, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, face_valid, face_beta,
-    dynamic_ice,
+    dynamic_ice, body_of, face_body, rigid_face_velocity, FACE_ACC,
     cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims, face_dims, face_index, face_decode,
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
     FIXED_SCALE, PHASE_OUTFLOW, PHASE_SOLID, CELL_AIR, CELL_LIQUID, CELL_SOLID, C_OCCUPIED,
@@ -12,9 +12,10 @@ fn fixed(x: f32) -> i32 {
     return i32(round(x * FIXED_SCALE));
 }
 
-// Splat momentum, mass and weight (per face grid) and a density weight (cell centres) with
-// trilinear weights. Liquid particles weigh 1, dynamic ice rho_ice / rho_liquid: face
-// velocities are mass-weighted and each face gets the density of its particle mix.
+// Splat with trilinear weights: per face, the liquid's momentum and weight, and the volume
+// weight of dynamic ice with the slot of its body; per cell centre, a volume weight. Dynamic
+// ice carries no momentum to the grid: its velocity is the body's, and the pressure solve
+// couples the body to the liquid through the ice share of each face (pressure_project).
 @compute @workgroup_size(64)
 fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -23,29 +24,31 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let g = to_grid(p_pos[i].xyz);
     let v = p_vel[i].xyz;
-    var r = 1.0;
-    if p_phase[i] == PHASE_SOLID {
-        if !dynamic_ice(i) {
-            // static ice: a boundary for the flow, not a carrier of momentum
-            splat_density(g, volume_of(i));
-            return;
-        }
-        r = params.rigid.x;
+    let ice = p_phase[i] == PHASE_SOLID;
+    if ice && !dynamic_ice(i) {
+        // static ice: a boundary for the flow, not a carrier of momentum
+        splat_density(g, volume_of(i));
+        return;
     }
+    let vol = volume_of(i);
     for (var a = 0u; a < 3u; a++) {
         let st = face_stencil(g, a);
         let d = face_dims(a);
         for (var k = 0u; k < 8u; k++) {
             let cw = corner(st, k, d);
             if cw.w > 0.0 {
-                let f = face_index(a, vec3<i32>(cw.xyz));
-                atomicAdd(&face_acc[3u * f], fixed(cw.w * r * v[a]));
-                atomicAdd(&face_acc[3u * f + 1u], fixed(cw.w * r));
-                atomicAdd(&face_acc[3u * f + 2u], fixed(cw.w));
+                let f = FACE_ACC * face_index(a, vec3<i32>(cw.xyz));
+                if ice {
+                    atomicAdd(&face_acc[f + 2u], fixed(cw.w * vol));
+                    atomicMax(&face_acc[f + 3u], body_of(i) + 1);
+                } else {
+                    atomicAdd(&face_acc[f], fixed(cw.w * v[a]));
+                    atomicAdd(&face_acc[f + 1u], fixed(cw.w));
+                }
             }
         }
     }
-    splat_density(g, volume_of(i));
+    splat_density(g, vol);
 }
 
 // Volume of a particle relative to a liquid one: every particle has the same mass, so ice
@@ -81,7 +84,13 @@ fn on_closed_wall(axis: u32, c: vec3<i32>) -> bool {
     return (c[axis] == 0 && !wall_open(2u * axis)) || (c[axis] == n[axis] && !wall_open(2u * axis + 1u));
 }
 
-// Divide accumulated momentum by weight; remember which faces received particles.
+// Ice shares below this are liquid faces, above 1 - this all-ice faces: keeps the coupled
+// operator away from vanishing weights.
+const PHI_EPS: f32 = 1e-3;
+
+// Divide the liquid's momentum by its weight; set each face's liquid share 1 - phi (phi: the
+// dynamic ice's share of the face's particle volume); faces reached only by ice move with
+// their body. Remember which faces received particles.
 @compute @workgroup_size(64)
 fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = id.x;
@@ -89,20 +98,33 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let fc = face_decode(f);
-    let w = atomicLoad(&face_acc[3u * f + 1u]);
+    let w = atomicLoad(&face_acc[FACE_ACC * f + 1u]);
+    let wi = atomicLoad(&face_acc[FACE_ACC * f + 2u]);
     var v = 0.0;
-    var beta = 1.0;
-    if w > 0 {
-        v = f32(atomicLoad(&face_acc[3u * f])) / f32(w);
-        beta = f32(atomicLoad(&face_acc[3u * f + 2u])) / f32(w);
+    var phi = 0.0;
+    if wi > 0 {
+        phi = f32(wi) / f32(wi + w);
+        if phi < PHI_EPS {
+            phi = 0.0;
+        } else if phi > 1.0 - PHI_EPS {
+            phi = 1.0;
+        }
     }
-    face_beta[f] = beta;
+    if w > 0 {
+        v = f32(atomicLoad(&face_acc[FACE_ACC * f])) / f32(w);
+    } else if phi > 0.0 {
+        v = rigid_face_velocity(u32(face_body(f)), f);
+    }
+    if phi == 0.0 {
+        atomicStore(&face_acc[FACE_ACC * f + 3u], 0);
+    }
+    face_beta[f] = 1.0 - phi;
     if on_closed_wall(u32(fc.w), fc.xyz) {
         v = 0.0;
     }
     face_vel[f] = v;
     face_old[f] = v;
-    face_valid[f] = select(0u, 1u, w > 0);
+    face_valid[f] = select(0u, 1u, w > 0 || wi > 0);
 }
 
 // Stage 3: a cell holding a solid particle is solid, else one holding any particle is

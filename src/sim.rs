@@ -825,6 +825,9 @@ pub(crate) fn publish_frame(
     // static bodies too: the solve keeps every body's mass, centre and particle count (the
     // game's IceBodyState) as it melts or grows; only dynamic ones are moved
     frame.rigid = !settings.cull_idle_stages || !active.bodies.is_empty();
+    // dynamic bodies take part in the pressure solve (the coupling's kernels exit at once on
+    // the GPU when no body is dynamic, so forcing them on changes no result)
+    frame.coupled = !settings.cull_idle_stages || active.bodies.iter().any(|(_, d)| *d);
     let settings_ok = match settings.validate() {
         Ok(()) => {
             *last_settings_error = None;

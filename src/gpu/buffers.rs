@@ -43,6 +43,20 @@ pub struct GpuBody {
     pub rot: [f32; 4],
     /// wall push-back of the last step, -
     pub shift: [f32; 4],
+    /// inverse inertia (xx, yy, zz), inverse mass: written by the GPU
+    pub inv_a: [f32; 4],
+    /// inverse inertia (xy, xz, yz), -
+    pub inv_b: [f32; 4],
+    /// the coupling's response to the CG direction, linear part
+    pub y_lin: [f32; 4],
+    /// the coupling's response to the CG direction, angular part
+    pub y_ang: [f32; 4],
+    /// particle bounding box minimum, relative to the centre of mass (m)
+    pub lo: [f32; 4],
+    /// particle bounding box maximum, relative to the centre of mass (m)
+    pub hi: [f32; 4],
+    /// the coupling's workgroups: first, count, tile box min and extent (10 bits per axis)
+    pub tiles: [u32; 4],
 }
 
 impl GpuBody {
@@ -175,7 +189,9 @@ pub const ARGS_FACES: u64 = 6;
 pub const ARGS_ONE: u64 = 9;
 /// Cell-sized CG dispatches, zeroed on convergence.
 pub const ARGS_CG: u64 = 12;
-const ARGS_WORDS: u64 = 15;
+/// Slot of the rigid-fluid coupling's reduction (one workgroup per body and tile).
+pub const ARGS_BODY: u64 = 15;
+const ARGS_WORDS: u64 = 18;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
@@ -281,7 +297,7 @@ impl FluidBuffers {
         let grid: Vec<Buffer> = [
             ("phasefluid/face_vel", 4 * faces),
             ("phasefluid/face_old", 4 * faces),
-            ("phasefluid/face_acc", 12 * faces),
+            ("phasefluid/face_acc", 16 * faces),
             ("phasefluid/face_valid", 4 * faces),
             ("phasefluid/cell_count", 4 * cells),
             ("phasefluid/cell_start", 4 * (cells + 1)),
@@ -297,7 +313,7 @@ impl FluidBuffers {
             // reduction partials, then the CG's active-block list (see cg_block_slot in common.wgsl)
             (
                 "phasefluid/partials",
-                16 * (2 * groups_p + 2 * tiles.max(groups_c) + 16),
+                16 * (2 * groups_p + 2 * tiles.max(groups_c) + 16 + 2 * MAX_BODIES as u64 * tiles),
             ),
             ("phasefluid/cell_solid", 4 * cells),
             ("phasefluid/heat_cell", 16 * cells),

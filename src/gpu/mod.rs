@@ -65,8 +65,10 @@ pub struct FluidFrame {
     pub heat_substeps: u32,
     /// Initial states of ice bodies created this frame, by slot.
     pub body_writes: Vec<(u32, buffers::GpuBody)>,
-    /// Run the rigid-body stage (some ice body is dynamic).
+    /// Run the rigid-body stage (some ice body exists).
     pub rigid: bool,
+    /// Couple dynamic ice bodies to the pressure solve (some ice body is dynamic).
+    pub coupled: bool,
     /// Scan for NaN/Inf after every stage.
     pub check_finite: bool,
 }
@@ -173,8 +175,10 @@ pub struct FramePlan {
     pub heat_iterations: u32,
     /// Heat stage repeats (substeps) this frame.
     pub heat_substeps: u32,
-    /// Rigid-body stage (some ice body is dynamic).
+    /// Rigid-body stage (some ice body exists).
     pub rigid: bool,
+    /// Rigid-fluid coupling in the pressure solve (some ice body is dynamic).
+    pub coupled: bool,
     /// NaN/Inf check after every stage.
     pub check_finite: bool,
 }
@@ -397,6 +401,7 @@ fn prepare_fluid(
         },
         heat_substeps: frame.heat_substeps.max(1),
         rigid: run && frame.rigid,
+        coupled: run && frame.rigid && frame.coupled,
         check_finite: frame.check_finite,
     };
     gpu.steps = steps_after;

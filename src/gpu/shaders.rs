@@ -4,8 +4,13 @@
 use bevy::prelude::*;
 
 /// (file stem, source) of every WGSL file.
-pub const SOURCES: [(&str, &str); 16] = [
+pub const SOURCES: [(&str, &str); 18] = [
     ("common", include_str!("../../shaders/common.wgsl")),
+    ("coupling", include_str!("../../shaders/coupling.wgsl")),
+    (
+        "rigid_coupling",
+        include_str!("../../shaders/rigid_coupling.wgsl"),
+    ),
     ("control", include_str!("../../shaders/control.wgsl")),
     (
         "spawn_particles",

@@ -17,7 +17,8 @@ use wgpu::ComputePassTimestampWrites;
 use super::{
     FluidFrame, FluidGpu, FluidRenderSystems,
     buffers::{
-        ARGS_CELLS, ARGS_CG, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES, FluidBuffers, args_offset,
+        ARGS_BODY, ARGS_CELLS, ARGS_CG, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES, FluidBuffers,
+        args_offset,
     },
     pipelines::{FluidPipelines, Kernel},
 };
@@ -165,13 +166,24 @@ fn stage_forces(ctx: &StageCtx, pass: &mut ComputePass) {
 }
 
 /// The shared PCG: `start` decides (on the GPU) whether the solve runs at all.
-fn record_cg(ctx: &StageCtx, pass: &mut ComputePass, start: Kernel, iterations: u32) {
+fn record_cg(
+    ctx: &StageCtx,
+    pass: &mut ComputePass,
+    start: Kernel,
+    iterations: u32,
+    coupled: bool,
+) {
     // one workgroup per 4x4x4 tile (direct: a GPU-skipped substep's init is harmless, its
     // solve is gated off by `start`), then the list of tiles with work, one thread per tile
     ctx.direct(pass, Kernel::CgInit, ctx.bufs.tiles);
     ctx.direct(pass, Kernel::CgBlocks, groups(ctx.bufs.tiles));
     ctx.direct(pass, start, 1);
     for _ in 0..iterations {
+        if coupled {
+            // the bodies' response to this direction, J^T M^-1 J p, before the product
+            ctx.indirect(pass, Kernel::CoupleReduce, ARGS_BODY);
+            ctx.direct(pass, Kernel::CoupleSum, 1);
+        }
         ctx.indirect(pass, Kernel::CgApply, ARGS_CG);
         ctx.direct(pass, Kernel::CgAlpha, 1);
         ctx.indirect(pass, Kernel::CgUpdateX, ARGS_CG);
@@ -180,11 +192,26 @@ fn record_cg(ctx: &StageCtx, pass: &mut ComputePass, start: Kernel, iterations: 
     }
 }
 
-/// Stage 5: pressure projection.
-fn stage_pressure(ctx: &StageCtx, pass: &mut ComputePass, iterations: u32) {
+/// Stage 5: pressure projection. With ice bodies, their mass properties are measured first
+/// (positions do not change before advection); dynamic bodies are coupled into the solve
+/// (Batty et al. 2007), and their new velocities come from its pressure.
+fn stage_pressure(ctx: &StageCtx, pass: &mut ComputePass, plan: &FramePlanRef) {
+    if plan.rigid {
+        ctx.indirect(pass, Kernel::RigidMeasure, ARGS_ONE);
+    }
     ctx.indirect(pass, Kernel::PressureAssemble, ARGS_CELLS);
-    record_cg(ctx, pass, Kernel::CgStartSubstep, iterations);
+    record_cg(
+        ctx,
+        pass,
+        Kernel::CgStartSubstep,
+        plan.iterations.0,
+        plan.coupled,
+    );
     ctx.direct(pass, Kernel::CgFinishPressure, 1);
+    if plan.coupled {
+        ctx.indirect(pass, Kernel::CoupleReduce, ARGS_BODY);
+        ctx.direct(pass, Kernel::CoupleVelocity, 1);
+    }
     ctx.indirect(pass, Kernel::PressureGradient, ARGS_FACES);
 }
 
@@ -205,7 +232,8 @@ fn stage_g2p(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.indirect(pass, Kernel::G2p, ARGS_PARTICLES);
 }
 
-/// Stage 8: rigid ice bodies (only when one is dynamic): reduce, then move rigidly.
+/// Stage 8: rigid ice bodies (when any exists): wall contact and integration of each body
+/// (measured before the pressure solve), then the rigid move of its particles.
 fn stage_rigid(ctx: &StageCtx, pass: &mut ComputePass, rigid: bool) {
     if rigid {
         ctx.indirect(pass, Kernel::RigidSolve, ARGS_ONE);
@@ -233,7 +261,7 @@ fn frame_solve(
 ) {
     let cells = groups(ctx.bufs.cells);
     ctx.direct(pass, assemble, cells);
-    record_cg(ctx, pass, Kernel::CgStartFrame, iterations);
+    record_cg(ctx, pass, Kernel::CgStartFrame, iterations, false);
     ctx.direct(pass, finish, 1);
 }
 
@@ -327,7 +355,7 @@ pub fn dispatch_frame(
         (2, |c, p, _| stage_p2g(c, p)),
         (3, |c, p, _| stage_classify(c, p)),
         (4, |c, p, _| stage_forces(c, p)),
-        (5, |c, p, f| stage_pressure(c, p, f.iterations.0)),
+        (5, |c, p, f| stage_pressure(c, p, f)),
         (6, |c, p, f| stage_extrapolate(c, p, f.layers)),
         (7, |c, p, _| stage_g2p(c, p)),
         (8, |c, p, f| stage_rigid(c, p, f.rigid)),
@@ -338,6 +366,7 @@ pub fn dispatch_frame(
         iterations: plan.iterations,
         layers: plan.layers,
         rigid: plan.rigid,
+        coupled: plan.coupled,
     };
     for _ in 0..plan.substeps {
         for (stage, record) in substep.iter() {
@@ -391,4 +420,5 @@ struct FramePlanRef {
     iterations: (u32, u32),
     layers: u32,
     rigid: bool,
+    coupled: bool,
 }

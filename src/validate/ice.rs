@@ -11,12 +11,26 @@ const ICE_FLOAT: &str = "(
     ],
 )";
 
-/// Water level (m) and the submerged fraction of the ice from a particle dump: the level is
-/// the median, over liquid columns at least a cell clear of the ice, of the highest particle
-/// plus half a spacing; the fraction is the share of ice particles below it (Archimedes:
-/// submerged volume over volume, which for an upright cube is the draft over the height and
-/// stays right when the body tilts).
-fn float_geometry(dump: &crate::stats::ParticleDump, h: f32, s_liquid: f32) -> Option<(f64, f64)> {
+/// Where the water stands and how much of the ice is below it, from one particle dump.
+struct Float {
+    /// The free surface the pressure solve sees (m): the interquartile mean, over liquid columns at
+    /// least a cell clear of the ice, of the height where the column's liquid volume fraction
+    /// crosses 1/2 (the level set of pressure_project.wgsl), interpolated between cell centres.
+    level: f64,
+    /// The highest particle plus half a spacing (m), over the same columns: FLIP's
+    /// loose top particles put it above the surface, so it is reported, not used.
+    top: f64,
+    /// Submerged volume over volume: each ice particle is a cube of its lattice spacing, cut
+    /// by the level (Archimedes; right for a tilted body too).
+    fraction: f64,
+}
+
+fn float_geometry(
+    dump: &crate::stats::ParticleDump,
+    h: f32,
+    s_liquid: f32,
+    s_ice: f32,
+) -> Option<Float> {
     let ice: Vec<&[f32; 8]> = dump.particles.iter().filter(|p| p[0] == 1.0).collect();
     if ice.is_empty() {
         return None;
@@ -28,23 +42,58 @@ fn float_geometry(dump: &crate::stats::ParticleDump, h: f32, s_liquid: f32) -> O
         min_z = min_z.min(p[3]);
         max_z = max_z.max(p[3]);
     }
-    let mut columns = std::collections::HashMap::<(i32, i32), f32>::new();
+    // per column: particles per cell layer, and the highest particle
+    let mut columns = std::collections::HashMap::<(i32, i32), (Vec<u32>, f32)>::new();
     for p in dump.particles.iter().filter(|p| p[0] == 0.0) {
         if p[1] > min_x - h && p[1] < max_x + h && p[3] > min_z - h && p[3] < max_z + h {
             continue;
         }
         let key = ((p[1] / h) as i32, (p[3] / h) as i32);
-        let e = columns.entry(key).or_insert(f32::MIN);
-        *e = e.max(p[2]);
+        let e = columns.entry(key).or_insert((Vec::new(), f32::MIN));
+        let k = (p[2] / h).max(0.0) as usize;
+        if e.0.len() <= k {
+            e.0.resize(k + 1, 0);
+        }
+        e.0[k] += 1;
+        e.1 = e.1.max(p[2]);
     }
-    let mut tops: Vec<f32> = columns.values().copied().collect();
-    if tops.is_empty() {
+    if columns.is_empty() {
         return None;
     }
-    tops.sort_by(f32::total_cmp);
-    let level = tops[tops.len() / 2] + 0.5 * s_liquid;
-    let below = ice.iter().filter(|p| p[2] < level).count();
-    Some((level as f64, below as f64 / ice.len() as f64))
+    let cell_fraction = (s_liquid / h).powi(3);
+    let mut levels = Vec::new();
+    let mut tops = Vec::new();
+    for (layers, top) in columns.values() {
+        tops.push((top + 0.5 * s_liquid) as f64);
+        let rho = |k: usize| layers.get(k).map_or(0.0, |&n| n as f32 * cell_fraction);
+        // the highest layer at least half full, and the crossing above its centre
+        if let Some(k) = (0..layers.len()).rev().find(|&k| rho(k) >= 0.5) {
+            let (a, b) = (rho(k), rho(k + 1));
+            levels.push(((k as f32 + 0.5 + (a - 0.5) / (a - b)) * h) as f64);
+        }
+    }
+    // the mean of the middle half: robust to wall columns and splashes, and not quantised
+    // to whole particles per cell as a median of single columns would be
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let mid = &v[v.len() / 4..(3 * v.len()).div_ceil(4)];
+        mid.iter().sum::<f64>() / mid.len() as f64
+    };
+    if levels.is_empty() {
+        return None;
+    }
+    let level = median(&mut levels);
+    let top = median(&mut tops);
+    let s = s_ice as f64;
+    let submerged: f64 = ice
+        .iter()
+        .map(|p| ((level - (p[2] as f64 - 0.5 * s)) / s).clamp(0.0, 1.0))
+        .sum();
+    Some(Float {
+        level,
+        top,
+        fraction: submerged / ice.len() as f64,
+    })
 }
 
 /// ice-float: a dynamic ice cube dropped onto a tank of water settles with the submerged
@@ -54,20 +103,21 @@ fn float_geometry(dump: &crate::stats::ParticleDump, h: f32, s_liquid: f32) -> O
 pub fn ice_float(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(ICE_FLOAT, "ice-float")?;
     let seconds = match size {
-        Size::Full | Size::Sweep(_) => 4.0,
+        Size::Full | Size::Sweep(_) => 6.0,
         Size::Small => {
             scene.domain.resolution = Some([16, 16, 16]);
             scene.domain.capacity = 40_000;
-            3.0
+            6.0
         }
     };
     let steps = (seconds / scene.solver.frame_dt).round() as u32;
     // dump the particles over the last quarter second to average the level and draft
-    let tail = (0.25 / scene.solver.frame_dt).round() as u32;
-    scene.solver.dump_every = (tail / 3).max(1);
+    let tail = (2.0 / scene.solver.frame_dt).round() as u32;
+    scene.solver.dump_every = (tail / 20).max(1);
     let domain = scene.fluid_domain()?;
     let h = domain.cell_size();
     let s_liquid = domain.particle_spacing(crate::domain::SpawnPhase::Liquid);
+    let s_ice = domain.particle_spacing(crate::domain::SpawnPhase::Solid);
     let ratio = (domain.materials.solid_density / domain.materials.liquid_density) as f64;
     let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
@@ -91,15 +141,16 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
             .find(|r| r.step == d.step)
             .ok_or("no statistics for a dump")?;
         let body = row.bodies.first().ok_or("no ice body in the statistics")?;
-        if let Some((level, fraction)) = float_geometry(d, h, s_liquid) {
-            fractions.push(fraction);
+        if let Some(g) = float_geometry(d, h, s_liquid, s_ice) {
+            fractions.push(g.fraction);
             table.push(format!(
-                "step {}: level {:.4} m, centre y {:.4} m, tilt {:.1} deg, submerged {:.3}",
+                "step {}: level {:.4} m (top particle {:.4} m), centre y {:.4} m, tilt {:.1} deg, submerged {:.3}",
                 d.step,
-                level,
+                g.level,
+                g.top,
                 body.center.y,
                 2.0 * body.rotation.w.abs().min(1.0).acos().to_degrees(),
-                fraction
+                g.fraction
             ));
         }
     }
