@@ -453,23 +453,4 @@ fn clamp_to_walls(g: vec3<f32>) -> vec3<f32> {
     return r;
 }
 
-// Coefficients of the 7-point Laplacian (diag, +x, +y, +z) for a liquid cell, unit spacing:
-// air neighbours are Dirichlet (value 0), closed walls and solids are Neumann.
-fn liquid_operator(c: vec3<i32>) -> vec4<f32> {
-    var a = vec4<f32>(0.0);
-    for (var ax = 0u; ax < 3u; ax++) {
-        let e = unit(ax);
-        if flag_at(c - e) != CELL_SOLID {
-            a.x += 1.0;
-        }
-        let fp = flag_at(c + e);
-        if fp != CELL_SOLID {
-            a.x += 1.0;
-        }
-        if fp == CELL_LIQUID {
-            a[ax + 1u] = -1.0;
-        }
-    }
-    return a;
-}
 

@@ -5,7 +5,7 @@
 // neither clumps nor loses volume.
 #import phasefluid::common::{
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
-    face_decode, flag_at, in_grid, unit, liquid_operator, p_pos, p_phase, particle_count, interp_face, to_grid,
+    face_decode, face_index, face_beta, flag_at, in_grid, unit, p_pos, p_phase, particle_count, interp_face, to_grid,
     clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, PHASE_OUTFLOW, PHASE_SOLID,
 }
 
@@ -18,7 +18,7 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     if cell_flag[i] == CELL_LIQUID {
-        let op = liquid_operator(cell_coord(i));
+        let op = correction_operator(cell_coord(i));
         if op.x > 0.0 {
             a = op;
             let rho = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
@@ -30,10 +30,54 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
                 lo = -0.5;
             }
             b = -clamp(rho - 1.0, lo, 1.0);
+            if touches_ice(cell_coord(i)) {
+                b = 0.0;
+            }
         }
     }
     cg_a[i] = a;
     cg_b[i] = b;
+}
+
+// Dynamic ice covers most of face f: the ice keeps its shape (its particles move rigidly),
+// so the correction treats it as a wall, as it does static ice, and cells that ice reaches
+// are no source (touches_ice). Without this the ice's own volume, counted in the cells'
+// density, pushes the liquid away from it and opens a gap that the coupled pressure solve
+// reads as extra displaced volume: in `validate ice-float` at 16^3 the cube floated with
+// 0.845 of its volume submerged instead of 0.918, 0.876 with this (0.909 with no
+// correction at all; at 32^3 the change is within the run's scatter, 0.887 and 0.882).
+fn ice_wall(f: u32) -> bool {
+    return face_beta[f] < 0.5;
+}
+
+// The 7-point operator over the faces that are neither static solid nor dynamic ice (air
+// neighbours are the surface, psi = 0).
+fn correction_operator(c: vec3<i32>) -> vec4<f32> {
+    var a = vec4<f32>(0.0);
+    for (var ax = 0u; ax < 3u; ax++) {
+        let e = unit(ax);
+        if flag_at(c - e) != CELL_SOLID && !ice_wall(face_index(ax, c)) {
+            a.x += 1.0;
+        }
+        let fp = flag_at(c + e);
+        if fp != CELL_SOLID && !ice_wall(face_index(ax, c + e)) {
+            a.x += 1.0;
+            if fp == CELL_LIQUID {
+                a[ax + 1u] = -1.0;
+            }
+        }
+    }
+    return a;
+}
+
+// Some dynamic ice reaches one of cell c's faces.
+fn touches_ice(c: vec3<i32>) -> bool {
+    for (var ax = 0u; ax < 3u; ax++) {
+        if face_beta[face_index(ax, c)] < 1.0 || face_beta[face_index(ax, c + unit(ax))] < 1.0 {
+            return true;
+        }
+    }
+    return false;
 }
 
 // No air among the cell's 18 face and edge neighbours.
@@ -68,7 +112,8 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
     let fl = flag_at(lo);
     let fh = flag_at(hi);
     var d = 0.0;
-    if fl != CELL_SOLID && fh != CELL_SOLID && (fl == CELL_LIQUID || fh == CELL_LIQUID) {
+    if fl != CELL_SOLID && fh != CELL_SOLID && (fl == CELL_LIQUID || fh == CELL_LIQUID)
+        && !ice_wall(f) {
         d = psi_at(hi) - psi_at(lo);
     }
     face_old[f] = d;

@@ -88,7 +88,8 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     cg_b[i] = b;
 }
 
-// The 7-point operator of liquid_operator, each face weighted by its liquid share.
+// The 7-point Laplacian (diag, +x, +y, +z; air neighbours Dirichlet at the ghost-fluid
+// surface, walls and solids Neumann), each face weighted by its liquid share.
 fn beta_operator(c: vec3<i32>) -> vec4<f32> {
     var a = vec4<f32>(0.0);
     for (var ax = 0u; ax < 3u; ax++) {

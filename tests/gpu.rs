@@ -403,10 +403,11 @@ fn over_cfl_frames_slow_down_and_stay_at_rest() {
     assert!(((last.volume - first.volume) / first.volume).abs() < 0.02);
 }
 
-/// A dynamic ice cube dropped onto water floats (REFERENCE.md §4): it neither sinks through
-/// nor leaves, keeps every particle, and settles with most of its height submerged. The
-/// issue's ±0.03 on the submerged fraction is checked by `phasefluid validate ice-float`,
-/// which this resolution does not meet (see the README).
+/// A dynamic ice cube released in water floats (REFERENCE.md §4): it neither sinks through
+/// nor leaves, keeps every particle, and settles with ρ_ice/ρ_water = 0.917 of its volume
+/// submerged. At 16³ the cube is 6.4 cells tall, so one cell is 16 % of its height: the
+/// tolerance here is 0.05 (a third of a cell; measured 0.042); the issue's ±0.03 is checked
+/// at 32³ by `phasefluid validate ice-float`, which it misses (README, Known shortfalls).
 #[test]
 fn dynamic_ice_floats_and_keeps_its_particles() {
     let _g = gpu();
@@ -415,8 +416,7 @@ fn dynamic_ice_floats_and_keeps_its_particles() {
         if m.metric != "submerged_fraction_error" {
             assert!(m.pass, "{} = {} ({})", m.metric, m.value, m.source);
         } else {
-            // floats (fraction < 1) and is mostly submerged (fraction > 0.5 of 0.917)
-            assert!(m.value < 0.4, "submerged fraction off by {}", m.value);
+            assert!(m.value < 0.05, "submerged fraction off by {}", m.value);
         }
     }
 }
@@ -448,6 +448,19 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
         "every solid particle is in the body"
     );
     assert!(state.mass > 0.0);
+    // free fall until it lands (0.05 m in 0.1 s): with no liquid, the coupled pressure
+    // solve must add no force, so v = -g t to within 1 %
+    let falling: Vec<_> = sim.rows.iter().filter(|r| r.time < 0.08).collect();
+    assert!(falling.len() >= 3, "rows before landing: {}", falling.len());
+    for r in falling {
+        let vy = r.bodies[0].linear_velocity.y;
+        let expect = -9.81 * r.time;
+        assert!(
+            (vy - expect).abs() < 0.01 * expect.abs(),
+            "t {}: vy {vy}, free fall {expect}",
+            r.time
+        );
+    }
     // fell from a centre at y = 0.07 m to the floor: centre at about half its height
     assert!(
         t.translation.y < 0.035 && t.translation.y > 0.01,

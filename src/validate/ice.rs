@@ -2,12 +2,20 @@
 
 use super::{CaseReport, Metric, Size, Timing, count_metric, parse, start};
 
+// The cube (8 cm, 0.917 of water's density) is released 8 mm above its equilibrium, in a
+// tank whose water is shaped around its submerged part (a slab under it and four boxes
+// around it, all on the one particle lattice), so that it bobs, settles and keeps clear of
+// the floor: the test is the hydrostatic balance, not a landing.
 const ICE_FLOAT: &str = "(
     domain: (size: (0.2, 0.2, 0.2), resolution: (32, 32, 32), capacity: 200000),
     solver: (frame_dt: 0.016666668),
     bodies: [
-        LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.1, 0.2), temperature: 273.15),
-        IceBox(min: (0.06, 0.1, 0.06), max: (0.14, 0.18, 0.14), temperature: 273.15, dynamic: true),
+        LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.036, 0.2), temperature: 273.15),
+        LiquidBox(min: (0.0, 0.036, 0.0), max: (0.06, 0.1, 0.2), temperature: 273.15),
+        LiquidBox(min: (0.14, 0.036, 0.0), max: (0.2, 0.1, 0.2), temperature: 273.15),
+        LiquidBox(min: (0.06, 0.036, 0.0), max: (0.14, 0.1, 0.06), temperature: 273.15),
+        LiquidBox(min: (0.06, 0.036, 0.14), max: (0.14, 0.1, 0.2), temperature: 273.15),
+        IceBox(min: (0.06, 0.036, 0.06), max: (0.14, 0.116, 0.14), temperature: 273.15, dynamic: true),
     ],
 )";
 
@@ -96,14 +104,14 @@ fn float_geometry(
     })
 }
 
-/// ice-float: a dynamic ice cube dropped onto a tank of water settles with the submerged
-/// fraction ρ_ice/ρ_water of its height (REFERENCE.md §4: 0.917), within issue #3's ± 0.03.
-/// Buoyancy is not added: it comes from the pressure solve with the ice as a lighter part of
-/// the flow. The table reports how the body bobs on the way.
+/// ice-float: a dynamic ice cube released in a tank of water settles with the submerged
+/// fraction ρ_ice/ρ_water of its volume (REFERENCE.md §4: 0.917), within issue #3's ± 0.03.
+/// Buoyancy is not added: it comes from the coupled pressure solve (coupling.wgsl). The
+/// fraction is averaged over the last 2 s; the table reports how the body bobs on the way.
 pub fn ice_float(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(ICE_FLOAT, "ice-float")?;
     let seconds = match size {
-        Size::Full | Size::Sweep(_) => 6.0,
+        Size::Full | Size::Sweep(_) => 5.0,
         Size::Small => {
             scene.domain.resolution = Some([16, 16, 16]);
             scene.domain.capacity = 40_000;
