@@ -167,9 +167,21 @@ mod tests {
             panic!("common.wgsl: {}", e.emit_to_string(&composer));
         }
         for (stem, src) in SOURCES.iter().skip(1) {
+            let path = format!("shaders/{stem}.wgsl");
+            if src.contains("#define_import_path") {
+                // a module other shaders import (coupling.wgsl): composed, not an entry
+                let added = composer.add_composable_module(ComposableModuleDescriptor {
+                    source: src,
+                    file_path: &path,
+                    ..Default::default()
+                });
+                if let Err(e) = added {
+                    panic!("{path}: {}", e.emit_to_string(&composer));
+                }
+                continue;
+            }
             let defs: HashMap<String, ShaderDefValue> =
                 [("LAYER".to_string(), ShaderDefValue::UInt(1))].into();
-            let path = format!("shaders/{stem}.wgsl");
             let made = composer.make_naga_module(NagaModuleDescriptor {
                 source: src,
                 file_path: &path,
