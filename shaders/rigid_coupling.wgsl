@@ -25,6 +25,20 @@ fn value_at(c: vec3<i32>) -> f32 {
     return value(cell_index(c));
 }
 
+// Sum the workgroup's (lin, ang) pairs in a fixed tree order into red[0]; called by every
+// invocation of the group.
+fn reduce_pair(lid: u32, lin: vec3<f32>, ang: vec3<f32>) {
+    red[lid] = array<vec3<f32>, 2>(lin, ang);
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid][0] += red[lid + off][0];
+            red[lid][1] += red[lid + off][1];
+        }
+        workgroupBarrier();
+    }
+}
+
 fn unpack10(v: u32) -> vec3<u32> {
     return vec3<u32>(v & 1023u, (v >> 10u) & 1023u, (v >> 20u) & 1023u);
 }
@@ -77,15 +91,7 @@ fn couple_reduce(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_i
             }
         }
     }
-    red[lid] = array<vec3<f32>, 2>(lin, ang);
-    workgroupBarrier();
-    for (var off = 32u; off > 0u; off = off >> 1u) {
-        if lid < off {
-            red[lid][0] += red[lid + off][0];
-            red[lid][1] += red[lid + off][1];
-        }
-        workgroupBarrier();
-    }
+    reduce_pair(lid, lin, ang);
     if lid == 0u {
         let s = couple_slot(k);
         partials[s] = vec4<f32>(red[0][0], 0.0);
@@ -105,15 +111,7 @@ fn sum_bodies(lid: u32, velocity: bool) {
             lin += partials[s].xyz;
             ang += partials[s + 1u].xyz;
         }
-        red[lid] = array<vec3<f32>, 2>(lin, ang);
-        workgroupBarrier();
-        for (var off = 32u; off > 0u; off = off >> 1u) {
-            if lid < off {
-                red[lid][0] += red[lid + off][0];
-                red[lid][1] += red[lid + off][1];
-            }
-            workgroupBarrier();
-        }
+        reduce_pair(lid, lin, ang);
         if lid == 0u && t.y > 0u {
             let sc = couple_scale();
             let y_lin = sc * bodies[b].inv_a.w * red[0][0];
