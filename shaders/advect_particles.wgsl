@@ -4,6 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face,
     to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, PHASE_SOLID, C_MAX_SPEED,
+    face_beta, face_index, unit, in_grid, cell_index, dynamic_ice,
 }
 
 @compute @workgroup_size(64)
@@ -56,7 +57,71 @@ fn walls(@builtin(global_invocation_id) id: vec3<u32>) {
         }
     }
     let h = cell_size();
-    p_pos[i] = vec4<f32>(params.origin_h.xyz + gc * h, p_pos[i].w);
+    var x = params.origin_h.xyz + gc * h;
+    if near_dynamic_ice(vec3<i32>(floor(gc))) {
+        let kept = keep_out_of_ice(i, x, v);
+        x = kept[0];
+        v = kept[1];
+    }
+    p_pos[i] = vec4<f32>(x, p_pos[i].w);
     p_vel[i] = vec4<f32>(v, p_vel[i].w);
     atomicMax(&counters[C_MAX_SPEED], bitcast<u32>(length(v)));
+}
+
+// Dynamic ice reaches one of cell c's faces (this substep's splat).
+fn near_dynamic_ice(c: vec3<i32>) -> bool {
+    if !in_grid(c) {
+        return false;
+    }
+    for (var a = 0u; a < 3u; a++) {
+        if face_beta[face_index(a, c)] < 1.0 || face_beta[face_index(a, c + unit(a))] < 1.0 {
+            return true;
+        }
+    }
+    return false;
+}
+
+// Penetration prevention (paper §5.2, after the phase separation of MultiFLIP, Boyd and
+// Bridson 2012): a liquid particle closer to a dynamic-ice particle than the two lattices
+// touch, half their spacings apart, is moved out to that distance from the nearest one, and
+// loses its velocity into the ice relative to the ice. Without it, liquid seeps into the
+// body's particle volume, the ice's share of the faces there shrinks, and the body loses
+// buoyancy (docs/ICE_FLOAT_EXPERIMENTS.md). Static ice is a solid for the grid already.
+fn keep_out_of_ice(i: u32, x: vec3<f32>, v: vec3<f32>) -> array<vec3<f32>, 2> {
+    let h = cell_size();
+    let contact = 0.25 * h * (1.0 + pow(params.rigid.x, -1.0 / 3.0));
+    let base = vec3<i32>(floor(to_grid(x)));
+    var best = contact * contact;
+    var found = 0xffffffffu;
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let ci = cell_index(c);
+        for (var t = cell_start[ci]; t < cell_start[ci + 1u]; t++) {
+            let j = p_sorted[t];
+            if !dynamic_ice(j) {
+                continue;
+            }
+            let d = x - p_pos[j].xyz;
+            let d2 = dot(d, d);
+            if d2 < best {
+                best = d2;
+                found = j;
+            }
+        }
+    }
+    if found == 0xffffffffu || best <= 0.0 {
+        return array<vec3<f32>, 2>(x, v);
+    }
+    let xj = p_pos[found].xyz;
+    let n = (x - xj) / sqrt(best);
+    let vn = dot(v - p_vel[found].xyz, n);
+    let x_out = clamp_to_walls_world(xj + contact * n);
+    return array<vec3<f32>, 2>(x_out, v - min(vn, 0.0) * n);
+}
+
+fn clamp_to_walls_world(x: vec3<f32>) -> vec3<f32> {
+    return params.origin_h.xyz + clamp_to_walls(to_grid(x)) * cell_size();
 }

@@ -95,6 +95,13 @@ const PHASE_OUTFLOW: u32 = 15u;
 const CELL_AIR: u32 = 0u;
 const CELL_LIQUID: u32 = 1u;
 const CELL_SOLID: u32 = 2u;
+// transient flags of `classify` (transfer_p2g): a cell holding only dynamic ice, before and
+// after the test for an air neighbour; `classify_resolve` turns them into AIR or LIQUID
+const CELL_ICE_ONLY: u32 = 3u;
+const CELL_ICE_EXPOSED: u32 = 4u;
+const CELL_ICE_INNER: u32 = 5u;
+// cell_solid counts static ice in its low 16 bits and dynamic ice in its high 16 (sort count)
+const DYNAMIC_ICE_UNIT: u32 = 65536u;
 
 // face_acc holds 4 accumulators per face (see transfer_p2g): water momentum, water weight,
 // dynamic-ice volume weight, and the slot + 1 of the dynamic body that touches the face. The

@@ -4,6 +4,7 @@
     params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
     dynamic_ice,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_OUTFLOW, PHASE_SOLID,
+    DYNAMIC_ICE_UNIT,
 }
 
 fn particle_cell(i: u32) -> u32 {
@@ -36,9 +37,9 @@ fn count(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let c = particle_cell(i);
     atomicAdd(&cell_count[c], 1u);
-    if p_phase[i] == PHASE_SOLID && !dynamic_ice(i) {
-        // static ice blocks the flow; dynamic ice is part of it
-        atomicAdd(&cell_solid[c], 1u);
+    if p_phase[i] == PHASE_SOLID {
+        // static ice blocks the flow; dynamic ice is part of it (counted apart, for classify)
+        atomicAdd(&cell_solid[c], select(1u, DYNAMIC_ICE_UNIT, dynamic_ice(i)));
     }
 }
 

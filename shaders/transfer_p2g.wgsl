@@ -6,6 +6,7 @@
     cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims, face_dims, face_index, face_decode,
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
     FIXED_SCALE, PHASE_OUTFLOW, PHASE_SOLID, CELL_AIR, CELL_LIQUID, CELL_SOLID, C_OCCUPIED,
+    CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
 }
 
 fn fixed(x: f32) -> i32 {
@@ -103,7 +104,13 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     var v = 0.0;
     var phi = 0.0;
     if wi > 0 {
+        // the ice's volume over a full face where ice and water do not fill it (the gap
+        // between the two particle lattices is liquid), else its share of what is there
+        let rest = params.material.z * FIXED_SCALE;
         phi = f32(wi) / f32(wi + w);
+        if w > 0 {
+            phi = f32(wi) / max(f32(wi + w), rest);
+        }
         if phi < PHI_EPS {
             phi = 0.0;
         } else if phi > 1.0 - PHI_EPS {
@@ -127,8 +134,9 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     face_valid[f] = select(0u, 1u, w > 0 || wi > 0);
 }
 
-// Stage 3: a cell holding a solid particle is solid, else one holding any particle is
-// liquid, else air.
+// Stage 3: a cell holding a static-ice particle is solid, else one holding any particle is
+// liquid, else air; a cell holding dynamic ice and nothing else is settled by
+// `classify_exposed` and `classify_resolve`.
 @compute @workgroup_size(64)
 fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
@@ -136,9 +144,46 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let n = atomicLoad(&cell_count[c]);
+    let solid = atomicLoad(&cell_solid[c]);
     var flag = select(CELL_AIR, CELL_LIQUID, n > 0u);
-    if atomicLoad(&cell_solid[c]) > 0u {
+    if (solid & (DYNAMIC_ICE_UNIT - 1u)) > 0u {
         flag = CELL_SOLID;
+    } else if n > 0u && solid / DYNAMIC_ICE_UNIT == n {
+        flag = CELL_ICE_ONLY;
     }
     cell_flag[c] = flag;
+}
+
+// A cell of dynamic ice alone with an air neighbour is the body's surface above the water:
+// it is air for the pressure solve (p = 0 on the ice's dry side), so the liquid at the
+// waterline beside the body meets the free surface rather than a lid of ice cells whose
+// pressure would be free. Ice-only cells inside the body, or below the water, stay liquid
+// cells: the hydrostatic pressure carries on through them to the body's wet faces (Batty et
+// al. 2007). The marks are written as new values so that no cell reads another's result.
+@compute @workgroup_size(64)
+fn classify_exposed(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() || cell_flag[i] != CELL_ICE_ONLY {
+        return;
+    }
+    let c = cell_coord(i);
+    var exposed = false;
+    for (var a = 0u; a < 3u; a++) {
+        exposed = exposed || flag_at(c - unit(a)) == CELL_AIR || flag_at(c + unit(a)) == CELL_AIR;
+    }
+    cell_flag[i] = select(CELL_ICE_INNER, CELL_ICE_EXPOSED, exposed);
+}
+
+@compute @workgroup_size(64)
+fn classify_resolve(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() {
+        return;
+    }
+    let f = cell_flag[i];
+    if f == CELL_ICE_EXPOSED {
+        cell_flag[i] = CELL_AIR;
+    } else if f >= CELL_ICE_ONLY {
+        cell_flag[i] = CELL_LIQUID;
+    }
 }

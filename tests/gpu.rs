@@ -405,19 +405,15 @@ fn over_cfl_frames_slow_down_and_stay_at_rest() {
 
 /// A dynamic ice cube released in water floats (REFERENCE.md §4): it neither sinks through
 /// nor leaves, keeps every particle, and settles with ρ_ice/ρ_water = 0.917 of its volume
-/// submerged. At 16³ the cube is 6.4 cells tall, so one cell is 16 % of its height: the
-/// tolerance here is 0.05 (a third of a cell; measured 0.042); the issue's ±0.03 is checked
-/// at 32³ by `phasefluid validate ice-float`, which it misses (README, Known shortfalls).
+/// submerged, to issue #3's ±0.03 at 16³ too (the cube is 6.4 cells tall there; measured
+/// error 0.006; 0.0075 at 32³ by `phasefluid validate ice-float`).
 #[test]
 fn dynamic_ice_floats_and_keeps_its_particles() {
     let _g = gpu();
     let rep = validate::ice_float(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    // every metric at its own tolerance: the draft within issue #3's +- 0.03 at 16^3 too
     for m in &rep.metrics {
-        if m.metric != "submerged_fraction_error" {
-            assert!(m.pass, "{} = {} ({})", m.metric, m.value, m.source);
-        } else {
-            assert!(m.value < 0.05, "submerged fraction off by {}", m.value);
-        }
+        assert!(m.pass, "{} = {} ({})", m.metric, m.value, m.source);
     }
 }
 

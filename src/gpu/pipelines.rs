@@ -59,6 +59,8 @@ kernels! {
     P2gSplat => ("transfer_p2g", "splat", false, 0),
     P2gNormalize => ("transfer_p2g", "normalize", false, 0),
     Classify => ("transfer_p2g", "classify", false, 0),
+    ClassifyExposed => ("transfer_p2g", "classify_exposed", false, 0),
+    ClassifyResolve => ("transfer_p2g", "classify_resolve", false, 0),
     Gravity => ("forces_apply", "gravity", false, 0),
     PressureAssemble => ("pressure_project", "assemble", false, 0),
     PressureGradient => ("pressure_project", "gradient", false, 0),

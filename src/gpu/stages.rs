@@ -158,6 +158,8 @@ fn stage_p2g(ctx: &StageCtx, pass: &mut ComputePass) {
 /// Stage 3: cell classification.
 fn stage_classify(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.indirect(pass, Kernel::Classify, ARGS_CELLS);
+    ctx.indirect(pass, Kernel::ClassifyExposed, ARGS_CELLS);
+    ctx.indirect(pass, Kernel::ClassifyResolve, ARGS_CELLS);
 }
 
 /// Stage 4: gravity.
