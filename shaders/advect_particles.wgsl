@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face,
     to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, PHASE_SOLID, C_MAX_SPEED,
-    face_beta, face_index, unit, in_grid, cell_index, dynamic_ice,
+    face_beta, face_index, unit, in_grid, nearest_ice,
 }
 
 @compute @workgroup_size(64)
@@ -90,31 +90,12 @@ fn near_dynamic_ice(c: vec3<i32>) -> bool {
 fn keep_out_of_ice(i: u32, x: vec3<f32>, v: vec3<f32>) -> array<vec3<f32>, 2> {
     let h = cell_size();
     let contact = 0.25 * h * (1.0 + pow(params.rigid.x, -1.0 / 3.0));
-    let base = vec3<i32>(floor(to_grid(x)));
-    var best = contact * contact;
-    var found = 0xffffffffu;
-    for (var k = 0; k < 27; k++) {
-        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
-        if !in_grid(c) {
-            continue;
-        }
-        let ci = cell_index(c);
-        for (var t = cell_start[ci]; t < cell_start[ci + 1u]; t++) {
-            let j = p_sorted[t];
-            if !dynamic_ice(j) {
-                continue;
-            }
-            let d = x - p_pos[j].xyz;
-            let d2 = dot(d, d);
-            if d2 < best {
-                best = d2;
-                found = j;
-            }
-        }
-    }
-    if found == 0xffffffffu || best <= 0.0 {
+    let near = nearest_ice(i, x, contact * contact, true);
+    if near.index == 0xffffffffu || near.dist_sq <= 0.0 {
         return array<vec3<f32>, 2>(x, v);
     }
+    let found = near.index;
+    let best = near.dist_sq;
     let xj = p_pos[found].xyz;
     let n = (x - xj) / sqrt(best);
     let vn = dot(v - p_vel[found].xyz, n);

@@ -278,6 +278,37 @@ fn dynamic_ice(i: u32) -> bool {
     return b >= 0 && u32(b) < body_slots() && bodies[u32(b)].vel.w == BODY_DYNAMIC;
 }
 
+// The ice particle nearest to x (other than i) within sqrt(r_sq), from the cell lists of the
+// last sort: one that belongs to a body, or, with `dynamic_only`, to a dynamic body.
+// `index` is 0xffffffff when there is none.
+struct NearestIce {
+    index: u32,
+    dist_sq: f32,
+}
+
+fn nearest_ice(i: u32, x: vec3<f32>, r_sq: f32, dynamic_only: bool) -> NearestIce {
+    let base = vec3<i32>(floor(to_grid(x)));
+    var best = NearestIce(0xffffffffu, r_sq);
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let ci = cell_index(c);
+        for (var t = cell_start[ci]; t < cell_start[ci + 1u]; t++) {
+            let j = p_sorted[t];
+            if j == i || p_phase[j] != PHASE_SOLID || body_of(j) < 0 || (dynamic_only && !dynamic_ice(j)) {
+                continue;
+            }
+            let d = p_pos[j].xyz - x;
+            if dot(d, d) < best.dist_sq {
+                best = NearestIce(j, dot(d, d));
+            }
+        }
+    }
+    return best;
+}
+
 // Thermal constants, mirrors `GpuThermal` in src/gpu/buffers.rs. Bound (group 3) only by the
 // kernels dispatched directly: spawning, heat, statistics.
 struct Thermal {

@@ -11,7 +11,7 @@
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, p_sorted, bodies, body_of, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
+    counters, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, p_sorted, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -434,7 +434,7 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
         // frozen: it joins the body of the nearest ice within one cell (the ice grows,
         // paper Fig. 8), moving with it; away from any body it joins the domain's fixed
         // FrozenIce body (params.rigid.y = its slot + 1; 0: none, body-less static ice)
-        var b = nearest_body(i, g);
+        var b = nearest_body(i);
         if b < 0 {
             b = i32(params.rigid.y) - 1;
         }
@@ -450,32 +450,12 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     p_phase[i] = ph;
 }
 
-// Body of the nearest ice particle within one cell of grid point g (-1: none), from the
-// cell lists of the last sort.
-fn nearest_body(i: u32, g: vec3<f32>) -> i32 {
-    let base = vec3<i32>(floor(g));
+// Body of the nearest ice particle within one cell of particle i (-1: none).
+fn nearest_body(i: u32) -> i32 {
     let h = params.origin_h.w;
-    var best = h * h;
-    var found = -1;
-    for (var k = 0; k < 27; k++) {
-        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
-        if !in_grid(c) {
-            continue;
-        }
-        let ci = cell_index(c);
-        for (var t = cell_start[ci]; t < cell_start[ci + 1u]; t++) {
-            let j = p_sorted[t];
-            if j == i || p_phase[j] != PHASE_SOLID {
-                continue;
-            }
-            let d = p_pos[j].xyz - p_pos[i].xyz;
-            let d2 = dot(d, d);
-            let b = body_of(j);
-            if d2 < best && b >= 0 {
-                best = d2;
-                found = b;
-            }
-        }
+    let near = nearest_ice(i, p_pos[i].xyz, h * h, false);
+    if near.index == 0xffffffffu {
+        return -1;
     }
-    return found;
+    return body_of(near.index);
 }
