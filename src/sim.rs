@@ -46,6 +46,8 @@ pub struct ActiveDomain {
     pub bodies: Vec<(Entity, bool)>,
     /// Slot of the [`FrozenIce`](crate::domain::FrozenIce) body, once reserved.
     pub frozen_slot: Option<u32>,
+    /// Spawners planned so far in this generation (the next one's serial).
+    pub spawners_seen: u32,
 }
 
 /// Initial states of bodies created this frame, by slot.
@@ -78,6 +80,10 @@ pub struct FluidSpawnerState {
     pub carry: f32,
     /// A capacity warning was issued.
     pub warned: bool,
+    /// Order in which the spawner was first planned in this generation; it seeds the
+    /// spawner's random emission. (Not the entity's index: that shifts with every resource a
+    /// plugin adds, since resources are entities, and with it the poured particles.)
+    pub serial: u32,
 }
 
 /// Spawn commands planned this frame.
@@ -174,6 +180,7 @@ pub(crate) fn configure_domain(
     active.thermal_needed = false;
     active.bodies.clear();
     active.frozen_slot = None;
+    active.spawners_seen = 0;
     *ledger = ParticleLedger::default();
     stats.latest = None;
     let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
@@ -264,13 +271,19 @@ pub(crate) fn plan_spawns(
     let (domain, origin) = (&domain, &origin);
     let before = pending.0.len();
     for (entity, spawner, transform, state) in spawners.iter_mut() {
-        let mut fresh = FluidSpawnerState {
-            generation: active.generation,
-            ..default()
+        let fresh = |active: &mut ActiveDomain| {
+            active.spawners_seen += 1;
+            FluidSpawnerState {
+                generation: active.generation,
+                serial: active.spawners_seen - 1,
+                ..default()
+            }
         };
         let mut state_ref = match state {
             Some(s) => s,
             None => {
+                let mut fresh = fresh(&mut *active);
+                let seed = *frame_counter ^ fresh.serial;
                 // plan with a local state this frame; the component lands after commands
                 plan_one(
                     spawner,
@@ -282,15 +295,16 @@ pub(crate) fn plan_spawns(
                     &mut ledger,
                     &mut diag,
                     &mut pending,
-                    *frame_counter ^ entity.index_u32(),
+                    seed,
                 );
                 commands.entity(entity).insert(fresh);
                 continue;
             }
         };
         if state_ref.generation != active.generation {
-            *state_ref = fresh;
+            *state_ref = fresh(&mut *active);
         }
+        let seed = *frame_counter ^ state_ref.serial;
         plan_one(
             spawner,
             transform.translation,
@@ -301,7 +315,7 @@ pub(crate) fn plan_spawns(
             &mut ledger,
             &mut diag,
             &mut pending,
-            *frame_counter ^ entity.index_u32(),
+            seed,
         );
     }
     let air = domain.materials.air_temperature;
