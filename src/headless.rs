@@ -17,7 +17,7 @@ use bevy::{
 };
 
 use crate::{
-    PhaseFluidPlugin,
+    PhaseFluidPlugins,
     gpu::FluidShared,
     render::{FluidSurfaceRenderPlugin, FluidSurfaceView, surface::FluidSurfaceFrames},
     scene::FluidScene,
@@ -107,11 +107,50 @@ pub fn spawn_image_camera(
     (handle, camera)
 }
 
+/// How [`HeadlessSim::with_options`] builds its app.
+pub struct HeadlessOptions {
+    /// Settings (default: the scene's).
+    pub settings: Option<PhaseFluidSettings>,
+    /// A camera whose frames [`HeadlessSim::capture`] returns.
+    pub capture: Option<FrameCapture>,
+    /// Constrain the device to these limits (e.g. `wgpu::Limits::default()`, WebGPU's).
+    pub limits: Option<wgpu::Limits>,
+    /// Edits the plugin group, e.g. `|g| g.disable::<HeatPlugin>()` (default: every feature).
+    pub features: fn(bevy::app::PluginGroupBuilder) -> bevy::app::PluginGroupBuilder,
+}
+
+impl Default for HeadlessOptions {
+    fn default() -> Self {
+        Self {
+            settings: None,
+            capture: None,
+            limits: None,
+            features: |g| g,
+        }
+    }
+}
+
 /// `DefaultPlugins` for an app without a window (examples under `--headless`, tests): no
 /// primary window, no exit when there is none, no pipelined rendering (so every `update()`
 /// records its frame), no winit.
 pub fn headless_plugins() -> bevy::app::PluginGroupBuilder {
+    headless_plugins_with_limits(None)
+}
+
+/// [`headless_plugins`] on a device whose limits are constrained to `limits` (for instance
+/// `wgpu::Limits::default()`, WebGPU's defaults), so a test sees what a browser would.
+pub fn headless_plugins_with_limits(limits: Option<wgpu::Limits>) -> bevy::app::PluginGroupBuilder {
+    let render = bevy::render::RenderPlugin {
+        render_creation: bevy::render::settings::RenderCreation::Automatic(Box::new(
+            bevy::render::settings::WgpuSettings {
+                constrained_limits: limits,
+                ..default()
+            },
+        )),
+        ..default()
+    };
     let plugins = DefaultPlugins
+        .set(render)
         .set(WindowPlugin {
             primary_window: None,
             exit_condition: ExitCondition::DontExit,
@@ -268,15 +307,44 @@ impl HeadlessSim {
         settings: Option<PhaseFluidSettings>,
         capture: Option<FrameCapture>,
     ) -> Result<Self, String> {
+        Self::with_limits(scene, settings, capture, None)
+    }
+
+    /// [`HeadlessSim::with_frames`] on a device constrained to `limits` (see
+    /// [`headless_plugins_with_limits`]).
+    pub fn with_limits(
+        scene: &FluidScene,
+        settings: Option<PhaseFluidSettings>,
+        capture: Option<FrameCapture>,
+        limits: Option<wgpu::Limits>,
+    ) -> Result<Self, String> {
+        Self::with_options(
+            scene,
+            HeadlessOptions {
+                settings,
+                capture,
+                limits,
+                ..default()
+            },
+        )
+    }
+
+    /// The most general constructor: see [`HeadlessOptions`].
+    pub fn with_options(scene: &FluidScene, options: HeadlessOptions) -> Result<Self, String> {
+        let HeadlessOptions {
+            settings,
+            capture,
+            limits,
+            features,
+        } = options;
         let mut app = App::new();
-        let plugins = headless_plugins();
+        let plugins = headless_plugins_with_limits(limits);
         let mut settings = settings.unwrap_or_else(|| scene.solver.clone());
         // start paused: steps are counted only once everything is ready
         let run_paused = settings.paused;
         settings.paused = true;
-        app.add_plugins(plugins).add_plugins(PhaseFluidPlugin {
-            settings: settings.clone(),
-        });
+        app.add_plugins(plugins)
+            .add_plugins(features(PhaseFluidPlugins::with_settings(settings.clone())));
         if let Some(c) = &capture {
             app.add_plugins(FluidSurfaceRenderPlugin)
                 .insert_resource(c.surface);
@@ -462,6 +530,15 @@ impl HeadlessSim {
             .world()
             .get_resource::<crate::render::FluidSurfaceStats>()
             .cloned()
+    }
+
+    /// The registered stages, in recording order (the `ms_<stage>` columns).
+    pub fn stage_names(&self) -> Vec<&'static str> {
+        self.app
+            .world()
+            .get_resource::<crate::sim::registry::Registry>()
+            .map(|r| r.stage_names())
+            .unwrap_or_default()
     }
 
     /// Adapter name.

@@ -7,20 +7,21 @@
 //! ```no_run
 //! # use bevy::prelude::*;
 //! # use phasefluid::{prelude::*, inspector::PhaseFluidInspectorPlugin};
-//! App::new().add_plugins((DefaultPlugins, PhaseFluidPlugin::default(), PhaseFluidInspectorPlugin));
+//! App::new().add_plugins((DefaultPlugins, PhaseFluidPlugin, PhaseFluidInspectorPlugin));
 //! ```
 
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 
 use crate::{
-    domain::{HeatEmitter, HeatOutput, IceBodyState},
+    heat::{HeatEmitter, HeatOutput},
+    ice::IceBodyState,
     render::{
         FluidParticleRenderPlugin, FluidParticleView, FluidSurfaceRenderPlugin, FluidSurfaceStats,
         FluidSurfaceView, ParticleColor, SurfaceMode,
     },
     settings::PhaseFluidSettings,
-    stats::{FluidDiagnostics, FluidStats, STAGES},
+    stats::{FluidDiagnostics, FluidStats},
 };
 
 /// Adds the inspector window (and egui and both renderers when they are missing).
@@ -287,7 +288,7 @@ fn inspector(
             if stats.gpu_timestamps && !row.stage_ms.is_empty() {
                 ui.label("GPU time per stage (timestamp queries), ms");
                 egui::Grid::new("stages").striped(true).show(ui, |ui| {
-                    for (name, ms) in STAGES.iter().zip(row.stage_ms.iter()) {
+                    for (name, ms) in row.stage_names.iter().zip(row.stage_ms.iter()) {
                         if *ms > 0.0 {
                             ui.label(*name);
                             ui.label(format!("{ms:.3}"));

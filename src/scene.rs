@@ -18,9 +18,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::{
     domain::{
-        EmitterRegion, FluidDomain, FluidSpawner, HeatEmitter, HeatOutput, IceBody, IceMotion,
-        Materials, SpawnMode, SpawnPhase, SpawnShape, WallSide, Walls, shape_inside,
+        FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnPhase, SpawnShape, Walls,
+        shape_inside,
     },
+    heat::{EmitterRegion, HeatEmitter, HeatOutput, WallSide},
+    ice::{IceBody, IceMotion},
     settings::PhaseFluidSettings,
 };
 

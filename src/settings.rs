@@ -55,7 +55,7 @@ pub struct PhaseFluidSettings {
     /// whole solve, so it can take up only its own latent heat within one: the frame's heat
     /// step is split into N ≤ `max_heat_substeps` substeps so that the hottest and coldest
     /// temperatures present move a front by at most half a cell each (see
-    /// [`heat_substeps`](crate::sim::heat_substeps)). Game scenes at h = 1 cm need 1 or 2;
+    /// [`heat_substeps`](crate::heat::plan::heat_substeps)). Game scenes at h = 1 cm need 1 or 2;
     /// fine laboratory grids more. 1 turns it off.
     pub max_heat_substeps: u32,
     /// Radius r of the eq. 5 kernel W = max(0, 1 − d²/r²), in cells (0.5..=1.5). Every

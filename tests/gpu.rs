@@ -305,7 +305,7 @@ fn ice_mesh_fills_exactly_its_voxelised_lattice() {
 /// joins the domain's `FrozenIce` body; and every solid particle belongs to some body.
 #[test]
 fn ice_bodies_track_melting_and_freezing() {
-    use phasefluid::domain::{FrozenIce, IceBodyState};
+    use phasefluid::ice::{FrozenIce, IceBodyState};
     let _g = gpu();
     let melt = scene(
         "(domain: (size: (0.1, 0.1, 0.1), resolution: (8, 8, 8), capacity: 8000),
@@ -423,7 +423,7 @@ fn dynamic_ice_floats_and_keeps_its_particles() {
 /// corrects it.
 #[test]
 fn ice_body_component_writes_back_and_refuses_bad_input() {
-    use phasefluid::domain::{IceBody, IceBodyState};
+    use phasefluid::ice::{IceBody, IceBodyState};
     let _g = gpu();
     let s = scene(
         "(domain: (size: (0.1, 0.1, 0.1), resolution: (8, 8, 8), capacity: 8000),
@@ -433,7 +433,7 @@ fn ice_body_component_writes_back_and_refuses_bad_input() {
     sim.advance(40, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let world = sim.app.world_mut();
     let mut q = world
-        .query_filtered::<(&IceBody, &IceBodyState, &Transform), Without<phasefluid::domain::FrozenIce>>();
+        .query_filtered::<(&IceBody, &IceBodyState, &Transform), Without<phasefluid::ice::FrozenIce>>();
     let states: Vec<(IceBodyState, Transform)> =
         q.iter(world).map(|(_, s, t)| (s.clone(), *t)).collect();
     assert_eq!(states.len(), 1, "only the valid body was created");

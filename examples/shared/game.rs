@@ -71,7 +71,7 @@ pub fn run(example: Example) -> AppExit {
         app.add_plugins(DefaultPlugins);
     }
     app.add_plugins((
-        PhaseFluidPlugin::default(),
+        PhaseFluidPlugin,
         FluidSurfaceRenderPlugin,
         FluidParticleRenderPlugin,
     ));

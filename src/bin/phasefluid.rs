@@ -9,7 +9,7 @@ use phasefluid::{
     headless::{FrameCapture, HeadlessSim},
     render::{FluidSurfaceSettings, FluidSurfaceView, SurfaceMode},
     scene::FluidScene,
-    stats::{FluidStatsRow, STAGES},
+    stats::FluidStatsRow,
     validate::{self, Size},
 };
 
@@ -189,15 +189,15 @@ fn main() -> ExitCode {
     }
 }
 
-fn csv_header() -> String {
+fn csv_header(stages: &[&str]) -> String {
     let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage".to_string();
-    for s in STAGES {
+    for s in stages {
         h.push_str(&format!(",ms_{s}"));
     }
     h
 }
 
-fn csv_row(r: &FluidStatsRow) -> String {
+fn csv_row(r: &FluidStatsRow, stages: &[&str]) -> String {
     let mut s = format!(
         "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e},{},{:.6e},{},{}",
         r.step,
@@ -230,8 +230,8 @@ fn csv_row(r: &FluidStatsRow) -> String {
         r.outside,
         r.nonfinite_stage.unwrap_or("")
     );
-    for i in 0..STAGES.len() {
-        match r.stage_ms.get(i) {
+    for name in stages {
+        match r.stage(name) {
             Some(ms) => s.push_str(&format!(",{ms:.4}")),
             None => s.push(','),
         }
@@ -360,9 +360,10 @@ fn run(
     }
     bar.finish();
     let mut f = std::fs::File::create(out.join("stats.csv")).map_err(|e| e.to_string())?;
-    writeln!(f, "{}", csv_header()).map_err(|e| e.to_string())?;
+    let stages = sim.stage_names();
+    writeln!(f, "{}", csv_header(&stages)).map_err(|e| e.to_string())?;
     for r in &sim.rows {
-        writeln!(f, "{}", csv_row(r)).map_err(|e| e.to_string())?;
+        writeln!(f, "{}", csv_row(r, &stages)).map_err(|e| e.to_string())?;
     }
     if sim.rows.iter().any(|r| !r.bodies.is_empty()) {
         let mut f = std::fs::File::create(out.join("bodies.csv")).map_err(|e| e.to_string())?;
@@ -627,9 +628,9 @@ fn report_cmd(
 /// Medians over the rows of (dynamics, phase transition) ms per step as the paper's Table 3
 /// splits them: the heat stage (heat transfer and latent heat) against every other stage.
 fn split_ms(rows: &[FluidStatsRow]) -> (f32, f32) {
-    let heat = STAGES
-        .iter()
-        .position(|s| *s == "heat")
+    let heat = rows
+        .last()
+        .and_then(|r| r.stage_names.iter().position(|s| *s == "heat"))
         .unwrap_or(usize::MAX);
     let dynamics = median(
         rows.iter()
@@ -753,12 +754,12 @@ fn bench(scenes: Vec<PathBuf>, steps: u32, warmup: u32) -> Result<(), String> {
         );
         println!("| stage | ms/step (median) |\n|---|---|");
         let mut total = 0.0;
-        for (i, s) in STAGES.iter().enumerate() {
-            let m = median(
-                rows.iter()
-                    .filter_map(|r| r.stage_ms.get(i).copied())
-                    .collect(),
-            );
+        let names = rows
+            .last()
+            .map(|r| r.stage_names.clone())
+            .unwrap_or_default();
+        for s in names {
+            let m = median(rows.iter().filter_map(|r| r.stage(s)).collect());
             total += m;
             println!("| {s} | {m:.3} |");
         }

@@ -82,7 +82,7 @@ impl Default for FluidParticleView {
 /// Registers the particle view.
 pub struct FluidParticleRenderPlugin;
 
-const SHADER: &str = include_str!("../../shaders/render_particles.wgsl");
+const SHADER: &str = include_str!("../../shaders/render/render_particles.wgsl");
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]

@@ -138,8 +138,11 @@ pub struct Timing {
     pub steps: usize,
     /// Median GPU ms per step, summed over the stages (NaN without timestamp queries).
     pub gpu_ms_per_step: f64,
-    /// Median GPU ms per step of each stage, in `stats::STAGES` order.
+    /// Median GPU ms per step of each stage, in `stage_names` order.
     pub stage_ms: Vec<f64>,
+    /// The registered stages, in recording order.
+    #[serde(default)]
+    pub stage_names: Vec<String>,
 }
 
 impl Timing {
@@ -153,7 +156,11 @@ impl Timing {
             v.sort_by(f64::total_cmp);
             v[v.len() / 2]
         };
-        let n = crate::stats::STAGES.len();
+        let names = rows
+            .last()
+            .map(|r| r.stage_names.clone())
+            .unwrap_or_default();
+        let n = names.len();
         Self {
             steps: rows.len(),
             gpu_ms_per_step: median(
@@ -171,7 +178,14 @@ impl Timing {
                     )
                 })
                 .collect(),
+            stage_names: names.iter().map(|s| s.to_string()).collect(),
         }
+    }
+
+    /// Median GPU ms per step of the stage `name`.
+    pub fn stage(&self, name: &str) -> Option<f64> {
+        let i = self.stage_names.iter().position(|s| s == name)?;
+        self.stage_ms.get(i).copied()
     }
 }
 

@@ -142,15 +142,15 @@ pub fn culling(
         }
         dt = dt.max((a[7] - b[7]).abs() as f64);
     }
-    let skipped = crate::stats::STAGES
+    let skipped = t_off
+        .stage_names
         .iter()
-        .enumerate()
-        .filter(|(i, _)| {
-            let on = t_on.stage_ms.get(*i).copied().unwrap_or(f64::NAN);
-            let off = t_off.stage_ms.get(*i).copied().unwrap_or(f64::NAN);
+        .filter(|s| {
+            let on = t_on.stage(s).unwrap_or(f64::NAN);
+            let off = t_off.stage(s).unwrap_or(f64::NAN);
             off > 0.05 && !(on >= 0.1 * off)
         })
-        .map(|(_, s)| s.to_string())
+        .cloned()
         .collect();
     Ok(CullEntry {
         scene: name.into(),
@@ -605,6 +605,7 @@ mod tests {
                 steps: 10,
                 gpu_ms_per_step: ms,
                 stage_ms: vec![],
+                stage_names: vec![],
             },
             adapter: "test".into(),
             table: vec![],

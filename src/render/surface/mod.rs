@@ -1,9 +1,9 @@
 //! The liquid and ice surfaces, extracted on the GPU and drawn in the `Core3d` main pass.
 //!
-//! Each frame the simulation stepped, `shaders/surface_extract.wgsl` splats the liquid and
+//! Each frame the simulation stepped, `shaders/render/surface_extract.wgsl` splats the liquid and
 //! the ice particles onto a render grid [`FluidSurfaceSettings::subdivisions`] times finer
 //! than the simulation's, and runs marching tetrahedra on each phase's 0.5 volume-fraction
-//! level. `shaders/render_surface.wgsl` draws the triangles straight from the GPU buffer with
+//! level. `shaders/render/render_surface.wgsl` draws the triangles straight from the GPU buffer with
 //! one indirect draw per phase: ice as a pale translucent solid (so it visibly shrinks as it
 //! melts and grows as it freezes), liquid as a translucent tinted surface with Fresnel
 //! reflection. Both are depth-tested against the game's opaque geometry, after Bevy's opaque
@@ -166,8 +166,8 @@ impl FluidSurfaceFrames {
 /// Registers the surface renderer.
 pub struct FluidSurfaceRenderPlugin;
 
-const EXTRACT_SHADER: &str = include_str!("../../../shaders/surface_extract.wgsl");
-const DRAW_SHADER: &str = include_str!("../../../shaders/render_surface.wgsl");
+const EXTRACT_SHADER: &str = include_str!("../../../shaders/render/surface_extract.wgsl");
+const DRAW_SHADER: &str = include_str!("../../../shaders/render/render_surface.wgsl");
 const READBACK_SIZE: u64 = 64;
 /// Three vertices of one vec4 each (position, packed normal).
 const TRIANGLE_BYTES: u64 = 48;

@@ -1,17 +1,17 @@
-//! Render-world half of the plugin: GPU buffers, pipelines, and the compute stages recorded
-//! each frame in Bevy 0.19's top-level `RenderGraph` schedule.
+//! Render-world half of the core: the domain's GPU buffers, every registered kernel's
+//! pipeline and bind groups, the frame plan, and the recording of the registered stages in
+//! Bevy 0.19's top-level `RenderGraph` schedule ([`dispatch`]).
 //!
-//! A frame is: spawn → `max_substeps` × (sort, p2g, classify, forces, pressure,
-//! extrapolate, g2p, advect, walls) → correct → stats. Bevy runs a system once per schedule
-//! run, but substeps interleave the stages, so one system per frame phase
-//! ([`FluidRenderSystems`]) records its stages through the per-stage functions in
-//! [`stages`], each with its own WGSL file and its own timed compute pass. The substep count
-//! and the CG convergence are decided on the GPU, through indirect dispatch arguments.
+//! Bevy runs a system once per schedule run, but substeps interleave the stages, so one
+//! system records the whole frame by calling each registered stage's function in order, each
+//! in its own timed compute pass. The substep count and the CG convergence are decided on the
+//! GPU, through indirect dispatch arguments.
 
 pub mod buffers;
+pub mod dispatch;
+pub mod layout;
 pub mod pipelines;
 pub mod shaders;
-pub mod stages;
 
 use bevy::{
     prelude::*,
@@ -25,10 +25,9 @@ use bevy::{
 };
 use std::sync::{Arc, Mutex};
 
-use buffers::{
-    FluidBuffers, GpuEmitter, GpuParams, GpuSpawn, GpuThermal, MAX_EMITTERS, MAX_SPAWNS_PER_FRAME,
-};
-use pipelines::FluidPipelines;
+use crate::sim::registry::Registry;
+use buffers::{FluidBuffers, GpuParams, GpuSpawn, GpuThermal, MAX_SPAWNS_PER_FRAME};
+use pipelines::{FluidPipelines, ReflectedLayouts};
 
 /// What the main world hands the render world each frame.
 #[derive(Resource, Clone, Default)]
@@ -43,32 +42,15 @@ pub struct FluidFrame {
     pub spawns: Vec<buffers::SpawnCmd>,
     /// Simulate this frame.
     pub run: bool,
-    /// Density correction enabled.
-    pub density_correction: bool,
-    /// CG budgets (pressure, density).
-    pub iterations: (u32, u32),
     /// Dump particles every K steps (0 = never).
     pub dump_every: u32,
     /// Read-back buffer for statistics.
     pub stats: Handle<ShaderBuffer>,
     /// Read-back buffer for particle dumps.
     pub dump: Option<Handle<ShaderBuffer>>,
-    /// Thermal constants.
+    /// Material constants (`thermal` in the WGSL); the heat feature sets its step and the
+    /// emitter count.
     pub thermal: GpuThermal,
-    /// Enabled heat emitters.
-    pub emitters: Vec<GpuEmitter>,
-    /// Run the heat stage (some temperature differs, an emitter or ice exists).
-    pub heat: bool,
-    /// CG budget of the heat solve.
-    pub heat_iterations: u32,
-    /// Heat substeps this frame (`thermal.phase[3]` is one substep's step).
-    pub heat_substeps: u32,
-    /// Initial states of ice bodies created this frame, by slot.
-    pub body_writes: Vec<(u32, buffers::GpuBody)>,
-    /// Run the rigid-body stage (some ice body exists).
-    pub rigid: bool,
-    /// Couple dynamic ice bodies to the pressure solve (some ice body is dynamic).
-    pub coupled: bool,
     /// Scan for NaN/Inf after every stage.
     pub check_finite: bool,
 }
@@ -101,6 +83,8 @@ pub struct SharedInfo {
 pub enum FluidRenderSystems {
     /// `Render` schedule, `PrepareResources`: buffers, parameters, spawn uploads.
     Prepare,
+    /// `Render` schedule, `PrepareResources`, after `Prepare`: each feature's uploads and plan.
+    PrepareFeatures,
     /// `RenderGraph` schedule: record every compute stage of the frame.
     Dispatch,
 }
@@ -109,17 +93,17 @@ pub enum FluidRenderSystems {
 #[derive(Resource, Default)]
 pub struct FluidGpu {
     buffers: Option<FluidBuffers>,
-    group3: Option<BindGroup>,
-    group3_has_dump: bool,
+    /// Each kernel's bind groups, in [`pipelines::Kernel::ALL`] order.
+    bind_groups: Option<Vec<Vec<BindGroup>>>,
+    bind_groups_have_dump: bool,
     generation: u64,
     last_frame: u64,
     pending: Vec<buffers::SpawnCmd>,
-    pending_bodies: Vec<(u32, buffers::GpuBody)>,
     particles: u32,
     steps: u32,
     params: GpuParams,
-    /// What this frame's dispatch records.
-    plan: FramePlan,
+    /// What this frame's dispatch records (the core's part).
+    pub plan: FramePlan,
 }
 
 impl FluidGpu {
@@ -154,54 +138,92 @@ impl FluidGpu {
     }
 }
 
-/// Decided in `Prepare`, recorded in `Dispatch`.
+/// The core's part of the frame, decided in `Prepare`, recorded in `Dispatch` (each
+/// feature keeps its own plan beside it).
 #[derive(Clone, Debug, Default)]
 pub struct FramePlan {
     /// Record the frame at all.
     pub run: bool,
     /// Threads of the spawn dispatch (0: no spawn this frame).
     pub spawn_threads: u32,
-    /// Substeps recorded.
+    /// Substeps recorded (0: spawning only).
     pub substeps: u32,
-    /// CG budgets.
-    pub iterations: (u32, u32),
-    /// Density correction.
-    pub density_correction: bool,
     /// Dump this frame.
     pub dump: bool,
-    /// Extrapolation layers.
-    pub layers: u32,
-    /// Heat stage with this CG budget (0: skipped).
-    pub heat_iterations: u32,
-    /// Heat stage repeats (substeps) this frame.
-    pub heat_substeps: u32,
-    /// Rigid-body stage (some ice body exists).
-    pub rigid: bool,
-    /// Rigid-fluid coupling in the pressure solve (some ice body is dynamic).
-    pub coupled: bool,
     /// NaN/Inf check after every stage.
     pub check_finite: bool,
 }
 
 pub(crate) fn build_render(app: &mut App, shared: FluidShared) {
-    let shaders = shaders::register(app);
     let Some(render_app) = app.get_sub_app_mut(RenderApp) else {
         return;
     };
     render_app
-        .insert_resource(shaders)
         .insert_resource(shared)
         .init_resource::<FluidGpu>()
         .init_resource::<FluidFrame>()
         .add_systems(RenderStartup, (pipelines::queue_pipelines, publish_adapter))
         .add_systems(ExtractSchedule, extract_frame)
+        .configure_sets(
+            Render,
+            // a feature's plan reads the core's (run, substeps, buffers)
+            FluidRenderSystems::PrepareFeatures.after(FluidRenderSystems::Prepare),
+        )
         .add_systems(
             Render,
             prepare_fluid
                 .in_set(FluidRenderSystems::Prepare)
                 .in_set(RenderSystems::PrepareResources),
         );
-    stages::add_dispatch(render_app);
+    dispatch::add_dispatch(render_app);
+}
+
+/// Check the device against what the registered kernels need (from their reflected
+/// layouts), naming the first limit it lacks; also record its largest binding.
+pub(crate) fn check_device(
+    app: &App,
+    layouts: &ReflectedLayouts,
+    shared: &FluidShared,
+) -> Option<String> {
+    let Some(device) = app
+        .get_sub_app(RenderApp)
+        .and_then(|r| r.world().get_resource::<RenderDevice>())
+    else {
+        return Some("no render device (RenderPlugin missing or no GPU adapter)".to_string());
+    };
+    let l = device.limits();
+    if let Ok(mut s) = shared.0.lock() {
+        s.max_binding = l.max_storage_buffer_binding_size as u64;
+    }
+    let needs = &layouts.0.needs;
+    let checks = [
+        (
+            "max_storage_buffers_per_shader_stage",
+            l.max_storage_buffers_per_shader_stage,
+            needs.storage_buffers.clone(),
+        ),
+        (
+            "max_uniform_buffers_per_shader_stage",
+            l.max_uniform_buffers_per_shader_stage,
+            needs.uniform_buffers.clone(),
+        ),
+        (
+            "max_bind_groups",
+            l.max_bind_groups,
+            needs.bind_groups.clone(),
+        ),
+        (
+            "max_compute_workgroups_per_dimension",
+            l.max_compute_workgroups_per_dimension,
+            (65_535, "the dispatches of the largest grid".to_string()),
+        ),
+    ];
+    checks
+        .into_iter()
+        .find(|(_, have, (need, _))| have < need)
+        .map(|(name, have, (need, by))| {
+            format!("the device's {name} is {have}; phasefluid needs {need} (for {by})")
+        })
 }
 
 fn publish_adapter(
@@ -225,11 +247,65 @@ fn extract_frame(mut commands: Commands, frame: Extract<Option<Res<FluidFrame>>>
     }
 }
 
+/// Every kernel's bind groups, each holding only the buffers its layout names, found by the
+/// name of their WGSL variable. Kernels that bind the same buffers share one bind group.
+fn kernel_bind_groups(
+    device: &RenderDevice,
+    cache: &PipelineCache,
+    pipes: &FluidPipelines,
+    bufs: &FluidBuffers,
+    stats: &Buffer,
+    dump: &Buffer,
+) -> Result<Vec<Vec<BindGroup>>, String> {
+    let find = |name: &str| -> Option<&Buffer> {
+        // `<name>_u`: a uniform view of the buffer `<name>`
+        let name = name.strip_suffix("_u").unwrap_or(name);
+        match name {
+            "stats_out" => Some(stats),
+            "dump_out" => Some(dump),
+            _ => bufs.slots.iter().find(|(n, _)| *n == name).map(|(_, b)| b),
+        }
+    };
+    // (group, bindings) of each bind group made so far
+    let mut made: Vec<(usize, &[layout::Binding], BindGroup)> = Vec::new();
+    let mut all = Vec::with_capacity(pipes.all().len());
+    for kp in pipes.all() {
+        let mut groups = Vec::with_capacity(kp.layouts.len());
+        for (g, desc) in kp.layouts.iter().enumerate() {
+            let want = kp.bindings.groups[g].as_slice();
+            if let Some((.., bg)) = made.iter().find(|(mg, b, _)| *mg == g && *b == want) {
+                groups.push(bg.clone());
+                continue;
+            }
+            let mut entries = Vec::with_capacity(want.len());
+            for b in want {
+                let buffer = find(&b.name).ok_or_else(|| {
+                    format!(
+                        "{:?} binds `{}` (group {g}, binding {}), which no buffer provides",
+                        kp.kernel, b.name, b.binding
+                    )
+                })?;
+                entries.push(BindGroupEntry {
+                    binding: b.binding,
+                    resource: buffer.as_entire_binding(),
+                });
+            }
+            let layout = cache.get_bind_group_layout(desc);
+            let bg = device.create_bind_group(desc.label.as_ref(), &layout, &entries);
+            made.push((g, want, bg.clone()));
+            groups.push(bg);
+        }
+        all.push(groups);
+    }
+    Ok(all)
+}
+
 /// Check every pipeline; a failed one disables the simulation with its message.
 fn pipelines_ready(cache: &PipelineCache, pipes: &FluidPipelines, shared: &FluidShared) -> bool {
     let mut ready = true;
-    for (k, id) in pipes.all() {
-        match cache.get_compute_pipeline_state(*id) {
+    for kp in pipes.all() {
+        let k = kp.kernel;
+        match cache.get_compute_pipeline_state(kp.id) {
             CachedPipelineState::Ok(_) => {}
             CachedPipelineState::Err(e) => {
                 if let Ok(mut s) = shared.0.lock()
@@ -257,10 +333,11 @@ fn prepare_fluid(
     pipes: Option<Res<FluidPipelines>>,
     shader_buffers: Res<RenderAssets<GpuShaderBuffer>>,
     shared: Res<FluidShared>,
+    registry: Option<Res<Registry>>,
 ) {
     let gpu = &mut *gpu;
     gpu.plan = FramePlan::default();
-    let (Some(pipes), Some(params)) = (pipes, frame.params) else {
+    let (Some(pipes), Some(params), Some(registry)) = (pipes, frame.params, registry) else {
         gpu.buffers = None;
         return;
     };
@@ -269,37 +346,27 @@ fn prepare_fluid(
         .lock()
         .map(|s| (s.disabled.is_some(), s.timestamp_period_ns.is_some()))
         .unwrap_or((true, false));
+    let timestamps = timestamps.then(|| registry.max_queries());
     if disabled {
         return;
     }
     if gpu.buffers.is_none() || gpu.generation != frame.generation {
-        let layouts = [
-            cache.get_bind_group_layout(&pipes.layouts[0]),
-            cache.get_bind_group_layout(&pipes.layouts[1]),
-            cache.get_bind_group_layout(&pipes.layouts[2]),
-        ];
-        gpu.buffers = Some(FluidBuffers::new(&device, &layouts, &params, timestamps));
-        gpu.group3 = None;
+        gpu.buffers = Some(FluidBuffers::new(&device, &params, timestamps));
+        gpu.bind_groups = None;
         gpu.generation = frame.generation;
         gpu.pending.clear();
-        gpu.pending_bodies.clear();
         gpu.particles = 0;
         gpu.steps = 0;
     }
     if frame.frame_id != gpu.last_frame {
         gpu.last_frame = frame.frame_id;
         gpu.pending.extend(frame.spawns.iter().cloned());
-        gpu.pending_bodies.extend(frame.body_writes.iter().copied());
     }
     let Some(bufs) = gpu.buffers.as_ref() else {
         return;
     };
-    for (slot, body) in gpu.pending_bodies.drain(..) {
-        let size = std::mem::size_of::<buffers::GpuBody>() as u64;
-        queue.write_buffer(&bufs.bodies, slot as u64 * size, bytemuck::bytes_of(&body));
-    }
     let want_dump = frame.dump.is_some();
-    if gpu.group3.is_none() || gpu.group3_has_dump != want_dump {
+    if gpu.bind_groups.is_none() || gpu.bind_groups_have_dump != want_dump {
         let Some(stats) = shader_buffers.get(&frame.stats) else {
             return;
         };
@@ -307,23 +374,20 @@ fn prepare_fluid(
         if want_dump && dump.is_none() {
             return;
         }
-        let layout = cache.get_bind_group_layout(&pipes.layouts[3]);
-        let dump_binding = dump
-            .map(|d| d.buffer.as_entire_binding())
-            .unwrap_or(stats.buffer.as_entire_binding());
-        gpu.group3 = Some(device.create_bind_group(
-            "phasefluid/group3",
-            &layout,
-            &BindGroupEntries::sequential((
-                bufs.args.as_entire_binding(),
-                stats.buffer.as_entire_binding(),
-                dump_binding,
-                bufs.spawns.as_entire_binding(),
-                bufs.thermal.as_entire_binding(),
-                bufs.emitters.as_entire_binding(),
-            )),
-        ));
-        gpu.group3_has_dump = want_dump;
+        // without a dump, its binding holds the statistics buffer (the dump kernel is not
+        // dispatched then)
+        let dump = dump.unwrap_or(stats);
+        match kernel_bind_groups(&device, &cache, &pipes, bufs, &stats.buffer, &dump.buffer) {
+            Ok(groups) => gpu.bind_groups = Some(groups),
+            Err(msg) => {
+                if let Ok(mut s) = shared.0.lock() {
+                    error!("phasefluid: {msg}; the simulation is disabled");
+                    s.disabled = Some(msg);
+                }
+                return;
+            }
+        }
+        gpu.bind_groups_have_dump = want_dump;
     }
     if !pipelines_ready(&cache, &pipes, &shared) {
         return;
@@ -374,34 +438,13 @@ fn prepare_fluid(
     gpu.params.counts[0] = gpu.particles;
     gpu.params.counts[3] = spawns.len() as u32;
     queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&gpu.params));
-    let mut thermal = frame.thermal;
-    let n_emit = frame.emitters.len().min(MAX_EMITTERS);
-    thermal.misc[1] = n_emit as f32;
-    queue.write_buffer(&bufs.thermal, 0, bytemuck::bytes_of(&thermal));
-    if n_emit > 0 {
-        queue.write_buffer(
-            &bufs.emitters,
-            0,
-            bytemuck::cast_slice(&frame.emitters[..n_emit]),
-        );
-    }
+    queue.write_buffer(&bufs.thermal, 0, bytemuck::bytes_of(&frame.thermal));
     let steps_after = gpu.steps + u32::from(run);
     gpu.plan = FramePlan {
         run: run || !spawns.is_empty(),
         spawn_threads: threads,
         substeps: if run { params.walls[1] } else { 0 },
-        iterations: frame.iterations,
-        density_correction: frame.density_correction,
         dump: run && want_dump && frame.dump_every > 0 && steps_after % frame.dump_every == 0,
-        layers: params.walls[2],
-        heat_iterations: if run && frame.heat {
-            frame.heat_iterations
-        } else {
-            0
-        },
-        heat_substeps: frame.heat_substeps.max(1),
-        rigid: run && frame.rigid,
-        coupled: run && frame.rigid && frame.coupled,
         check_finite: frame.check_finite,
     };
     gpu.steps = steps_after;

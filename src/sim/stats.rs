@@ -3,48 +3,7 @@
 use bevy::prelude::*;
 use std::sync::{Arc, Mutex};
 
-/// Names of the timed stages, in the order a frame records them.
-pub const STAGES: [&str; 14] = [
-    "spawn",
-    "sort",
-    "p2g",
-    "classify",
-    "forces",
-    "pressure",
-    "extrapolate",
-    "g2p",
-    "rigid",
-    "advect",
-    "walls",
-    "correct",
-    "heat",
-    "stats",
-];
-
-/// Stages recorded once per substep (indices into [`STAGES`]).
-pub const SUBSTEP_STAGES: std::ops::Range<usize> = 1..11;
-
-/// Timed passes of one frame with `substeps` recorded substeps: stage index per pass.
-pub fn pass_layout(substeps: u32) -> Vec<usize> {
-    let mut v = vec![0];
-    for _ in 0..substeps {
-        v.extend(SUBSTEP_STAGES);
-    }
-    v.extend([11, 12, 13]);
-    v
-}
-
-/// Byte offset of the timestamps in the statistics buffer.
-pub const STATS_TIMESTAMP_OFFSET: u64 = 256;
-/// Timestamp queries per frame (two per pass).
-pub const MAX_QUERIES: u32 = 2 * (1 + 8 * 10 + 3);
-/// Byte offset of the ice-body states in the statistics buffer (`STATS_BODY_WORD` in
-/// `shaders/stats_reduce.wgsl` is this over 4).
-pub const STATS_BODY_OFFSET: u64 = STATS_TIMESTAMP_OFFSET + 8 * MAX_QUERIES as u64;
-/// Size of the statistics buffer.
-pub const STATS_BUFFER_SIZE: u64 = STATS_BODY_OFFSET
-    + (crate::gpu::buffers::MAX_BODIES * std::mem::size_of::<crate::gpu::buffers::GpuBody>())
-        as u64;
+use super::registry::{FluidRegistry, STATS_TIMESTAMP_OFFSET};
 
 /// One simulation step's statistics, as the GPU measured them.
 #[derive(Clone, Debug, Default, PartialEq, Reflect)]
@@ -120,12 +79,14 @@ pub struct FluidStatsRow {
     pub temperature_range: (f32, f32),
     /// Most 4×4×4 tiles any CG solve of this frame worked on (all tiles without culling).
     pub cg_active_blocks: u32,
-    /// Optional stages that did work this frame: bit `s` for `STAGES[s]` (`heat` and `rigid`
+    /// Optional stages that did work this frame: bit `s` for `stage_names[s]` (`heat` and `rigid`
     /// are the ones that may be culled; see [`FluidStatsRow::ran`]).
     pub stages_run: u32,
-    /// GPU milliseconds per stage (summed over substeps), in [`STAGES`] order; empty when
+    /// GPU milliseconds per stage (summed over substeps), in `stage_names` order; empty when
     /// the device has no timestamp queries.
     pub stage_ms: Vec<f32>,
+    /// The registered stages, in recording order (the registry's).
+    pub stage_names: Vec<&'static str>,
     /// Ice bodies, by slot.
     pub bodies: Vec<BodyRow>,
 }
@@ -159,10 +120,16 @@ impl FluidStatsRow {
 
     /// Whether the optional stage `name` (`"heat"` or `"rigid"`) did work this frame.
     pub fn ran(&self, name: &str) -> bool {
-        STAGES
+        self.stage_names
             .iter()
             .position(|s| *s == name)
             .is_some_and(|i| self.stages_run & (1 << i) != 0)
+    }
+
+    /// GPU ms of the stage `name` this frame (`None` without timestamps).
+    pub fn stage(&self, name: &str) -> Option<f32> {
+        let i = self.stage_names.iter().position(|s| *s == name)?;
+        self.stage_ms.get(i).copied()
     }
 
     /// Solid mass, kg.
@@ -171,8 +138,12 @@ impl FluidStatsRow {
     }
 
     /// Decode the statistics buffer (see `stats_reduce.wgsl`).
-    pub fn decode(bytes: &[u8], timestamp_period_ns: Option<f32>) -> Option<Self> {
-        if bytes.len() < STATS_BUFFER_SIZE as usize {
+    pub fn decode(
+        bytes: &[u8],
+        timestamp_period_ns: Option<f32>,
+        registry: &FluidRegistry,
+    ) -> Option<Self> {
+        if bytes.len() < registry.stats_buffer_size() as usize {
             return None;
         }
         let w = |i: usize| {
@@ -189,12 +160,16 @@ impl FluidStatsRow {
         if let Some(period) = timestamp_period_ns
             && substeps_recorded > 0
         {
-            stage_ms = vec![0.0; STAGES.len()];
+            stage_ms = vec![0.0; registry.stages.len()];
             let ts = |q: usize| {
                 let o = STATS_TIMESTAMP_OFFSET as usize + 8 * q;
                 u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap_or([0; 8]))
             };
-            for (p, stage) in pass_layout(substeps_recorded).into_iter().enumerate() {
+            for (p, stage) in registry
+                .pass_layout(substeps_recorded)
+                .into_iter()
+                .enumerate()
+            {
                 let (a, b) = (ts(2 * p), ts(2 * p + 1));
                 if b >= a {
                     stage_ms[stage] += (b - a) as f32 * period * 1e-6;
@@ -232,18 +207,19 @@ impl FluidStatsRow {
             potential_energy: f(29),
             outside: w(30),
             nonfinite_stage: (w(31) != u32::MAX && w(31) > 0).then(|| {
-                pass_layout(substeps_recorded)
+                registry
+                    .pass_layout(substeps_recorded)
                     .get(w(31) as usize - 1)
-                    .map(|&s| STAGES[s])
+                    .map(|&s| registry.stages[s].name)
                     .unwrap_or("unknown stage")
             }),
             finite_checks: w(32),
             temperature_range: (f(33), f(34)),
             cg_active_blocks: w(35),
             stages_run: w(36),
-            bodies: (0..w(28).min(crate::gpu::buffers::MAX_BODIES as u32))
+            bodies: (0..w(28).min(super::gpu::buffers::MAX_BODIES as u32))
                 .map(|b| {
-                    let o = STATS_BODY_OFFSET as usize / 4 + 20 * b as usize;
+                    let o = registry.stats_body_offset() as usize / 4 + 20 * b as usize;
                     let v = |k: usize| Vec3::new(f(o + k), f(o + k + 1), f(o + k + 2));
                     BodyRow {
                         slot: b,
@@ -258,6 +234,7 @@ impl FluidStatsRow {
                 })
                 .collect(),
             stage_ms,
+            stage_names: registry.stage_names(),
         })
     }
 }

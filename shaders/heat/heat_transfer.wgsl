@@ -11,7 +11,7 @@
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, p_sorted, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
+    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -24,7 +24,8 @@ struct Emitter {
     info: vec4<u32>,
 }
 
-@group(3) @binding(5) var<storage, read_write> emitters: array<Emitter>;
+// Uniform: the CPU writes the enabled emitters every frame.
+@group(3) @binding(5) var<uniform> emitters: array<Emitter, #{MAX_EMITTERS}>;
 
 const T_SCALE: f32 = 1024.0;
 const W_SCALE: f32 = 65536.0;
@@ -46,7 +47,7 @@ fn kernel(d2: f32) -> f32 {
 fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
     if c == 0u {
-        atomicOr(&counters[C_STAGES_RUN], 1u << 12u);
+        atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_HEAT}u);
         atomicStore(&counters[C_T_MIN], 0x7f7fffffu);
         atomicStore(&counters[C_T_MAX], 0u);
     }
@@ -136,7 +137,7 @@ fn in_region(e: Emitter, x: vec3<f32>) -> bool {
 }
 
 fn emitter_count() -> u32 {
-    return min(u32(thermal.misc.y), arrayLength(&emitters));
+    return min(u32(thermal.misc.y), #{MAX_EMITTERS}u);
 }
 
 @compute @workgroup_size(64)
@@ -328,8 +329,8 @@ fn heat_front(@builtin(global_invocation_id) id: vec3<u32>) {
 // Maximum principle: with no power source, no temperature leaves the range of this frame's
 // particles, the held regions and walls, and the air. Returns (lowest, highest).
 fn physical_bounds() -> vec2<f32> {
-    var lo = min(bitcast<f32>(atomicLoad(&counters[C_T_MIN])), params.material.w);
-    var hi = max(bitcast<f32>(atomicLoad(&counters[C_T_MAX])), params.material.w);
+    var lo = min(bitcast<f32>(counter_u(C_T_MIN)), params.material.w);
+    var hi = max(bitcast<f32>(counter_u(C_T_MAX)), params.material.w);
     for (var e = 0u; e < emitter_count(); e++) {
         let em = emitters[e];
         if em.info.w == 0u {

@@ -1,16 +1,16 @@
 // Stage 7: grid-to-particle transfer, v = alpha v_FLIP + (1 - alpha) v_PIC (paper eq. 3).
 // Particles are visited in cell order (from the counting sort) for memory coherence.
 #import phasefluid::common::{
-    params, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face, to_grid, PHASE_SOLID,
+    params, p_pos, p_vel, p_phase, sorted_particle, cell_start, cell_total, interp_face, to_grid, PHASE_SOLID,
 }
 
 @compute @workgroup_size(64)
 fn g2p(@builtin(global_invocation_id) id: vec3<u32>) {
     let t = id.x;
-    if t >= cell_start[cell_total()] {
+    if t >= cell_start(cell_total()) {
         return;
     }
-    let i = p_sorted[t];
+    let i = sorted_particle(t);
     let g = to_grid(p_pos[i].xyz);
     if p_phase[i] == PHASE_SOLID {
         // ice moves with its body (rigid_bodies.wgsl: the pressure solve gave it its velocity)

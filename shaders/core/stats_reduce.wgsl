@@ -207,8 +207,8 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     }
 }
 
-// Word offset of the body states in stats_out (STATS_BODY_OFFSET / 4 in src/stats.rs).
-const STATS_BODY_WORD: u32 = 64u + 2u * 2u * (1u + 8u * 10u + 3u);
+// Word offset of the body states in stats_out (FluidRegistry::stats_body_offset / 4).
+const STATS_BODY_WORD: u32 = #{STATS_BODY_WORD}u;
 
 // Pack particles as (phase, x, y, z, vx, vy, vz, T) after a 4-float header, for the
 // runner's CSV dump.

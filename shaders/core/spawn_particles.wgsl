@@ -28,13 +28,15 @@ const SHAPE_RANDOM_BOX: u32 = 2u;
 const SHAPE_RANDOM_SPHERE: u32 = 3u;
 // a box lattice of which only the points whose bit is set are filled (a voxelised mesh)
 const SHAPE_MASK: u32 = 4u;
-// Records before the masks: MAX_SPAWNS_PER_FRAME in src/gpu/buffers.rs (a test checks it).
-const MASK_BASE: u32 = 8u;
+// Records before the masks (MAX_SPAWNS_PER_FRAME in src/sim/gpu/buffers.rs).
+const MASK_BASE: u32 = #{MAX_SPAWNS_PER_FRAME}u;
+// Mask words per record: the u32 fields of a Spawn (info, lat, extra).
+const MASK_WORDS: u32 = #{MASK_WORDS_PER_RECORD}u;
 
 // Word w of this frame's masks: 12 per record after the commands, in the u32 fields only.
 fn mask_word(w: u32) -> u32 {
-    let r = spawns[MASK_BASE + w / 12u];
-    let q = w % 12u;
+    let r = spawns[MASK_BASE + w / MASK_WORDS];
+    let q = w % MASK_WORDS;
     let c = q % 4u;
     if q < 4u {
         return r.info[c];

@@ -210,10 +210,11 @@ pub struct FluidBuffers {
     pub thermal: Buffer,
     /// Heat emitters.
     pub emitters: Buffer,
-    /// Timestamp queries and their resolve target.
-    pub timestamps: Option<(QuerySet, Buffer)>,
-    /// Bind groups 0..=2.
-    pub groups: [BindGroup; 3],
+    /// Timestamp queries, their resolve target, and how many there are.
+    pub timestamps: Option<(QuerySet, Buffer, u32)>,
+    /// Every buffer by the name of the WGSL variable it binds to (the two read-back buffers,
+    /// `stats_out` and `dump_out`, belong to the main world and are not here).
+    pub slots: Vec<(&'static str, Buffer)>,
     /// Particle capacity.
     pub capacity: u32,
     /// Cells.
@@ -234,7 +235,24 @@ pub struct FluidBuffers {
     pub bodies: Buffer,
 }
 
-fn storage(device: &RenderDevice, label: &'static str, size: u64) -> Buffer {
+/// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
+/// `counters_u` holds as many).
+pub const COUNTER_WORDS: u64 = 32;
+
+/// A storage buffer that some kernels read through a uniform view.
+fn viewed(device: &RenderDevice, label: &str, size: u64) -> Buffer {
+    device.create_buffer(&BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage: BufferUsages::STORAGE
+            | BufferUsages::UNIFORM
+            | BufferUsages::COPY_DST
+            | BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+fn storage(device: &RenderDevice, label: &str, size: u64) -> Buffer {
     device.create_buffer(&BufferDescriptor {
         label: Some(label),
         size: size.max(16),
@@ -245,12 +263,8 @@ fn storage(device: &RenderDevice, label: &'static str, size: u64) -> Buffer {
 
 impl FluidBuffers {
     /// Allocate every buffer for `params` (which fixes the grid and the capacity).
-    pub fn new(
-        device: &RenderDevice,
-        layouts: &[BindGroupLayout; 3],
-        params: &GpuParams,
-        timestamps: bool,
-    ) -> Self {
+    /// `timestamps`: the number of timestamp queries of a frame (`None`: not timed).
+    pub fn new(device: &RenderDevice, params: &GpuParams, timestamps: Option<u32>) -> Self {
         let cells = params.dims[3] as u64;
         let faces = params.counts[2] as u64;
         let cap = params.counts[1] as u64;
@@ -267,74 +281,47 @@ impl FluidBuffers {
             usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let state = storage(device, "phasefluid/state", 128);
-        let counters = storage(device, "phasefluid/counters", 4 * 32);
-        let g0 = device.create_bind_group(
-            "phasefluid/group0",
-            &layouts[0],
-            &BindGroupEntries::sequential((
-                uniform.as_entire_binding(),
-                state.as_entire_binding(),
-                counters.as_entire_binding(),
-            )),
-        );
+        // both also read through uniform views (`state_u`, `counters_u` in common.wgsl)
+        let state = viewed(device, "phasefluid/state", 128);
+        let counters = viewed(device, "phasefluid/counters", 4 * COUNTER_WORDS);
         let pos = storage(device, "phasefluid/p_pos", 16 * cap);
         let vel = storage(device, "phasefluid/p_vel", 16 * cap);
         let temp = storage(device, "phasefluid/p_temp", 4 * cap);
         let phase = storage(device, "phasefluid/p_phase", 4 * cap);
-        let sorted = storage(device, "phasefluid/p_sorted", 4 * cap);
-        let g1 = device.create_bind_group(
-            "phasefluid/group1",
-            &layouts[1],
-            &BindGroupEntries::sequential((
-                pos.as_entire_binding(),
-                vel.as_entire_binding(),
-                temp.as_entire_binding(),
-                phase.as_entire_binding(),
-                sorted.as_entire_binding(),
-            )),
-        );
-        let grid: Vec<Buffer> = [
-            ("phasefluid/face_vel", 4 * faces),
-            ("phasefluid/face_old", 4 * faces),
-            ("phasefluid/face_acc", 16 * faces),
-            ("phasefluid/face_valid", 4 * faces),
-            ("phasefluid/cell_count", 4 * cells),
-            ("phasefluid/cell_start", 4 * (cells + 1)),
-            ("phasefluid/cell_flag", 4 * cells),
-            ("phasefluid/cell_weight", 4 * cells),
-            ("phasefluid/cg_a", 16 * cells),
-            ("phasefluid/cg_b", 4 * cells),
-            ("phasefluid/cg_x", 4 * cells),
-            ("phasefluid/cg_r", 4 * cells),
-            ("phasefluid/cg_z", 4 * cells),
-            ("phasefluid/cg_p", 4 * cells),
-            ("phasefluid/cg_q", 4 * cells),
+        // the counting sort: cell starts (cells + 1), then the particles in cell order
+        let sorting = storage(device, "phasefluid/sorting", 4 * (cells + 1 + cap));
+        let grid: Vec<(&str, Buffer)> = [
+            ("face_vel", 4 * faces),
+            ("face_old", 4 * faces),
+            ("face_acc", 16 * faces),
+            ("face_valid", 4 * faces),
+            ("cell_count", 4 * cells),
+            ("cell_flag", 4 * cells),
+            ("cell_weight", 4 * cells),
+            ("cg_a", 16 * cells),
+            ("cg_b", 4 * cells),
+            ("cg_x", 4 * cells),
+            ("cg_r", 4 * cells),
+            ("cg_z", 4 * cells),
+            ("cg_p", 4 * cells),
+            ("cg_q", 4 * cells),
             // reduction partials, then the CG's active-block list (see cg_block_slot in common.wgsl)
             (
-                "phasefluid/partials",
+                "partials",
                 16 * (2 * groups_p + 2 * tiles.max(groups_c) + 16 + 2 * MAX_BODIES as u64 * tiles),
             ),
-            ("phasefluid/cell_solid", 4 * cells),
-            ("phasefluid/heat_cell", 16 * cells),
-            ("phasefluid/face_beta", 4 * faces),
-            (
-                "phasefluid/bodies",
-                (std::mem::size_of::<GpuBody>() * MAX_BODIES) as u64,
-            ),
+            ("cell_solid", 4 * cells),
+            ("heat_cell", 16 * cells),
+            ("face_beta", 4 * faces),
         ]
         .into_iter()
-        .map(|(l, s)| storage(device, l, s))
+        .map(|(name, s)| (name, storage(device, &format!("phasefluid/{name}"), s)))
         .collect();
-        let entries: Vec<BindGroupEntry> = grid
-            .iter()
-            .enumerate()
-            .map(|(i, b)| BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        let g2 = device.create_bind_group("phasefluid/group2", &layouts[2], &entries);
+        let bodies = storage(
+            device,
+            "phasefluid/bodies",
+            (std::mem::size_of::<GpuBody>() * MAX_BODIES) as u64,
+        );
         let args = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/args"),
             size: 4 * ARGS_WORDS,
@@ -354,25 +341,44 @@ impl FluidBuffers {
             usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let emitters = storage(
-            device,
-            "phasefluid/emitters",
-            (std::mem::size_of::<GpuEmitter>() * MAX_EMITTERS) as u64,
-        );
-        let timestamps = timestamps.then(|| {
+        let emitters = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/emitters"),
+            size: (std::mem::size_of::<GpuEmitter>() * MAX_EMITTERS) as u64,
+            usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let timestamps = timestamps.map(|count| {
             let set = device.wgpu_device().create_query_set(&QuerySetDescriptor {
                 label: Some("phasefluid/timestamps"),
                 ty: QueryType::Timestamp,
-                count: crate::stats::MAX_QUERIES,
+                count,
             });
             let resolve = device.create_buffer(&BufferDescriptor {
                 label: Some("phasefluid/timestamps_resolve"),
-                size: 8 * crate::stats::MAX_QUERIES as u64,
+                size: 8 * count as u64,
                 usage: BufferUsages::QUERY_RESOLVE | BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             });
-            (set, resolve)
+            (set, resolve, count)
         });
+        let slots = [
+            ("params", uniform.clone()),
+            ("state", state),
+            ("counters", counters),
+            ("p_pos", pos.clone()),
+            ("p_vel", vel.clone()),
+            ("p_temp", temp.clone()),
+            ("p_phase", phase.clone()),
+            ("sorting", sorting),
+            ("bodies", bodies.clone()),
+            ("args", args.clone()),
+            ("spawns", spawns.clone()),
+            ("thermal", thermal.clone()),
+            ("emitters", emitters.clone()),
+        ]
+        .into_iter()
+        .chain(grid.iter().cloned())
+        .collect();
         Self {
             params: uniform,
             args,
@@ -380,7 +386,7 @@ impl FluidBuffers {
             thermal,
             emitters,
             timestamps,
-            groups: [g0, g1, g2],
+            slots,
             capacity: cap as u32,
             cells: cells as u32,
             tiles: tiles as u32,
@@ -389,7 +395,7 @@ impl FluidBuffers {
             phase: phase.clone(),
             temp: temp.clone(),
             faces: faces as u32,
-            bodies: grid[19].clone(),
+            bodies,
         }
     }
 }

@@ -2,7 +2,7 @@
 // domain walls: closed walls clamp the particle and remove the velocity into the wall, open
 // walls let it leave (it is then counted as outflow, never silently dropped).
 #import phasefluid::common::{
-    params, state, counters, p_pos, p_vel, p_phase, p_sorted, cell_start, cell_total, interp_face,
+    params, state, counters, p_pos, p_vel, p_phase, sorted_particle, cell_start, cell_total, interp_face,
     to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, PHASE_SOLID, C_MAX_SPEED,
     face_beta, face_index, unit, in_grid, nearest_ice,
 }
@@ -10,10 +10,10 @@
 @compute @workgroup_size(64)
 fn advect(@builtin(global_invocation_id) id: vec3<u32>) {
     let t = id.x;
-    if t >= cell_start[cell_total()] {
+    if t >= cell_start(cell_total()) {
         return;
     }
-    let i = p_sorted[t];
+    let i = sorted_particle(t);
     if p_phase[i] == PHASE_SOLID {
         return;
     }
@@ -30,10 +30,10 @@ fn advect(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn walls(@builtin(global_invocation_id) id: vec3<u32>) {
     let t = id.x;
-    if t >= cell_start[cell_total()] {
+    if t >= cell_start(cell_total()) {
         return;
     }
-    let i = p_sorted[t];
+    let i = sorted_particle(t);
     if p_phase[i] == PHASE_SOLID {
         return;
     }

@@ -3,7 +3,7 @@
 // solves. Dot products are reduced per workgroup into `partials`; the scalar steps live in
 // control.wgsl so that convergence is decided on the GPU.
 #import phasefluid::common::{
-    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, cell_coord, cell_total, cell_index,
+    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total, cell_index,
     dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, face_index,
     face_body, C_CG_BLOCKS, FLAG_CULL,
 }
@@ -41,7 +41,7 @@ fn cell_active(i: u32) -> bool {
         }
     }
     // a row of the rigid-fluid coupling: reached through the body, not through a neighbour
-    if state.couple_groups != 0u && a.x != 1.0 {
+    if state_u.couple_groups != 0u && a.x != 1.0 {
         for (var ax = 0u; ax < 3u; ax++) {
             if face_body(face_index(ax, c)) >= 0 || face_body(face_index(ax, c + unit(ax))) >= 0 {
                 return true;
@@ -128,7 +128,7 @@ fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: v
                 q += cg_a[j][ax + 1u] * cg_p[j];
             }
         }
-        if state.couple_groups != 0u && !identity_row(a) {
+        if state_u.couple_groups != 0u && !identity_row(a) {
             // J^T M^-1 J p: the bodies' response (couple_sum), less its diagonal, which a.x
             // holds for the preconditioner
             let row = cell_row(c);

@@ -63,7 +63,7 @@ fn pack10(v: vec3<u32>) -> u32 {
 @compute @workgroup_size(128)
 fn measure(@builtin(local_invocation_index) lid: u32) {
     if lid == 0u {
-        atomicOr(&counters[C_STAGES_RUN], 1u << 8u);
+        atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_RIGID}u);
     }
     let n = particle_count();
     let h = cell_size();

@@ -1,7 +1,7 @@
 // Stage 1: counting sort of particles by cell. `count` builds per-cell counts, `scan` turns
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
-    params, p_pos, p_phase, p_sorted, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
+    params, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
     dynamic_ice,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_OUTFLOW, PHASE_SOLID,
     DYNAMIC_ICE_UNIT,
@@ -61,7 +61,7 @@ fn count_frame(@builtin(global_invocation_id) id: vec3<u32>) {
 const SCAN_WG: u32 = 256u;
 var<workgroup> chunk_sums: array<u32, 256>;
 
-// Exclusive prefix sum of cell counts into cell_start (size cells + 1), by one workgroup:
+// Exclusive prefix sum of cell counts into the cell starts (cells + 1 of them), by one workgroup:
 // each thread sums a contiguous chunk, the chunk sums are scanned in shared memory.
 @compute @workgroup_size(256)
 fn scan(@builtin(local_invocation_id) lid: vec3<u32>) {
@@ -87,11 +87,11 @@ fn scan(@builtin(local_invocation_id) lid: vec3<u32>) {
     }
     var run = chunk_sums[lid.x] - s;
     for (var i = begin; i < end; i++) {
-        cell_start[i] = run;
+        sorting[i] = run;
         run += atomicLoad(&cell_count[i]);
     }
     if lid.x == SCAN_WG - 1u {
-        cell_start[n] = chunk_sums[SCAN_WG - 1u];
+        sorting[n] = chunk_sums[SCAN_WG - 1u];
     }
 }
 
@@ -104,7 +104,7 @@ fn scatter(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let c = particle_cell(i);
     let slot = atomicSub(&cell_count[c], 1u) - 1u;
-    p_sorted[cell_start[c] + slot] = i;
+    sorting[cell_total() + 1u + cell_start(c) + slot] = i;
 }
 
 // After scatter the counters are zero; restore them from the start offsets.
@@ -114,5 +114,5 @@ fn recount(@builtin(global_invocation_id) id: vec3<u32>) {
     if c >= cell_total() {
         return;
     }
-    atomicStore(&cell_count[c], cell_start[c + 1u] - cell_start[c]);
+    atomicStore(&cell_count[c], cell_start(c + 1u) - cell_start(c));
 }

@@ -10,7 +10,7 @@
 // zero between a liquid cell and an air cell, not at the air cell's centre, so a thin or
 // half-filled surface cell does not shift the hydrostatic pressure by a cell.
 #import phasefluid::common::{
-    params, state, face_vel, face_valid, face_beta, cg_a, cg_b, cg_x, cell_coord, cell_total,
+    params, state, state_u, face_vel, face_valid, face_beta, cg_a, cg_b, cg_x, cell_coord, cell_total,
     cell_flag, cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
 }
@@ -76,7 +76,7 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     var b = 0.0;
     if cell_flag[i] == CELL_LIQUID {
         var op = beta_operator(c);
-        if state.couple_groups != 0u {
+        if state_u.couple_groups != 0u {
             op.x += row_diag(cell_row(c));
         }
         if op.x > 0.0 {

@@ -115,12 +115,25 @@ const FIXED_SCALE: f32 = 65536.0;
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read_write> state: State;
 @group(0) @binding(2) var<storage, read_write> counters: array<atomic<u32>>;
+// Uniform views of `state` and `counters` (the same buffers, `<name>_u`), for kernels that
+// only read them: a view is not a storage binding, so it does not count against WebGPU's 8
+// storage buffers per stage. A kernel binds a buffer or its view, never both (a buffer may
+// not be writable storage and uniform in one dispatch; the layout reflection refuses it).
+@group(0) @binding(3) var<uniform> state_u: State;
+@group(0) @binding(4) var<uniform> counters_u: array<vec4<u32>, 8>;
+
+// Counter c, read through the uniform view.
+fn counter_u(c: u32) -> u32 {
+    return counters_u[c / 4u][c % 4u];
+}
 
 @group(1) @binding(0) var<storage, read_write> p_pos: array<vec4<f32>>;
 @group(1) @binding(1) var<storage, read_write> p_vel: array<vec4<f32>>;
 @group(1) @binding(2) var<storage, read_write> p_temp: array<f32>;
 @group(1) @binding(3) var<storage, read_write> p_phase: array<u32>;
-@group(1) @binding(4) var<storage, read_write> p_sorted: array<u32>;
+// The counting sort's output, one buffer: each cell's first slot at [0, cells] (cell c's
+// particles at slots start(c) .. start(c + 1)), then the particle indices in cell order.
+@group(1) @binding(4) var<storage, read_write> sorting: array<u32>;
 
 // MAC faces: all u faces, then v, then w, in one array.
 @group(2) @binding(0) var<storage, read_write> face_vel: array<f32>;
@@ -128,7 +141,6 @@ const FIXED_SCALE: f32 = 65536.0;
 @group(2) @binding(2) var<storage, read_write> face_acc: array<atomic<i32>>;
 @group(2) @binding(3) var<storage, read_write> face_valid: array<u32>;
 @group(2) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
-@group(2) @binding(5) var<storage, read_write> cell_start: array<u32>;
 @group(2) @binding(6) var<storage, read_write> cell_flag: array<u32>;
 @group(2) @binding(7) var<storage, read_write> cell_weight: array<atomic<i32>>;
 // CG vectors, shared by every symmetric 7-point solve (pressure, density correction, heat)
@@ -295,8 +307,8 @@ fn nearest_ice(i: u32, x: vec3<f32>, r_sq: f32, dynamic_only: bool) -> NearestIc
             continue;
         }
         let ci = cell_index(c);
-        for (var t = cell_start[ci]; t < cell_start[ci + 1u]; t++) {
-            let j = p_sorted[t];
+        for (var t = cell_start(ci); t < cell_start(ci + 1u); t++) {
+            let j = sorted_particle(t);
             if j == i || p_phase[j] != PHASE_SOLID || body_of(j) < 0 || (dynamic_only && !dynamic_ice(j)) {
                 continue;
             }
@@ -492,3 +504,13 @@ fn clamp_to_walls(g: vec3<f32>) -> vec3<f32> {
 }
 
 
+
+// First sorted slot of cell c (c = cell_total(): the number of sorted particles).
+fn cell_start(c: u32) -> u32 {
+    return sorting[c];
+}
+
+// Index of the particle in sorted slot t.
+fn sorted_particle(t: u32) -> u32 {
+    return sorting[cell_total() + 1u + t];
+}

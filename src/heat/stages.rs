@@ -1,0 +1,99 @@
+//! The heat stage, once per frame and repeated per heat substep: particle heat to the grid,
+//! the implicit transfer solve (the shared CG), the melting and freezing fronts, and the
+//! grid's temperature back to the particles (paper §4.1–4.2).
+
+use bevy::{prelude::*, render::render_resource::ComputePass, render::renderer::RenderQueue};
+
+use super::HeatFrame;
+use crate::{
+    sim::{
+        gpu::{
+            FluidGpu,
+            buffers::MAX_EMITTERS,
+            dispatch::{StageCtx, groups},
+        },
+        registry::{FluidRegistry, Place, StageDef},
+    },
+    solver::record_frame_solve,
+};
+
+crate::kernels! {
+    HEAT_CLEAR => ("heat_transfer", "heat_clear"),
+    HEAT_SPLAT => ("heat_transfer", "heat_splat"),
+    HEAT_CELLS => ("heat_transfer", "heat_cells"),
+    HEAT_ASSEMBLE => ("heat_transfer", "heat_assemble"),
+    CG_FINISH_HEAT => ("control", "cg_finish_heat"),
+    HEAT_FRONT => ("heat_transfer", "heat_front"),
+    HEAT_UPDATE => ("heat_transfer", "heat_update"),
+}
+
+/// Register the heat shader, kernels and stage.
+pub(crate) fn register(r: &mut FluidRegistry) {
+    r.add_shader(
+        "heat_transfer",
+        include_str!("../../shaders/heat/heat_transfer.wgsl"),
+    )
+    .add_kernels(KERNELS)
+    .add_stage(StageDef::new("heat", "heat", Place::End, 20, record_heat).culled_by(needed));
+}
+
+/// What the heat stage records this frame (render world).
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct HeatPlan {
+    /// CG budget of each solve (0: the stage is culled).
+    pub iterations: u32,
+    /// Repeats (heat substeps).
+    pub substeps: u32,
+}
+
+/// `Render`, after the core's prepare: upload the emitters and plan the stage.
+pub(crate) fn prepare_heat(
+    frame: Res<HeatFrame>,
+    gpu: Res<FluidGpu>,
+    queue: Res<RenderQueue>,
+    mut plan: ResMut<HeatPlan>,
+) {
+    *plan = HeatPlan::default();
+    let Some(bufs) = gpu.buffers() else {
+        return;
+    };
+    let n = frame.emitters.len().min(MAX_EMITTERS);
+    if n > 0 {
+        queue.write_buffer(
+            &bufs.emitters,
+            0,
+            bytemuck::cast_slice(&frame.emitters[..n]),
+        );
+    }
+    let run = gpu.plan.run && gpu.plan.substeps > 0;
+    *plan = HeatPlan {
+        iterations: if run && frame.heat {
+            frame.iterations
+        } else {
+            0
+        },
+        substeps: frame.substeps.max(1),
+    };
+}
+
+fn needed(world: &World) -> bool {
+    world
+        .get_resource::<HeatPlan>()
+        .is_some_and(|p| p.iterations > 0)
+}
+
+fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let plan = world
+        .get_resource::<HeatPlan>()
+        .copied()
+        .unwrap_or_default();
+    let (n, cells) = (ctx.particles, ctx.bufs.cells);
+    for _ in 0..plan.substeps {
+        ctx.direct(pass, HEAT_CLEAR, groups(cells));
+        ctx.direct(pass, HEAT_SPLAT, groups(n));
+        ctx.direct(pass, HEAT_CELLS, groups(cells));
+        record_frame_solve(ctx, pass, HEAT_ASSEMBLE, CG_FINISH_HEAT, plan.iterations);
+        ctx.direct(pass, HEAT_FRONT, groups(cells));
+        ctx.direct(pass, HEAT_UPDATE, groups(n));
+    }
+}

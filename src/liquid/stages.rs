@@ -1,0 +1,207 @@
+//! The liquid's stages: particle-to-grid transfer, cell classification, gravity, the
+//! pressure projection, velocity extrapolation, grid-to-particle transfer, advection, walls,
+//! and the once-per-frame position correction.
+
+use bevy::{prelude::*, render::render_resource::ComputePass};
+
+use super::LiquidPlan;
+use crate::{
+    ice::stages::{IcePlan, record_coupling_response, record_coupling_velocity, record_measure},
+    sim::{
+        gpu::{
+            buffers::{ARGS_CELLS, ARGS_FACES, ARGS_PARTICLES},
+            dispatch::{StageCtx, groups},
+        },
+        registry::{FluidRegistry, Place, StageDef},
+        stages::record_frame_sort,
+    },
+    solver::{CG_START_SUBSTEP, record_cg, record_frame_solve},
+};
+
+crate::kernels! {
+    P2G_SPLAT => ("transfer_p2g", "splat"),
+    P2G_NORMALIZE => ("transfer_p2g", "normalize"),
+    CLASSIFY => ("transfer_p2g", "classify"),
+    CLASSIFY_EXPOSED => ("transfer_p2g", "classify_exposed"),
+    CLASSIFY_RESOLVE => ("transfer_p2g", "classify_resolve"),
+    GRAVITY => ("forces_apply", "gravity"),
+    PRESSURE_ASSEMBLE => ("pressure_project", "assemble"),
+    CG_FINISH_PRESSURE => ("control", "cg_finish_pressure"),
+    PRESSURE_GRADIENT => ("pressure_project", "gradient"),
+    EXTRAPOLATE_1 => ("extrapolate_velocity", "extrapolate", 1),
+    EXTRAPOLATE_2 => ("extrapolate_velocity", "extrapolate", 2),
+    EXTRAPOLATE_3 => ("extrapolate_velocity", "extrapolate", 3),
+    G2P => ("transfer_g2p", "g2p"),
+    ADVECT => ("advect_particles", "advect"),
+    WALLS => ("advect_particles", "walls"),
+    DENSITY_SPLAT => ("transfer_p2g", "splat_density_only"),
+    DENSITY_ASSEMBLE => ("density_correct", "assemble"),
+    CG_FINISH_DENSITY => ("control", "cg_finish_density"),
+    DENSITY_GRADIENT => ("density_correct", "gradient"),
+    DENSITY_SHIFT => ("density_correct", "shift"),
+}
+
+const SHADERS: [(&str, &str); 7] = [
+    (
+        "transfer_p2g",
+        include_str!("../../shaders/liquid/transfer_p2g.wgsl"),
+    ),
+    (
+        "forces_apply",
+        include_str!("../../shaders/liquid/forces_apply.wgsl"),
+    ),
+    (
+        "pressure_project",
+        include_str!("../../shaders/liquid/pressure_project.wgsl"),
+    ),
+    (
+        "extrapolate_velocity",
+        include_str!("../../shaders/liquid/extrapolate_velocity.wgsl"),
+    ),
+    (
+        "transfer_g2p",
+        include_str!("../../shaders/liquid/transfer_g2p.wgsl"),
+    ),
+    (
+        "advect_particles",
+        include_str!("../../shaders/liquid/advect_particles.wgsl"),
+    ),
+    (
+        "density_correct",
+        include_str!("../../shaders/liquid/density_correct.wgsl"),
+    ),
+];
+
+/// Register the liquid's shaders, kernels and stages.
+pub(crate) fn register(r: &mut FluidRegistry) {
+    for (stem, src) in SHADERS {
+        r.add_shader(stem, src);
+    }
+    const L: &str = "liquid";
+    r.add_kernels(KERNELS)
+        .add_stage(StageDef::new("p2g", L, Place::Substep, 20, record_p2g))
+        .add_stage(StageDef::new(
+            "classify",
+            L,
+            Place::Substep,
+            30,
+            record_classify,
+        ))
+        .add_stage(StageDef::new(
+            "forces",
+            L,
+            Place::Substep,
+            40,
+            record_forces,
+        ))
+        .add_stage(StageDef::new(
+            "pressure",
+            L,
+            Place::Substep,
+            50,
+            record_pressure,
+        ))
+        .add_stage(StageDef::new(
+            "extrapolate",
+            L,
+            Place::Substep,
+            60,
+            record_extrapolate,
+        ))
+        .add_stage(StageDef::new("g2p", L, Place::Substep, 70, record_g2p))
+        .add_stage(StageDef::new(
+            "advect",
+            L,
+            Place::Substep,
+            90,
+            record_advect,
+        ))
+        .add_stage(StageDef::new("walls", L, Place::Substep, 100, record_walls))
+        .add_stage(StageDef::new("correct", L, Place::End, 10, record_correct));
+}
+
+fn plan(world: &World) -> LiquidPlan {
+    world
+        .get_resource::<LiquidPlan>()
+        .copied()
+        .unwrap_or_default()
+}
+
+fn record_p2g(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.indirect(pass, P2G_SPLAT, ARGS_PARTICLES);
+    ctx.indirect(pass, P2G_NORMALIZE, ARGS_FACES);
+}
+
+fn record_classify(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.indirect(pass, CLASSIFY, ARGS_CELLS);
+    ctx.indirect(pass, CLASSIFY_EXPOSED, ARGS_CELLS);
+    ctx.indirect(pass, CLASSIFY_RESOLVE, ARGS_CELLS);
+}
+
+fn record_forces(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.indirect(pass, GRAVITY, ARGS_FACES);
+}
+
+/// The pressure projection. With ice bodies, their mass properties are measured first
+/// (positions do not change before advection); dynamic bodies are coupled into the solve
+/// (Batty et al. 2007), and their new velocities come from its pressure.
+fn record_pressure(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let ice = world.get_resource::<IcePlan>().copied().unwrap_or_default();
+    if ice.rigid {
+        record_measure(ctx, pass);
+    }
+    ctx.indirect(pass, PRESSURE_ASSEMBLE, ARGS_CELLS);
+    let coupling: &dyn Fn(&StageCtx, &mut ComputePass) = &record_coupling_response;
+    let before_apply = ice.coupled.then_some(coupling);
+    record_cg(
+        ctx,
+        pass,
+        CG_START_SUBSTEP,
+        plan(world).iterations.0,
+        before_apply,
+    );
+    ctx.direct(pass, CG_FINISH_PRESSURE, 1);
+    if ice.coupled {
+        record_coupling_velocity(ctx, pass);
+    }
+    ctx.indirect(pass, PRESSURE_GRADIENT, ARGS_FACES);
+}
+
+fn record_extrapolate(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let layers = [EXTRAPOLATE_1, EXTRAPOLATE_2, EXTRAPOLATE_3];
+    for k in layers.iter().take(plan(world).layers as usize) {
+        ctx.indirect(pass, *k, ARGS_FACES);
+    }
+}
+
+fn record_g2p(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.indirect(pass, G2P, ARGS_PARTICLES);
+}
+
+fn record_advect(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.indirect(pass, ADVECT, ARGS_PARTICLES);
+}
+
+fn record_walls(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.indirect(pass, WALLS, ARGS_PARTICLES);
+}
+
+/// Position correction, once per frame (direct dispatch, CPU-known sizes).
+fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let p = plan(world);
+    let (n, cells, faces) = (ctx.particles, ctx.bufs.cells, ctx.bufs.faces);
+    record_frame_sort(ctx, pass);
+    ctx.direct(pass, CLASSIFY, groups(cells));
+    ctx.direct(pass, DENSITY_SPLAT, groups(n));
+    if p.density_correction && p.iterations.1 > 0 {
+        record_frame_solve(
+            ctx,
+            pass,
+            DENSITY_ASSEMBLE,
+            CG_FINISH_DENSITY,
+            p.iterations.1,
+        );
+        ctx.direct(pass, DENSITY_GRADIENT, groups(faces));
+        ctx.direct(pass, DENSITY_SHIFT, groups(n));
+    }
+}

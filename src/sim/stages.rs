@@ -1,0 +1,126 @@
+//! The core's stages: spawning (with the frame's start), the counting sort that opens every
+//! substep, and the statistics (with the particle dump) that close the frame. Also the NaN/Inf
+//! scan run after every checked stage.
+
+use bevy::{prelude::*, render::render_resource::ComputePass};
+
+use super::{
+    gpu::{
+        FluidGpu, FramePlan,
+        buffers::{ARGS_CELLS, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES},
+        dispatch::{StageCtx, groups},
+    },
+    registry::{FluidRegistry, Place, StageDef},
+};
+
+crate::kernels! {
+    FRAME_BEGIN => ("control", "frame_begin"),
+    SUBSTEP_BEGIN => ("control", "substep_begin"),
+    SPAWN_BEGIN => ("spawn_particles", "spawn_begin"),
+    SPAWN => ("spawn_particles", "spawn"),
+    SORT_CLEAR => ("sort_particles", "clear"),
+    SORT_COUNT => ("sort_particles", "count"),
+    SORT_COUNT_FRAME => ("sort_particles", "count_frame"),
+    SORT_SCAN => ("sort_particles", "scan"),
+    SORT_SCATTER => ("sort_particles", "scatter"),
+    SORT_RECOUNT => ("sort_particles", "recount"),
+    STATS_BEGIN => ("stats_reduce", "stats_begin"),
+    STATS_PARTICLES => ("stats_reduce", "stats_particles"),
+    STATS_CELLS => ("stats_reduce", "stats_cells"),
+    STATS_FINISH => ("stats_reduce", "stats_finish"),
+    DUMP => ("stats_reduce", "dump"),
+    FINITE_MARK => ("finite_check", "mark"),
+    FINITE_CHECK_PARTICLES => ("finite_check", "check_particles"),
+    FINITE_CHECK_GRID => ("finite_check", "check_grid"),
+}
+
+/// The core's WGSL, import modules first.
+const SHADERS: [(&str, &str); 6] = [
+    ("common", include_str!("../../shaders/core/common.wgsl")),
+    ("control", include_str!("../../shaders/core/control.wgsl")),
+    (
+        "spawn_particles",
+        include_str!("../../shaders/core/spawn_particles.wgsl"),
+    ),
+    (
+        "sort_particles",
+        include_str!("../../shaders/core/sort_particles.wgsl"),
+    ),
+    (
+        "stats_reduce",
+        include_str!("../../shaders/core/stats_reduce.wgsl"),
+    ),
+    (
+        "finite_check",
+        include_str!("../../shaders/core/finite_check.wgsl"),
+    ),
+];
+
+/// Register the core's shaders, kernels and stages.
+pub(crate) fn register(r: &mut FluidRegistry) {
+    for (stem, src) in SHADERS {
+        r.add_shader(stem, src);
+    }
+    r.add_kernels(KERNELS)
+        .add_stage(StageDef::new(
+            "spawn",
+            "core",
+            Place::Begin,
+            0,
+            record_spawn,
+        ))
+        .add_stage(StageDef::new(
+            "sort",
+            "core",
+            Place::Substep,
+            10,
+            record_sort,
+        ))
+        .add_stage(StageDef::new("stats", "core", Place::End, 1000, record_stats).unchecked());
+}
+
+fn plan(world: &World) -> &FramePlan {
+    &world.resource::<FluidGpu>().plan
+}
+
+/// Frame start and spawning (direct dispatch: the CPU knows the spawn sizes).
+fn record_spawn(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let plan = plan(world);
+    if plan.substeps > 0 {
+        ctx.direct(pass, FRAME_BEGIN, 1);
+    }
+    if plan.spawn_threads > 0 {
+        ctx.direct(pass, SPAWN_BEGIN, 1);
+        ctx.direct(pass, SPAWN, groups(plan.spawn_threads));
+    }
+}
+
+/// The substep's CFL step, then the counting sort by cell.
+fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.direct(pass, SUBSTEP_BEGIN, 1);
+    ctx.indirect(pass, SORT_CLEAR, ARGS_FACES);
+    ctx.indirect(pass, SORT_COUNT, ARGS_PARTICLES);
+    ctx.indirect(pass, SORT_SCAN, ARGS_ONE);
+    ctx.indirect(pass, SORT_SCATTER, ARGS_PARTICLES);
+    ctx.indirect(pass, SORT_RECOUNT, ARGS_CELLS);
+}
+
+/// A once-per-frame counting sort over every particle (direct dispatch), for the stages
+/// after the substeps.
+pub fn record_frame_sort(ctx: &StageCtx, pass: &mut ComputePass) {
+    let (cells, faces) = (ctx.bufs.cells, ctx.bufs.faces);
+    ctx.direct(pass, SORT_CLEAR, groups(faces.max(cells)));
+    ctx.direct(pass, SORT_COUNT_FRAME, groups(ctx.particles));
+}
+
+/// Statistics (and the particle dump when due).
+fn record_stats(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let n = ctx.particles;
+    ctx.direct(pass, STATS_BEGIN, 1);
+    ctx.direct(pass, STATS_PARTICLES, groups(n));
+    ctx.direct(pass, STATS_CELLS, groups(ctx.bufs.cells));
+    ctx.direct(pass, STATS_FINISH, 1);
+    if plan(world).dump {
+        ctx.direct(pass, DUMP, groups(n));
+    }
+}

@@ -1,0 +1,145 @@
+//! The plugin's shape, on the software adapter: it runs within WebGPU's default device
+//! limits with results bit-identical to an unconstrained device, and a feature left out of
+//! `PhaseFluidPlugins` is named when a scene needs it while the rest still runs.
+
+use std::sync::Mutex;
+
+use phasefluid::{
+    headless::{HeadlessOptions, HeadlessSim},
+    prelude::*,
+    scene::FluidScene,
+    stats::FluidStatsRow,
+};
+
+/// One GPU app at a time (lavapipe on two cores).
+static GPU: Mutex<()> = Mutex::new(());
+
+fn gpu() -> std::sync::MutexGuard<'static, ()> {
+    GPU.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn scene(text: &str) -> FluidScene {
+    FluidScene::from_ron(text, "test.ron").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Small versions of the four cases issue #14 names: a tank at rest, a dam break, warm water
+/// melting ice under an emitter, and a dynamic ice cube floating in water.
+const CASES: [(&str, &str); 4] = [
+    (
+        "tank",
+        "(domain: (size: (0.5, 0.5, 0.25), resolution: (16, 16, 8), capacity: 20000),
+          solver: (frame_dt: 0.0166666667),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.5, 0.25, 0.25))])",
+    ),
+    (
+        "dam break",
+        "(domain: (size: (0.5, 0.25, 0.125), resolution: (16, 8, 4), capacity: 6000),
+          solver: (frame_dt: 0.0166666667),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.2, 0.125))])",
+    ),
+    (
+        "melting",
+        "(domain: (size: (0.32, 0.32, 0.32), resolution: (16, 16, 16), capacity: 40000),
+          solver: (frame_dt: 0.0166666667, thermal_time_scale: 20000.0, heat_flip_alpha: 0.95),
+          bodies: [
+            IceBox(min: (0.1, 0.0, 0.1), max: (0.22, 0.1, 0.22), temperature: 268.15),
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.1, 0.08, 0.32), temperature: 333.15),
+          ])",
+    ),
+    (
+        "ice float",
+        "(domain: (size: (0.2, 0.2, 0.2), resolution: (16, 16, 16), capacity: 40000),
+          solver: (frame_dt: 0.016666668),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.08, 0.2), temperature: 273.15),
+            IceBox(min: (0.06, 0.085, 0.06), max: (0.14, 0.165, 0.14), temperature: 273.15,
+                   dynamic: true),
+          ])",
+    ),
+];
+
+const STEPS: u32 = 6;
+
+fn run(text: &str, limits: Option<wgpu::Limits>) -> (HeadlessSim, Vec<[f32; 8]>) {
+    let s = scene(text);
+    let mut settings = s.solver.clone();
+    settings.dump_every = STEPS;
+    let options = HeadlessOptions {
+        settings: Some(settings),
+        limits,
+        ..Default::default()
+    };
+    let mut sim = HeadlessSim::with_options(&s, options).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(STEPS, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let dump = sim.dumps.last().expect("a particle dump").particles.clone();
+    (sim, dump)
+}
+
+fn conserved(r: &FluidStatsRow) -> u32 {
+    r.liquid + r.solid + r.gas + r.outflow
+}
+
+/// WebGPU's default limits (`wgpu::Limits::default()`: 8 storage buffers per shader stage,
+/// 4 bind groups, 128 MiB per binding) are enough for every case, and constraining the
+/// device to them changes no particle by a single bit: each kernel binds only what it uses.
+#[test]
+fn webgpu_default_limits_run_every_case_bit_for_bit() {
+    let _g = gpu();
+    for (name, text) in CASES {
+        let (constrained, a) = run(text, Some(wgpu::Limits::default()));
+        let d = constrained.diagnostics();
+        assert!(d.errors.is_empty(), "{name}: {:?}", d.errors);
+        let rows = &constrained.rows;
+        assert_eq!(rows.len() as u32, STEPS, "{name}: every step ran");
+        let first = conserved(&rows[0]);
+        assert!(first > 0, "{name}: particles spawned");
+        assert!(
+            rows.iter()
+                .all(|r| conserved(r) == first && r.max_speed.is_finite()),
+            "{name}: no particle lost, every speed finite"
+        );
+        let (_, b) = run(text, None);
+        assert_eq!(a.len(), b.len(), "{name}");
+        let same = a.iter().zip(&b).filter(|(p, q)| p == q).count();
+        assert_eq!(
+            same,
+            a.len(),
+            "{name}: constrained limits changed particles"
+        );
+    }
+}
+
+/// A scene that needs a feature the app left out: the component is named with the plugin
+/// to add, nothing is simulated for it, and the other features run on.
+#[test]
+fn a_disabled_feature_is_named_and_the_rest_runs() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.5, 0.25, 0.125), resolution: (16, 8, 4), capacity: 8000),
+          solver: (frame_dt: 0.0166666667),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.2, 0.125), temperature: 333.15),
+            IceBox(min: (0.3, 0.0, 0.0), max: (0.4, 0.05, 0.125), temperature: 263.15),
+            HeatEmitter(region: Wall(YMin), output: Temperature(373.15)),
+          ])",
+    );
+    let options = HeadlessOptions {
+        features: |g| g.disable::<HeatPlugin>().disable::<IcePlugin>(),
+        ..Default::default()
+    };
+    let mut sim = HeadlessSim::with_options(&s, options).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let errors = sim.diagnostics().errors.join("\n");
+    for want in ["HeatEmitter", "HeatPlugin", "IceBody", "IcePlugin"] {
+        assert!(errors.contains(want), "no error names {want}: {errors}");
+    }
+    let (first, last) = (&sim.rows[0], sim.rows.last().expect("rows"));
+    // the body is not spawned, the liquid is, and falls as a dam break
+    assert_eq!(last.solid, 0, "a disabled IcePlugin spawns no ice");
+    assert_eq!(conserved(last), conserved(first));
+    assert!(last.front_x > first.front_x, "the liquid flows");
+    // no heat stage: the 60 °C water keeps its temperature to the bit
+    assert!(sim.rows.iter().all(|r| !r.ran("heat") && !r.ran("rigid")));
+    assert_eq!(last.mean_temp_liquid, first.mean_temp_liquid);
+    assert!(!sim.stage_names().contains(&"heat"));
+}
