@@ -1,7 +1,7 @@
 //! Triangle meshes as spawn shapes (`IceMesh`): loaded from Wavefront OBJ with the `tobj`
 //! crate, scaled to fit a box, and voxelised on the CPU once, at spawn time, into a bit mask
 //! over the spawn lattice. The GPU spawn kernel fills the lattice points whose bit is set
-//! (`SHAPE_MASK` in `shaders/spawn_particles.wgsl`), so the CPU knows the exact count.
+//! (`SHAPE_MASK` in `shaders/core/spawn_particles.wgsl`), so the CPU knows the exact count.
 
 use std::path::Path;
 use std::sync::Arc;

@@ -12,6 +12,7 @@ use crate::{
     sim::{
         CorePlugin,
         domain::{FluidSpawner, SpawnPhase},
+        registry::FluidRegistry,
         stats::FluidDiagnostics,
     },
 };
@@ -47,14 +48,27 @@ impl Plugin for PhaseFluidPlugin {
 #[derive(Default, Clone, Copy)]
 pub struct PhaseFluidPlugins;
 
-impl PluginGroup for PhaseFluidPlugins {
-    fn build(self) -> PluginGroupBuilder {
-        PluginGroupBuilder::start::<Self>()
-            .add(CorePlugin::default())
-            .add(LiquidPlugin)
-            .add(HeatPlugin)
-            .add(IcePlugin)
-    }
+/// The group's features, each once: its plugin and the function with which its plugin
+/// registers shaders, kernels and stages (so the registry can also be built without an app,
+/// [`crate::sim::registry::full_registry`]).
+macro_rules! features {
+    ($($plugin:expr => $register:path),* $(,)?) => {
+        impl PluginGroup for PhaseFluidPlugins {
+            fn build(self) -> PluginGroupBuilder {
+                PluginGroupBuilder::start::<Self>()$(.add($plugin))*
+            }
+        }
+
+        /// Every feature's registration, in the group's order.
+        pub(crate) const REGISTRATIONS: &[fn(&mut FluidRegistry)] = &[$($register),*];
+    };
+}
+
+features! {
+    CorePlugin::default() => crate::sim::register_core,
+    LiquidPlugin => crate::liquid::stages::register,
+    HeatPlugin => crate::heat::stages::register,
+    IcePlugin => crate::ice::stages::register,
 }
 
 impl PhaseFluidPlugins {

@@ -110,36 +110,58 @@ fn webgpu_default_limits_run_every_case_bit_for_bit() {
 }
 
 /// A scene that needs a feature the app left out: the component is named with the plugin
-/// to add, nothing is simulated for it, and the other features run on.
+/// to add (the headless runner stops at the first error; a game logs it and goes on), and
+/// without those components the remaining features run on their own.
 #[test]
 fn a_disabled_feature_is_named_and_the_rest_runs() {
     let _g = gpu();
-    let s = scene(
-        "(domain: (size: (0.5, 0.25, 0.125), resolution: (16, 8, 4), capacity: 8000),
-          solver: (frame_dt: 0.0166666667),
-          bodies: [
-            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.2, 0.125), temperature: 333.15),
-            IceBox(min: (0.3, 0.0, 0.0), max: (0.4, 0.05, 0.125), temperature: 263.15),
-            HeatEmitter(region: Wall(YMin), output: Temperature(373.15)),
-          ])",
-    );
-    let options = HeadlessOptions {
+    let without_heat_and_ice = HeadlessOptions {
         features: |g| g.disable::<HeatPlugin>().disable::<IcePlugin>(),
         ..Default::default()
     };
-    let mut sim = HeadlessSim::with_options(&s, options).unwrap_or_else(|e| panic!("{e}"));
-    sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
-    let errors = sim.diagnostics().errors.join("\n");
-    for want in ["HeatEmitter", "HeatPlugin", "IceBody", "IcePlugin"] {
-        assert!(errors.contains(want), "no error names {want}: {errors}");
+    let domain = "domain: (size: (0.5, 0.25, 0.125), resolution: (16, 8, 4), capacity: 8000),
+                  solver: (frame_dt: 0.0166666667)";
+    let water = "LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.2, 0.125), temperature: 333.15)";
+    for (body, component, plugin) in [
+        (
+            "HeatEmitter(region: Wall(YMin), output: Temperature(373.15))",
+            "HeatEmitter",
+            "HeatPlugin",
+        ),
+        (
+            "IceBox(min: (0.3, 0.0, 0.0), max: (0.4, 0.05, 0.125), temperature: 263.15)",
+            "IceBody",
+            "IcePlugin",
+        ),
+    ] {
+        let s = scene(&format!("({domain}, bodies: [{water}, {body}])"));
+        let options = HeadlessOptions {
+            features: without_heat_and_ice.features,
+            ..Default::default()
+        };
+        match HeadlessSim::with_options(&s, options) {
+            Ok(_) => panic!("a {component} without {plugin} was accepted silently"),
+            Err(e) => assert!(
+                e.contains(component) && e.contains(plugin),
+                "the error names neither {component} nor {plugin}: {e}"
+            ),
+        }
     }
+    // warm water alone: the liquid runs, no heat or rigid stage is registered or run, and
+    // the 60 °C water keeps its temperature to the bit
+    let s = scene(&format!("({domain}, bodies: [{water}])"));
+    let mut sim =
+        HeadlessSim::with_options(&s, without_heat_and_ice).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let (first, last) = (&sim.rows[0], sim.rows.last().expect("rows"));
-    // the body is not spawned, the liquid is, and falls as a dam break
-    assert_eq!(last.solid, 0, "a disabled IcePlugin spawns no ice");
     assert_eq!(conserved(last), conserved(first));
     assert!(last.front_x > first.front_x, "the liquid flows");
-    // no heat stage: the 60 °C water keeps its temperature to the bit
     assert!(sim.rows.iter().all(|r| !r.ran("heat") && !r.ran("rigid")));
     assert_eq!(last.mean_temp_liquid, first.mean_temp_liquid);
-    assert!(!sim.stage_names().contains(&"heat"));
+    let stages = sim.stage_names();
+    assert!(
+        !stages.contains(&"heat") && !stages.contains(&"rigid"),
+        "{stages:?}"
+    );
+    assert!(stages.contains(&"pressure"), "{stages:?}");
 }

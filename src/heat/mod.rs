@@ -30,9 +30,7 @@ pub struct HeatPlugin;
 
 impl Plugin for HeatPlugin {
     fn build(&self, app: &mut App) {
-        let mut reg = app.fluid_registry();
-        reg.features.push("heat");
-        stages::register(&mut reg);
+        stages::register(&mut app.fluid_registry());
         app.register_type::<HeatEmitter>()
             .init_resource::<HeatFrame>()
             .add_plugins(ExtractResourcePlugin::<HeatFrame>::default())

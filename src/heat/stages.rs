@@ -29,6 +29,7 @@ crate::kernels! {
 
 /// Register the heat shader, kernels and stage.
 pub(crate) fn register(r: &mut FluidRegistry) {
+    r.features.push("heat");
     r.add_shader(
         "heat_transfer",
         include_str!("../../shaders/heat/heat_transfer.wgsl"),

@@ -35,9 +35,7 @@ pub struct IcePlugin;
 
 impl Plugin for IcePlugin {
     fn build(&self, app: &mut App) {
-        let mut reg = app.fluid_registry();
-        reg.features.push("ice");
-        stages::register(&mut reg);
+        stages::register(&mut app.fluid_registry());
         app.register_type::<IceBody>()
             .register_type::<IceBodyState>()
             .init_resource::<plan::PendingBodies>()

@@ -26,6 +26,7 @@ crate::kernels! {
 
 /// Register the ice shaders, kernels and stage.
 pub(crate) fn register(r: &mut FluidRegistry) {
+    r.features.push("ice");
     r.add_shader(
         "rigid_bodies",
         include_str!("../../shaders/ice/rigid_bodies.wgsl"),

@@ -31,9 +31,7 @@ pub struct LiquidPlugin;
 
 impl Plugin for LiquidPlugin {
     fn build(&self, app: &mut App) {
-        let mut reg = app.fluid_registry();
-        reg.features.push("liquid");
-        stages::register(&mut reg);
+        stages::register(&mut app.fluid_registry());
         app.init_resource::<LiquidFrame>()
             .add_plugins(ExtractResourcePlugin::<LiquidFrame>::default())
             .add_systems(

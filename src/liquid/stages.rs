@@ -74,6 +74,7 @@ const SHADERS: [(&str, &str); 7] = [
 
 /// Register the liquid's shaders, kernels and stages.
 pub(crate) fn register(r: &mut FluidRegistry) {
+    r.features.push("liquid");
     for (stem, src) in SHADERS {
         r.add_shader(stem, src);
     }

@@ -279,10 +279,9 @@ impl FluidRegistry {
 /// tests and tools that inspect the shaders).
 pub fn full_registry() -> FluidRegistry {
     let mut r = FluidRegistry::default();
-    crate::sim::register_core(&mut r);
-    crate::liquid::stages::register(&mut r);
-    crate::heat::stages::register(&mut r);
-    crate::ice::stages::register(&mut r);
+    for register in crate::plugin::REGISTRATIONS {
+        register(&mut r);
+    }
     r.freeze();
     r
 }

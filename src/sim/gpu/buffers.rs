@@ -7,7 +7,7 @@ use bevy::{
 use bytemuck::{Pod, Zeroable};
 use wgpu::{QuerySet, QuerySetDescriptor, QueryType};
 
-/// Mirrors `Params` in `shaders/common.wgsl`.
+/// Mirrors `Params` in `shaders/core/common.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuParams {
@@ -29,7 +29,7 @@ pub struct GpuParams {
     pub rigid: [f32; 4],
 }
 
-/// Mirrors `Body` in `shaders/common.wgsl`: one ice body's state.
+/// Mirrors `Body` in `shaders/core/common.wgsl`: one ice body's state.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuBody {
@@ -74,7 +74,7 @@ impl GpuBody {
 /// Most ice bodies per domain.
 pub const MAX_BODIES: usize = 16;
 
-/// Mirrors `Spawn` in `shaders/spawn_particles.wgsl`.
+/// Mirrors `Spawn` in `shaders/core/spawn_particles.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuSpawn {
@@ -92,7 +92,7 @@ pub struct GpuSpawn {
     pub extra: [u32; 4],
 }
 
-/// Mirrors `Thermal` in `shaders/heat_transfer.wgsl`.
+/// Mirrors `Thermal` in `shaders/heat/heat_transfer.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuThermal {
@@ -106,7 +106,7 @@ pub struct GpuThermal {
     pub misc: [f32; 4],
 }
 
-/// Mirrors `Emitter` in `shaders/heat_transfer.wgsl`.
+/// Mirrors `Emitter` in `shaders/heat/heat_transfer.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuEmitter {

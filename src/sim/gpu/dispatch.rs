@@ -98,8 +98,16 @@ impl StageCtx<'_> {
         }
     }
 
-    /// Dispatch with GPU-written arguments from slot `slot` (`buffers::ARGS_*`).
+    /// Dispatch with GPU-written arguments from slot `slot` (`buffers::ARGS_*`). A kernel
+    /// that binds the arguments buffer itself must be dispatched directly (one buffer may not
+    /// be storage and indirect arguments in one dispatch).
     pub fn indirect(&self, pass: &mut ComputePass, k: KernelDef, slot: u64) {
+        debug_assert!(
+            self.pipes
+                .index(k)
+                .is_none_or(|i| !self.pipes.all()[i].binds("args")),
+            "{k:?} binds the indirect arguments: dispatch it directly"
+        );
         if self.bind(pass, k) {
             pass.dispatch_workgroups_indirect(&self.bufs.args, args_offset(slot));
         }

@@ -42,6 +42,17 @@ pub struct KernelPipeline {
     pub bindings: KernelBindings,
 }
 
+impl KernelPipeline {
+    /// Whether the kernel binds the WGSL variable `name` (or its uniform view).
+    pub fn binds(&self, name: &str) -> bool {
+        self.bindings
+            .groups
+            .iter()
+            .flatten()
+            .any(|b| b.name.strip_suffix("_u").unwrap_or(&b.name) == name)
+    }
+}
+
 /// The pipeline of every registered kernel, in registration order.
 #[derive(Resource)]
 pub struct FluidPipelines {
