@@ -120,7 +120,7 @@ const FIXED_SCALE: f32 = 65536.0;
 // storage buffers per stage. A kernel binds a buffer or its view, never both (a buffer may
 // not be writable storage and uniform in one dispatch; the layout reflection refuses it).
 @group(0) @binding(3) var<uniform> state_u: State;
-@group(0) @binding(4) var<uniform> counters_u: array<vec4<u32>, 8>;
+@group(0) @binding(4) var<uniform> counters_u: array<vec4<u32>, #{COUNTER_VEC4S}>;
 
 // Counter c, read through the uniform view.
 fn counter_u(c: u32) -> u32 {

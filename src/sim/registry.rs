@@ -253,6 +253,10 @@ impl FluidRegistry {
             super::gpu::buffers::MAX_SPAWNS_PER_FRAME as u32,
         ));
         defs.push((
+            "COUNTER_VEC4S".into(),
+            (super::gpu::buffers::COUNTER_WORDS / 4) as u32,
+        ));
+        defs.push((
             "MAX_EMITTERS".into(),
             super::gpu::buffers::MAX_EMITTERS as u32,
         ));

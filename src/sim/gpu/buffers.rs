@@ -236,7 +236,7 @@ pub struct FluidBuffers {
 }
 
 /// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
-/// `counters_u` holds as many).
+/// `counters_u` holds as many, as `COUNTER_VEC4S` vec4s).
 pub const COUNTER_WORDS: u64 = 32;
 
 /// A storage buffer that some kernels read through a uniform view.
