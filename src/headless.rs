@@ -307,23 +307,11 @@ impl HeadlessSim {
         settings: Option<PhaseFluidSettings>,
         capture: Option<FrameCapture>,
     ) -> Result<Self, String> {
-        Self::with_limits(scene, settings, capture, None)
-    }
-
-    /// [`HeadlessSim::with_frames`] on a device constrained to `limits` (see
-    /// [`headless_plugins_with_limits`]).
-    pub fn with_limits(
-        scene: &FluidScene,
-        settings: Option<PhaseFluidSettings>,
-        capture: Option<FrameCapture>,
-        limits: Option<wgpu::Limits>,
-    ) -> Result<Self, String> {
         Self::with_options(
             scene,
             HeadlessOptions {
                 settings,
                 capture,
-                limits,
                 ..default()
             },
         )

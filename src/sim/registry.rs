@@ -154,6 +154,8 @@ pub struct FluidRegistry {
     pub kernels: Vec<KernelDef>,
     /// Every stage, sorted by place and order once frozen; a stage's index is its position.
     pub stages: Vec<StageDef>,
+    /// Each stage's pass label, `phasefluid/<name>` (made once, when frozen).
+    pub labels: Vec<String>,
 }
 
 impl FluidRegistry {
@@ -186,11 +188,11 @@ impl FluidRegistry {
     pub fn freeze(&mut self) {
         // stable: equal keys keep their registration order
         self.stages.sort_by_key(|s| (s.place, s.order));
-    }
-
-    /// Index of a stage by name.
-    pub fn stage_index(&self, name: &str) -> Option<usize> {
-        self.stages.iter().position(|s| s.name == name)
+        self.labels = self
+            .stages
+            .iter()
+            .map(|s| format!("phasefluid/{}", s.name))
+            .collect();
     }
 
     /// Stage names in recording order.

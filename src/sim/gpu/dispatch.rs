@@ -132,7 +132,7 @@ impl StageCtx<'_> {
         check: bool,
     ) {
         let s = &reg.stages[i];
-        let mut pass = self.begin(encoder, &format!("phasefluid/{}", s.name));
+        let mut pass = self.begin(encoder, &reg.labels[i]);
         if (s.needed)(world) {
             (s.record)(self, &mut pass, world);
         }
