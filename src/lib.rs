@@ -72,7 +72,7 @@ pub mod prelude {
             FluidSurfaceSettings, FluidSurfaceStats, FluidSurfaceView, ParticleColor, SurfaceMode,
         },
         scene::{FluidScene, FluidSceneRoot},
-        settings::PhaseFluidSettings,
+        settings::{PhaseFluidSettings, Preconditioner},
         sim::{
             CorePlugin,
             domain::{

@@ -3,6 +3,19 @@
 use bevy::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// The preconditioner of the CG solves (pressure, density correction, heat).
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Preconditioner {
+    /// A geometric multigrid V-cycle (`shaders/solver/multigrid.wgsl`): iterations nearly
+    /// independent of the grid's size. Grids too small for two levels (no axis longer than
+    /// 4 cells) fall back to Jacobi.
+    #[default]
+    Multigrid,
+    /// The diagonal: cheap iterations, but their number grows with the grid's width.
+    /// Give it 3 to 10 times the iterations (`pressure_iterations` 120 at 64 cells).
+    Jacobi,
+}
+
 /// Numerical settings of the liquid solver. Insert or mutate it as a resource; the plugin
 /// copies it to the GPU every frame.
 #[derive(Resource, Reflect, Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,8 +40,12 @@ pub struct PhaseFluidSettings {
     pub keep_real_time: bool,
     /// PIC/FLIP blend α of paper eq. 3 (1 = pure FLIP, 0 = pure PIC).
     pub flip_alpha: f32,
+    /// Preconditioner of every CG solve.
+    pub preconditioner: Preconditioner,
     /// CG iteration budget of the pressure solve (recorded each substep; converged
-    /// iterations dispatch nothing).
+    /// iterations dispatch nothing). Every budget is the most the solve may take: record
+    /// no more than it can need, since each recorded iteration costs its (empty)
+    /// dispatches after convergence.
     pub pressure_iterations: u32,
     /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
     pub pressure_tolerance: f32,
@@ -36,6 +53,8 @@ pub struct PhaseFluidSettings {
     pub density_correction: bool,
     /// CG iteration budget of the density-correction solve.
     pub density_iterations: u32,
+    /// Relative residual at which the density-correction solve stops.
+    pub density_tolerance: f32,
     /// Fraction of the density correction applied each frame (0..=1).
     pub density_relaxation: f32,
     /// Layers of face velocities extrapolated beyond the liquid (1..=3).
@@ -97,15 +116,17 @@ impl Default for PhaseFluidSettings {
             max_substeps: 4,
             keep_real_time: false,
             flip_alpha: 0.95,
-            pressure_iterations: 120,
+            preconditioner: Preconditioner::Multigrid,
+            pressure_iterations: 20,
             pressure_tolerance: 1e-4,
             density_correction: true,
             heat_transfer: true,
-            density_iterations: 30,
+            density_iterations: 10,
+            density_tolerance: 1e-2,
             density_relaxation: 0.5,
             extrapolation_layers: 3,
             thermal_time_scale: 1.0,
-            heat_iterations: 60,
+            heat_iterations: 20,
             heat_tolerance: 1e-5,
             max_heat_substeps: 8,
             heat_kernel_radius: 1.0,
@@ -138,6 +159,7 @@ impl PhaseFluidSettings {
         positive("pressure_tolerance", self.pressure_tolerance)?;
         positive("thermal_time_scale", self.thermal_time_scale)?;
         positive("heat_tolerance", self.heat_tolerance)?;
+        positive("density_tolerance", self.density_tolerance)?;
         if !(0.5..=1.5).contains(&self.heat_kernel_radius) {
             return Err(format!(
                 "heat_kernel_radius = {}: must be 0.5..=1.5 cells",

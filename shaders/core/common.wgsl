@@ -20,12 +20,16 @@ struct Params {
     material: vec4<f32>,
     // ice density / liquid density, -, -, -
     rigid: vec4<f32>,
+    // relative residual at which each solve stops: pressure, density correction, heat, -
+    tolerances: vec4<f32>,
 }
 
 // params.walls.w bits
 const FLAG_KEEP_REAL_TIME: u32 = 1u;
 // skip idle work: CG runs only over 64-cell blocks that hold unknowns
 const FLAG_CULL: u32 = 2u;
+// precondition the CG with the multigrid V-cycle (multigrid.wgsl), not Jacobi
+const FLAG_MULTIGRID: u32 = 4u;
 
 // Simulated seconds this frame advanced (less than frame_dt when substeps ran out).
 fn frame_advanced() -> f32 {
@@ -60,6 +64,10 @@ struct State {
     d_residual: f32,
     h_iters: u32,
     h_residual: f32,
+    // the solve in progress: its tolerance, and the weight its coarse levels give the
+    // diagonal's excess over the couplings (0.5 for a surface term, 1 for a volume term)
+    tol: f32,
+    mg_excess: f32,
 }
 
 const WG: u32 = 64u;
@@ -152,6 +160,13 @@ fn counter_u(c: u32) -> u32 {
 @group(2) @binding(13) var<storage, read_write> cg_p: array<f32>;
 @group(2) @binding(14) var<storage, read_write> cg_q: array<f32>;
 @group(2) @binding(15) var<storage, read_write> partials: array<vec4<f32>>;
+// The multigrid preconditioner's coarse levels 1.. (level 0 is the CG's own cg_a, cg_r as
+// right-hand side, cg_z as solution, cg_q as residual), laid end to end (level_offset):
+// operator, right-hand side, solution, residual.
+@group(2) @binding(20) var<storage, read_write> mg_a: array<vec4<f32>>;
+@group(2) @binding(21) var<storage, read_write> mg_b: array<f32>;
+@group(2) @binding(22) var<storage, read_write> mg_x: array<f32>;
+@group(2) @binding(23) var<storage, read_write> mg_r: array<f32>;
 // solid particles per cell (static ice makes a cell SOLID for the flow)
 @group(2) @binding(16) var<storage, read_write> cell_solid: array<atomic<u32>>;
 // heat solve: (temperature, conductivity, rho*c, kind) per cell
@@ -340,6 +355,57 @@ struct Thermal {
 // Latent heat per unit mass (J/kg) rides in the velocity's w component.
 fn latent_of(i: u32) -> f32 {
     return p_vel[i].w;
+}
+
+// Multigrid levels: level 0 is the grid, level l + 1 halves level l (rounding up) until no
+// axis is longer than MG_COARSEST cells (src/solver/multigrid.rs mirrors this).
+const MG_COARSEST: u32 = 4u;
+
+fn level_dims(l: u32) -> vec3<u32> {
+    var n = params.dims.xyz;
+    for (var k = 0u; k < l; k++) {
+        n = (n + vec3<u32>(1u)) / 2u;
+    }
+    return n;
+}
+
+fn level_cells(l: u32) -> u32 {
+    let n = level_dims(l);
+    return n.x * n.y * n.z;
+}
+
+fn level_count() -> u32 {
+    var n = params.dims.xyz;
+    var l = 1u;
+    while max(n.x, max(n.y, n.z)) > MG_COARSEST {
+        n = (n + vec3<u32>(1u)) / 2u;
+        l++;
+    }
+    return l;
+}
+
+// The V-cycle's levels from this one down run in one workgroup (multigrid.wgsl, `tail`):
+// the first coarse level of at most MG_TAIL_CELLS cells, or the coarsest.
+const MG_TAIL_CELLS: u32 = 512u;
+
+fn mg_tail_level() -> u32 {
+    let levels = level_count();
+    var l = 1u;
+    while l + 1u < levels && level_cells(l) > MG_TAIL_CELLS {
+        l++;
+    }
+    return l;
+}
+
+// First slot of coarse level l (>= 1) in mg_a, mg_b, mg_x, mg_r.
+fn level_offset(l: u32) -> u32 {
+    var n = params.dims.xyz;
+    var off = 0u;
+    for (var k = 1u; k < l; k++) {
+        n = (n + vec3<u32>(1u)) / 2u;
+        off += n.x * n.y * n.z;
+    }
+    return off;
 }
 
 fn dims() -> vec3<i32> {

@@ -3,7 +3,8 @@
 // finished substep or a converged solve zeroes the indirect arguments of what follows.
 #import phasefluid::common::{
     params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
-    C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN,
+    C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN, FLAG_MULTIGRID,
+    level_count, level_cells,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -15,6 +16,10 @@ const ARGS_FACES: u32 = 6u;
 const ARGS_ONE: u32 = 9u;
 const ARGS_CG: u32 = 12u;
 const ARGS_BODY: u32 = 15u;
+// the multigrid's coarse levels 1.., one slot each (x, level + 1, 1)
+const ARGS_MG: u32 = 18u;
+// the multigrid's tail (one workgroup), after the 9 level slots
+const ARGS_MG_TAIL: u32 = 45u;
 
 fn groups(n: u32) -> u32 {
     return (n + 63u) / 64u;
@@ -115,11 +120,30 @@ fn reduce_partials(lid: u32) -> vec2<f32> {
     return red[0];
 }
 
-fn cg_start(lid: u32, gate: bool) {
+// The CG's indirect arguments: its tiles, the coupling's bodies, the multigrid's levels
+// (all zero once the solve is done).
+fn set_solve_args(tiles: u32, done: bool) {
+    set_args(ARGS_CG, select(tiles, 0u, done));
+    set_args(ARGS_BODY, select(state.couple_groups, 0u, done));
+    if (params.walls.w & FLAG_MULTIGRID) != 0u {
+        let levels = level_count();
+        for (var l = 1u; l < levels; l++) {
+            let slot = ARGS_MG + 3u * (l - 1u);
+            args[slot] = select(groups(level_cells(l)), 0u, done);
+            args[slot + 1u] = l + 1u;
+            args[slot + 2u] = 1u;
+        }
+        set_args(ARGS_MG_TAIL, select(1u, 0u, done));
+    }
+}
+
+fn cg_start(lid: u32, gate: bool, tol: f32, excess: f32) {
     let s = reduce_partials(lid);
     if lid != 0u {
         return;
     }
+    state.tol = tol;
+    state.mg_excess = excess;
     state.rz = s.x;
     state.bb = s.y;
     state.rr = s.y;
@@ -132,25 +156,53 @@ fn cg_start(lid: u32, gate: bool) {
     if !done {
         atomicMax(&counters[C_CG_BLOCKS_SEEN], listed);
     }
-    set_args(ARGS_CG, select(listed, 0u, done));
-    set_args(ARGS_BODY, select(state.couple_groups, 0u, done));
+    set_solve_args(listed, done);
 }
 
 // Start of a solve inside a substep: skipped when the substep is inactive.
 @compute @workgroup_size(64)
 fn cg_start_substep(@builtin(local_invocation_index) lid: u32) {
-    cg_start(lid, state.is_active != 0u);
+    // the pressure: its Dirichlet terms are surface terms
+    cg_start(lid, state.is_active != 0u, params.tolerances.x, 0.5);
 }
 
 // Start of a once-per-frame solve.
-@compute @workgroup_size(64)
-fn cg_start_frame(@builtin(local_invocation_index) lid: u32) {
+fn cg_start_frame(lid: u32, tol: f32, excess: f32) {
     // the rigid-fluid coupling belongs to the pressure solve only
     if lid == 0u {
         state.couple_groups = 0u;
     }
     workgroupBarrier();
-    cg_start(lid, true);
+    cg_start(lid, true, tol, excess);
+}
+
+@compute @workgroup_size(64)
+fn cg_start_density(@builtin(local_invocation_index) lid: u32) {
+    cg_start_frame(lid, params.tolerances.y, 0.5);
+}
+
+// the heat solve: its diagonal excess is the cells' heat capacity, a volume term
+@compute @workgroup_size(64)
+fn cg_start_heat(@builtin(local_invocation_index) lid: u32) {
+    cg_start_frame(lid, params.tolerances.z, 1.0);
+}
+
+// Multigrid: the first preconditioned residual z = M b is in, with (b.z, b.b) in partials.
+@compute @workgroup_size(64)
+fn cg_first(@builtin(local_invocation_index) lid: u32) {
+    if state.done != 0u {
+        return;
+    }
+    let s = reduce_partials(lid);
+    if lid != 0u {
+        return;
+    }
+    state.beta = 0.0;
+    state.rz = s.x;
+    if s.x <= 0.0 {
+        state.done = 1u;
+        set_solve_args(0u, true);
+    }
 }
 
 @compute @workgroup_size(64)
@@ -164,8 +216,7 @@ fn cg_alpha(@builtin(local_invocation_index) lid: u32) {
     }
     if s.x <= 0.0 {
         state.done = 1u;
-        set_args(ARGS_CG, 0u);
-        set_args(ARGS_BODY, 0u);
+        set_solve_args(0u, true);
         state.alpha = 0.0;
         return;
     }
@@ -183,11 +234,10 @@ fn cg_beta(@builtin(local_invocation_index) lid: u32) {
     }
     state.iters += 1u;
     state.rr = s.y;
-    let tol = params.solver.z;
+    let tol = state.tol;
     if s.y <= tol * tol * state.bb {
         state.done = 1u;
-        set_args(ARGS_CG, 0u);
-        set_args(ARGS_BODY, 0u);
+        set_solve_args(0u, true);
         state.beta = 0.0;
         return;
     }

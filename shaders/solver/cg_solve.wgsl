@@ -5,7 +5,7 @@
 #import phasefluid::common::{
     cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total, cell_index,
     dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, face_index,
-    face_body, C_CG_BLOCKS, FLAG_CULL,
+    face_body, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID,
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 
@@ -81,7 +81,13 @@ fn precond(i: u32, r: f32) -> f32 {
     return r / cg_a[i].x;
 }
 
-// x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b)
+fn multigrid() -> bool {
+    return (params.walls.w & FLAG_MULTIGRID) != 0u;
+}
+
+// x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b). With the multigrid, z and p are
+// 0 here (so is q, everywhere: the V-cycle's restriction reads it around the active tiles)
+// and partials (0, b.b): the V-cycle and cg_first make z and r.z, update_p makes p.
 @compute @workgroup_size(64)
 fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     if wg.x >= tile_count() {
@@ -91,12 +97,19 @@ fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: ve
     var v = vec2<f32>(0.0);
     if i != 0xffffffffu {
         let b = cg_b[i];
-        let z = precond(i, b);
         cg_x[i] = 0.0;
         cg_r[i] = b;
-        cg_z[i] = z;
-        cg_p[i] = z;
-        v = vec2<f32>(b * z, b * b);
+        if multigrid() {
+            cg_z[i] = 0.0;
+            cg_p[i] = 0.0;
+            cg_q[i] = 0.0;
+            v = vec2<f32>(0.0, b * b);
+        } else {
+            let z = precond(i, b);
+            cg_z[i] = z;
+            cg_p[i] = z;
+            v = vec2<f32>(b * z, b * b);
+        }
     }
     reduce_store(lid, wg.x, v);
 }
@@ -140,11 +153,20 @@ fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: v
     reduce_store(lid, blk, v);
 }
 
-// x += alpha p, r -= alpha q, z = M^-1 r; partials = (r.z, r.r)
+// x += alpha p, r -= alpha q, z = M^-1 r; partials = (r.z, r.r). With the multigrid, only
+// x and r: the V-cycle that follows makes z and the partials.
 @compute @workgroup_size(64)
 fn update_x(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     let blk = cg_block(wg.x);
     let i = tile_cell(blk, lid);
+    if multigrid() {
+        if i != 0xffffffffu {
+            let alpha = state.alpha;
+            cg_x[i] += alpha * cg_p[i];
+            cg_r[i] -= alpha * cg_q[i];
+        }
+        return;
+    }
     var v = vec2<f32>(0.0);
     if i != 0xffffffffu {
         let alpha = state.alpha;

@@ -9,6 +9,7 @@ use phasefluid::{
     headless::{FrameCapture, HeadlessSim},
     render::{FluidSurfaceSettings, FluidSurfaceView, SurfaceMode},
     scene::FluidScene,
+    settings::Preconditioner,
     stats::FluidStatsRow,
     validate::{self, Size},
 };
@@ -116,6 +117,15 @@ enum Command {
         /// With --paper: the paper's size even on a software adapter.
         #[arg(long)]
         full_size: bool,
+        /// The solver sweep instead: pressure iterations per substep (relative residual
+        /// 1e-4) and pressure ms per step on the dam break at 32, 64 and 128 cells across,
+        /// with the multigrid and with the Jacobi preconditioner side by side.
+        #[arg(long)]
+        solvers: bool,
+        /// With --solvers: these widths instead (cells across the tank; the grid is
+        /// N x N/2 x N/4).
+        #[arg(long, value_delimiter = ',')]
+        widths: Vec<u32>,
     },
 }
 
@@ -172,8 +182,12 @@ fn main() -> ExitCode {
             warmup,
             paper,
             full_size,
+            solvers,
+            widths,
         } => {
-            if paper {
+            if solvers {
+                bench_solvers(steps, warmup, widths)
+            } else if paper {
                 bench_paper(steps, full_size)
             } else {
                 bench(scenes, steps, warmup)
@@ -722,6 +736,76 @@ fn median(mut v: Vec<f32>) -> f32 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
+}
+
+/// The dam break of assets/scenes/dam_break.ron at `n` cells across.
+fn dam_break_at(n: u32, preconditioner: Preconditioner) -> Result<FluidScene, String> {
+    let mut scene = FluidScene::from_file(std::path::Path::new("assets/scenes/dam_break.ron"))
+        .map_err(|e| e.to_string())?;
+    let r = [n, (n / 2).max(1), (n / 4).max(1)];
+    scene.domain.resolution = Some(r);
+    scene.domain.cell_size = None;
+    // the scene's fill (0.8 x 0.9 of the 2 x 1 tank, 8 particles a cell), with room
+    scene.domain.capacity = (r[0] * r[1] * r[2] * 8 * 2 / 5).max(1000);
+    scene.solver.preconditioner = preconditioner;
+    scene.solver.pressure_tolerance = 1e-4;
+    scene.solver.pressure_iterations = match preconditioner {
+        Preconditioner::Multigrid => 40,
+        Preconditioner::Jacobi => 1000,
+    };
+    Ok(scene)
+}
+
+fn bench_solvers(steps: u32, warmup: u32, widths: Vec<u32>) -> Result<(), String> {
+    let widths = if widths.is_empty() {
+        vec![32, 64, 128]
+    } else {
+        widths
+    };
+    let mut adapter = String::new();
+    let mut lines = Vec::new();
+    for &n in &widths {
+        for pc in [Preconditioner::Multigrid, Preconditioner::Jacobi] {
+            let scene = dam_break_at(n, pc)?;
+            let mut sim = HeadlessSim::new(&scene, None)?;
+            adapter = sim.adapter();
+            sim.advance(warmup, |_| {})?;
+            let skip = sim.rows.len();
+            sim.advance(steps, |_| {})?;
+            let rows = &sim.rows[skip..];
+            let iters: Vec<f32> = rows.iter().map(|r| r.pressure_iterations as f32).collect();
+            let worst = iters.iter().copied().fold(0.0, f32::max);
+            let residual = rows.iter().map(|r| r.pressure_residual).fold(0.0, f32::max);
+            let ms = median(rows.iter().filter_map(|r| r.stage("pressure")).collect());
+            let total = median(
+                rows.iter()
+                    .map(|r| r.stage_names.iter().filter_map(|s| r.stage(s)).sum::<f32>())
+                    .collect(),
+            );
+            let r = scene.domain.resolution.unwrap_or_default();
+            lines.push(format!(
+                "| {n} | {}x{}x{} | {} | {pc:?} | {} | {worst} | {residual:.1e} | {ms:.1} | {total:.1} |",
+                r[0],
+                r[1],
+                r[2],
+                rows.last().map(|r| r.particles).unwrap_or(0),
+                median(iters.clone()),
+            ));
+        }
+    }
+    println!(
+        "# Pressure solve against resolution: the dam break (assets/scenes/dam_break.ron) on {adapter}\n\n\
+         Steps {warmup}..{} (frames of 1/60 s); iterations are the most of any substep in a \
+         frame (median and largest over the frames), to a relative residual of 1e-4.\n",
+        warmup + steps
+    );
+    println!(
+        "| cells across | grid | particles | preconditioner | iterations (median) | iterations (max) | largest residual | pressure ms/step | total GPU ms/step |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for l in lines {
+        println!("{l}");
+    }
+    Ok(())
 }
 
 fn bench(scenes: Vec<PathBuf>, steps: u32, warmup: u32) -> Result<(), String> {

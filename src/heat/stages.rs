@@ -14,7 +14,7 @@ use crate::{
         },
         registry::{FluidRegistry, Place, StageDef},
     },
-    solver::record_frame_solve,
+    solver::{CG_START_HEAT, record_frame_solve},
 };
 
 crate::kernels! {
@@ -93,7 +93,14 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
         ctx.direct(pass, HEAT_CLEAR, groups(cells));
         ctx.direct(pass, HEAT_SPLAT, groups(n));
         ctx.direct(pass, HEAT_CELLS, groups(cells));
-        record_frame_solve(ctx, pass, HEAT_ASSEMBLE, CG_FINISH_HEAT, plan.iterations);
+        record_frame_solve(
+            ctx,
+            pass,
+            HEAT_ASSEMBLE,
+            CG_START_HEAT,
+            CG_FINISH_HEAT,
+            plan.iterations,
+        );
         ctx.direct(pass, HEAT_FRONT, groups(cells));
         ctx.direct(pass, HEAT_UPDATE, groups(n));
     }

@@ -15,7 +15,7 @@ use crate::{
         registry::{FluidRegistry, Place, StageDef},
         stages::record_frame_sort,
     },
-    solver::{CG_START_SUBSTEP, record_cg, record_frame_solve},
+    solver::{CG_START_DENSITY, CG_START_SUBSTEP, record_cg, record_frame_solve},
 };
 
 crate::kernels! {
@@ -199,6 +199,7 @@ fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
             ctx,
             pass,
             DENSITY_ASSEMBLE,
+            CG_START_DENSITY,
             CG_FINISH_DENSITY,
             p.iterations.1,
         );

@@ -182,7 +182,15 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             d.walls.open_mask(),
             s.max_substeps,
             s.extrapolation_layers,
-            u32::from(s.keep_real_time) | (u32::from(s.cull_idle_stages) << 1),
+            u32::from(s.keep_real_time)
+                | (u32::from(s.cull_idle_stages) << 1)
+                | if s.preconditioner == crate::settings::Preconditioner::Multigrid
+                    && crate::solver::multigrid::usable([r.x, r.y, r.z])
+                {
+                    crate::solver::multigrid::FLAG_MULTIGRID
+                } else {
+                    0
+                },
         ],
         material: [
             d.materials.liquid_density,
@@ -194,6 +202,12 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             d.materials.solid_density / d.materials.liquid_density,
             0.0,
             0.0,
+            0.0,
+        ],
+        tolerances: [
+            s.pressure_tolerance,
+            s.density_tolerance,
+            s.heat_tolerance,
             0.0,
         ],
     }

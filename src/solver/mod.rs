@@ -2,7 +2,10 @@
 //! projection, the density correction and the heat transfer. A solve's matrix is assembled
 //! by its user into `cg_a`/`cg_b`; the solver runs on the 4×4×4 tiles that hold unknowns, and
 //! its convergence is decided on the GPU, which turns the remaining iterations into empty
-//! indirect dispatches.
+//! indirect dispatches. The preconditioner is a geometric multigrid V-cycle
+//! ([`multigrid`]; the default) or Jacobi ([`crate::Preconditioner`]).
+
+pub mod multigrid;
 
 use bevy::render::render_resource::ComputePass;
 
@@ -16,7 +19,9 @@ use crate::sim::{
 
 crate::kernels! {
     CG_START_SUBSTEP => ("control", "cg_start_substep"),
-    CG_START_FRAME => ("control", "cg_start_frame"),
+    CG_START_DENSITY => ("control", "cg_start_density"),
+    CG_START_HEAT => ("control", "cg_start_heat"),
+    CG_FIRST => ("control", "cg_first"),
     CG_ALPHA => ("control", "cg_alpha"),
     CG_BETA => ("control", "cg_beta"),
     CG_INIT => ("cg_solve", "init"),
@@ -37,7 +42,12 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         "cg_solve",
         include_str!("../../shaders/solver/cg_solve.wgsl"),
     )
-    .add_kernels(KERNELS);
+    .add_shader(
+        "multigrid",
+        include_str!("../../shaders/solver/multigrid.wgsl"),
+    )
+    .add_kernels(KERNELS)
+    .add_kernels(multigrid::kernels());
 }
 
 /// Something recorded before each operator product (the rigid bodies' response to the
@@ -45,7 +55,9 @@ pub(crate) fn register(r: &mut FluidRegistry) {
 pub type BeforeApply<'a> = Option<&'a dyn Fn(&StageCtx, &mut ComputePass)>;
 
 /// The PCG loop: `start` decides (on the GPU) whether the solve runs at all, then
-/// `iterations` iterations are recorded, each gated by the GPU's convergence test.
+/// `iterations` iterations are recorded, each gated by the GPU's convergence test. With the
+/// multigrid (`ctx.mg_levels > 0`) each preconditioning is a V-cycle, and the coarse
+/// operators are built once, after `start`.
 pub fn record_cg(
     ctx: &StageCtx,
     pass: &mut ComputePass,
@@ -58,6 +70,13 @@ pub fn record_cg(
     ctx.direct(pass, CG_INIT, ctx.bufs.tiles);
     ctx.direct(pass, CG_BLOCKS, groups(ctx.bufs.tiles));
     ctx.direct(pass, start, 1);
+    let (levels, tail) = (ctx.mg_levels, ctx.mg_tail);
+    if levels > 0 {
+        multigrid::record_coarsen(ctx, pass, levels);
+        multigrid::record_vcycle(ctx, pass, tail);
+        ctx.direct(pass, CG_FIRST, 1);
+        ctx.indirect(pass, CG_UPDATE_P, ARGS_CG);
+    }
     for _ in 0..iterations {
         if let Some(f) = before_apply {
             f(ctx, pass);
@@ -65,20 +84,25 @@ pub fn record_cg(
         ctx.indirect(pass, CG_APPLY, ARGS_CG);
         ctx.direct(pass, CG_ALPHA, 1);
         ctx.indirect(pass, CG_UPDATE_X, ARGS_CG);
+        if levels > 0 {
+            multigrid::record_vcycle(ctx, pass, tail);
+        }
         ctx.direct(pass, CG_BETA, 1);
         ctx.indirect(pass, CG_UPDATE_P, ARGS_CG);
     }
 }
 
-/// A once-per-frame solve over every cell (direct dispatch): assemble, solve, finish.
+/// A once-per-frame solve over every cell (direct dispatch): assemble, solve (from `start`:
+/// [`CG_START_DENSITY`] or [`CG_START_HEAT`], which pick the tolerance), finish.
 pub fn record_frame_solve(
     ctx: &StageCtx,
     pass: &mut ComputePass,
     assemble: KernelDef,
+    start: KernelDef,
     finish: KernelDef,
     iterations: u32,
 ) {
     ctx.direct(pass, assemble, groups(ctx.bufs.cells));
-    record_cg(ctx, pass, CG_START_FRAME, iterations, None);
+    record_cg(ctx, pass, start, iterations, None);
     ctx.direct(pass, finish, 1);
 }

@@ -27,6 +27,8 @@ pub struct GpuParams {
     pub material: [f32; 4],
     /// ice density / liquid density, -, -, -
     pub rigid: [f32; 4],
+    /// relative residual at which each solve stops: pressure, density, heat, -
+    pub tolerances: [f32; 4],
 }
 
 /// Mirrors `Body` in `shaders/core/common.wgsl`: one ice body's state.
@@ -191,7 +193,7 @@ pub const ARGS_ONE: u64 = 9;
 pub const ARGS_CG: u64 = 12;
 /// Slot of the rigid-fluid coupling's reduction (one workgroup per body and tile).
 pub const ARGS_BODY: u64 = 15;
-const ARGS_WORDS: u64 = 18;
+const ARGS_WORDS: u64 = crate::solver::multigrid::ARGS_MG_TAIL + 3;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
@@ -275,6 +277,11 @@ impl FluidBuffers {
             .iter()
             .map(|&n| (n as u64).div_ceil(4))
             .product::<u64>();
+        let coarse = crate::solver::multigrid::coarse_cells([
+            params.dims[0],
+            params.dims[1],
+            params.dims[2],
+        ]);
         let uniform = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/params"),
             size: std::mem::size_of::<GpuParams>() as u64,
@@ -313,6 +320,11 @@ impl FluidBuffers {
             ("cell_solid", 4 * cells),
             ("heat_cell", 16 * cells),
             ("face_beta", 4 * faces),
+            // the multigrid's coarse levels (always allocated: a setting may switch it on)
+            ("mg_a", 16 * coarse),
+            ("mg_b", 4 * coarse),
+            ("mg_x", 4 * coarse),
+            ("mg_r", 4 * coarse),
         ]
         .into_iter()
         .map(|(name, s)| (name, storage(device, &format!("phasefluid/{name}"), s)))

@@ -55,6 +55,10 @@ pub struct StageCtx<'a> {
     bind_groups: &'a [Vec<BindGroup>],
     /// Particles in the buffers this frame.
     pub particles: u32,
+    /// Levels of the multigrid preconditioner (0: Jacobi).
+    pub mg_levels: u32,
+    /// Its first level handled by the V-cycle's one-workgroup tail.
+    pub mg_tail: u32,
     queries: Cell<u32>,
 }
 
@@ -160,12 +164,20 @@ pub fn dispatch_frame(world: &World, mut render_context: RenderContext) {
     else {
         return;
     };
+    let dims = [gpu.params.dims[0], gpu.params.dims[1], gpu.params.dims[2]];
+    let multigrid = gpu.params.walls[3] & crate::solver::multigrid::FLAG_MULTIGRID != 0;
     let ctx = StageCtx {
         cache,
         pipes,
         bufs,
         bind_groups,
         particles: gpu.params.counts[0],
+        mg_levels: if multigrid {
+            crate::solver::multigrid::level_count(dims)
+        } else {
+            0
+        },
+        mg_tail: crate::solver::multigrid::tail_level(dims),
         queries: Cell::new(0),
     };
     let encoder = render_context.command_encoder();

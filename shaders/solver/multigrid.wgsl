@@ -1,0 +1,475 @@
+// The multigrid preconditioner of the shared CG: z = M r by one geometric V-cycle, in the
+// manner of McAdams, Sifakis & Teran 2010 (red-black Gauss-Seidel smoothing, trilinear
+// prolongation, restriction its transpose), with coarse operators built on the GPU at the
+// start of every solve from the fine one, so the same V-cycle serves the pressure (ghost-fluid
+// free surface, walls, ice coupling on the diagonal), the density correction and the heat
+// solve (variable conductivity).
+//
+// Coarse operator. With P0 the piecewise-constant injection of a coarse cell into its 2x2x2
+// children, P0^T A P0 is again a 7-point operator: a coarse face couples by the sum of the 4
+// fine couplings across it, and a coarse cell's diagonal excess (its diagonal less its
+// couplings: the Dirichlet terms of the free surface, or the heat capacity) is the sum of its
+// children's. Against the trilinear prolongation that operator is twice too stiff in its
+// couplings (the energy of a smooth field is P^T A P = 2 L on the coarse grid, P0^T A P0 =
+// 4 L), so the coarse level takes half the summed couplings; the excess is halved too when it
+// is a surface term (pressure, density: like a coupling, it scales with the face) and kept
+// when it is a volume term (heat capacity). For the 7-point Laplacian this is the coarse
+// grid's own Laplacian (rediscretisation, as in McAdams et al.), and it stays exact for
+// variable coefficients, free surfaces and walls at every level, since it is built from the
+// assembled rows. A coarse cell is an unknown where any child is one; elsewhere its row is the
+// identity and its value 0.
+//
+// Symmetry (PCG needs M symmetric positive definite): pre-smoothing is red then black from a
+// zero guess, post-smoothing black then red, restriction is exactly the transpose of the
+// prolongation (the same weights, clamped at the grid's edge so that a wall folds them back
+// onto the cell), and the coarsest level runs a palindromic sequence of colour sweeps.
+//
+// Dispatch. Level 0 runs over the CG's active tiles (ARGS_CG, one workgroup per tile); level l
+// >= 1 over its cells, 64 per workgroup, from argument slot ARGS_MG + 3 (l - 1), written as
+// (groups, l + 1, 1) by the solve's start and zeroed with the CG's own on convergence. The
+// level is num_workgroups.y - 1: only the workgroups of the last row work (the others, l of
+// each, return at once), so one pipeline serves every level. From the first level of at most
+// MG_TAIL_CELLS cells down (mg_tail_level), the rest of the V-cycle runs in one workgroup
+// (`tail`, with storage barriers between its sweeps): small levels cost a dispatch each
+// however little they hold, and on a software adapter a dispatch costs about as much as a
+// sweep over 30k cells.
+#import phasefluid::common::{
+    cg_a, cg_r, cg_z, cg_q, partials, mg_a, mg_b, mg_x, mg_r, state_u, unit,
+    tile_cell, cg_block, level_dims, level_cells, level_count, level_offset, mg_tail_level,
+}
+
+const NONE: u32 = 0xffffffffu;
+// colour sweeps each way on the coarsest level (at most 4 cells a side)
+const COARSEST_SWEEPS: u32 = 12u;
+// threads of the tail's one workgroup
+const TAIL_THREADS: u32 = 256u;
+
+struct Level {
+    l: u32,
+    n: vec3<i32>,
+    off: u32,
+}
+
+fn level(l: u32) -> Level {
+    return Level(l, vec3<i32>(level_dims(l)), select(level_offset(l), 0u, l == 0u));
+}
+
+fn lidx(lv: Level, c: vec3<i32>) -> u32 {
+    return u32(c.x + lv.n.x * (c.y + lv.n.y * c.z));
+}
+
+fn lcoord(lv: Level, i: u32) -> vec3<i32> {
+    let n = vec3<u32>(lv.n);
+    return vec3<i32>(vec3<u32>(i % n.x, (i / n.x) % n.y, i / (n.x * n.y)));
+}
+
+fn a_at(lv: Level, i: u32) -> vec4<f32> {
+    if lv.l == 0u {
+        return cg_a[i];
+    }
+    return mg_a[lv.off + i];
+}
+
+fn x_at(lv: Level, i: u32) -> f32 {
+    if lv.l == 0u {
+        return cg_z[i];
+    }
+    return mg_x[lv.off + i];
+}
+
+fn set_x(lv: Level, i: u32, v: f32) {
+    if lv.l == 0u {
+        cg_z[i] = v;
+    } else {
+        mg_x[lv.off + i] = v;
+    }
+}
+
+fn b_at(lv: Level, i: u32) -> f32 {
+    if lv.l == 0u {
+        return cg_r[i];
+    }
+    return mg_b[lv.off + i];
+}
+
+fn is_identity(a: vec4<f32>) -> bool {
+    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
+}
+
+// The cell a thread works on at its level, or NONE.
+fn cell_of(lv: Level, wg: u32, lid: u32) -> u32 {
+    if lv.l == 0u {
+        return tile_cell(cg_block(wg), lid);
+    }
+    let i = wg * 64u + lid;
+    if i >= level_cells(lv.l) {
+        return NONE;
+    }
+    return i;
+}
+
+// Sum over the six neighbours j of a_ij x_j (the operator is stored by its upper half: the
+// lower neighbour's coupling is in that neighbour's row).
+fn off_sum(lv: Level, c: vec3<i32>, a: vec4<f32>) -> f32 {
+    var s = 0.0;
+    for (var ax = 0u; ax < 3u; ax++) {
+        let e = unit(ax);
+        let p = c + e;
+        if p[ax] < lv.n[ax] && a[ax + 1u] != 0.0 {
+            s += a[ax + 1u] * x_at(lv, lidx(lv, p));
+        }
+        let m = c - e;
+        if m[ax] >= 0 {
+            let j = lidx(lv, m);
+            let am = a_at(lv, j)[ax + 1u];
+            if am != 0.0 {
+                s += am * x_at(lv, j);
+            }
+        }
+    }
+    return s;
+}
+
+fn parity(c: vec3<i32>) -> u32 {
+    return u32(c.x + c.y + c.z) & 1u;
+}
+
+// One Gauss-Seidel update of cell i if it has colour `colour` (first: the other colour is
+// still zero, whatever the buffer holds).
+fn relax(lv: Level, i: u32, colour: u32, first: bool) {
+    let c = lcoord(lv, i);
+    if parity(c) != colour {
+        return;
+    }
+    let a = a_at(lv, i);
+    var s = 0.0;
+    if !first {
+        s = off_sum(lv, c, a);
+    }
+    set_x(lv, i, (b_at(lv, i) - s) / a.x);
+}
+
+var<workgroup> red: array<vec2<f32>, 64>;
+
+@compute @workgroup_size(64)
+fn smooth_first(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i != NONE {
+        relax(lv, i, 0u, true);
+    }
+}
+
+@compute @workgroup_size(64)
+fn smooth_black(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i != NONE {
+        relax(lv, i, 1u, false);
+    }
+}
+
+// The last sweep of the V-cycle. On level 0 it also leaves each tile's (r.z, r.r) in
+// partials[tile], for the CG's beta and its convergence test (control.wgsl).
+@compute @workgroup_size(64)
+fn smooth_red(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i != NONE {
+        relax(lv, i, 0u, false);
+    }
+    if lv.l != 0u {
+        return;
+    }
+    var v = vec2<f32>(0.0);
+    if i != NONE {
+        let r = cg_r[i];
+        v = vec2<f32>(r * cg_z[i], r * r);
+    }
+    red[lid] = v;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+        }
+        workgroupBarrier();
+    }
+    if lid == 0u {
+        partials[cg_block(wg.x)] = vec4<f32>(red[0], 0.0, 0.0);
+    }
+}
+
+// Residual of level 0 into cg_q (which the CG does not need between update_x and apply).
+@compute @workgroup_size(64)
+fn residual_fine(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    let lv = level(0u);
+    let i = cell_of(lv, wg.x, lid);
+    if i == NONE {
+        return;
+    }
+    let a = cg_a[i];
+    cg_q[i] = cg_r[i] - a.x * cg_z[i] - off_sum(lv, lcoord(lv, i), a);
+}
+
+fn residual_coarse_cell(lv: Level, i: u32) {
+    let a = mg_a[lv.off + i];
+    mg_r[lv.off + i] = mg_b[lv.off + i] - a.x * mg_x[lv.off + i] - off_sum(lv, lcoord(lv, i), a);
+}
+
+@compute @workgroup_size(64)
+fn residual_coarse(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i != NONE {
+        residual_coarse_cell(lv, i);
+    }
+}
+
+// Trilinear weight with which fine coordinate f (one axis) draws on coarse coordinate k of a
+// level n cells long: 3/4 from its parent, 1/4 from the parent's neighbour on its side, which
+// at the edge of the grid is the parent itself.
+fn weight(f: i32, k: i32, n: i32) -> f32 {
+    let p = f >> 1u;
+    let q = clamp(p + select(-1, 1, (f & 1) == 1), 0, n - 1);
+    return select(0.0, 0.75, p == k) + select(0.0, 0.25, q == k);
+}
+
+fn residual_at(fine: Level, j: u32) -> f32 {
+    if fine.l == 0u {
+        return cg_q[j];
+    }
+    return mg_r[fine.off + j];
+}
+
+// b of coarse cell i of level lv = P^T (residual of the level above), on its unknowns.
+fn restrict_cell(lv: Level, i: u32) {
+    if is_identity(mg_a[lv.off + i]) {
+        mg_b[lv.off + i] = 0.0;
+        return;
+    }
+    let fine = level(lv.l - 1u);
+    let k = lcoord(lv, i);
+    var s = 0.0;
+    for (var dz = -1; dz <= 2; dz++) {
+        let fz = 2 * k.z + dz;
+        if fz < 0 || fz >= fine.n.z {
+            continue;
+        }
+        let wz = weight(fz, k.z, lv.n.z);
+        for (var dy = -1; dy <= 2; dy++) {
+            let fy = 2 * k.y + dy;
+            if fy < 0 || fy >= fine.n.y {
+                continue;
+            }
+            let wy = wz * weight(fy, k.y, lv.n.y);
+            for (var dx = -1; dx <= 2; dx++) {
+                let fx = 2 * k.x + dx;
+                if fx < 0 || fx >= fine.n.x {
+                    continue;
+                }
+                let w = wy * weight(fx, k.x, lv.n.x);
+                if w != 0.0 {
+                    s += w * residual_at(fine, lidx(fine, vec3<i32>(fx, fy, fz)));
+                }
+            }
+        }
+    }
+    mg_b[lv.off + i] = s;
+}
+
+@compute @workgroup_size(64)
+fn restrict_residual(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i != NONE {
+        restrict_cell(lv, i);
+    }
+}
+
+// x of cell i of level lv += (P x of the level below) there.
+fn prolong_cell(lv: Level, i: u32) {
+    let c = lcoord(lv, i);
+    let co = level(lv.l + 1u);
+    let p = c >> vec3<u32>(1u);
+    let side = select(vec3<i32>(-1), vec3<i32>(1), (c & vec3<i32>(1)) == vec3<i32>(1));
+    let q = clamp(p + side, vec3<i32>(0), co.n - vec3<i32>(1));
+    var s = 0.0;
+    for (var k = 0u; k < 8u; k++) {
+        let pick = vec3<bool>((k & 1u) != 0u, (k & 2u) != 0u, (k & 4u) != 0u);
+        let w = select(vec3<f32>(0.75), vec3<f32>(0.25), pick);
+        s += w.x * w.y * w.z * mg_x[co.off + lidx(co, select(p, q, pick))];
+    }
+    set_x(lv, i, x_at(lv, i) + s);
+}
+
+@compute @workgroup_size(64)
+fn prolong(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i != NONE {
+        prolong_cell(lv, i);
+    }
+}
+
+// Coarse operator of level l from level l - 1 (see the top of this file).
+@compute @workgroup_size(64)
+fn coarsen(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    let i = cell_of(lv, wg.x, lid);
+    if i == NONE {
+        return;
+    }
+    let fine = level(lv.l - 1u);
+    let k = lcoord(lv, i);
+    var excess = 0.0;
+    // couplings across the coarse cell's upper faces (negative), and the magnitude of those
+    // across its lower faces
+    var upper = vec3<f32>(0.0);
+    var lower = 0.0;
+    var unknown = false;
+    for (var o = 0u; o < 8u; o++) {
+        let oc = vec3<i32>(vec3<u32>(o & 1u, (o >> 1u) & 1u, o >> 2u));
+        let f = 2 * k + oc;
+        if any(f >= fine.n) {
+            continue;
+        }
+        let a = a_at(fine, lidx(fine, f));
+        if is_identity(a) {
+            continue;
+        }
+        unknown = true;
+        var ex = a.x;
+        for (var ax = 0u; ax < 3u; ax++) {
+            ex += a[ax + 1u];
+            if oc[ax] == 1 {
+                upper[ax] += a[ax + 1u];
+            }
+            if f[ax] > 0 {
+                let am = a_at(fine, lidx(fine, f - unit(ax)))[ax + 1u];
+                ex += am;
+                if oc[ax] == 0 {
+                    lower -= am;
+                }
+            }
+        }
+        excess += ex;
+    }
+    if !unknown {
+        mg_a[lv.off + i] = vec4<f32>(1.0, 0.0, 0.0, 0.0);
+        return;
+    }
+    let couplings = lower - upper.x - upper.y - upper.z;
+    let diag = 0.5 * couplings + state_u.mg_excess * max(excess, 0.0);
+    mg_a[lv.off + i] = vec4<f32>(diag, 0.5 * upper);
+}
+
+// The V-cycle from level mg_tail_level down, in one workgroup: restrict into that level,
+// smooth, restrict, ... the coarsest level (at most 4x4x4 cells: COARSEST_SWEEPS red-black
+// sweeps, then as many black-red, from zero), and back up to that level, whose x the
+// prolongation of the level above then reads.
+@compute @workgroup_size(256)
+fn tail(@builtin(local_invocation_index) t: u32) {
+    let top = mg_tail_level();
+    let levels = level_count();
+    let lt = level(top);
+    for (var i = t; i < level_cells(top); i += TAIL_THREADS) {
+        restrict_cell(lt, i);
+    }
+    storageBarrier();
+    for (var l = top; l + 1u < levels; l++) {
+        let lv = level(l);
+        let n = level_cells(l);
+        for (var i = t; i < n; i += TAIL_THREADS) {
+            relax(lv, i, 0u, true);
+        }
+        storageBarrier();
+        for (var i = t; i < n; i += TAIL_THREADS) {
+            relax(lv, i, 1u, false);
+        }
+        storageBarrier();
+        for (var i = t; i < n; i += TAIL_THREADS) {
+            residual_coarse_cell(lv, i);
+        }
+        storageBarrier();
+        let lc = level(l + 1u);
+        for (var i = t; i < level_cells(l + 1u); i += TAIL_THREADS) {
+            restrict_cell(lc, i);
+        }
+        storageBarrier();
+    }
+    let lb = level(levels - 1u);
+    let nb = level_cells(levels - 1u);
+    for (var s = 0u; s < 4u * COARSEST_SWEEPS; s++) {
+        // forward: red, black, red, ...; backward: black, red, ... (a palindrome)
+        let colour = select((s + 1u) & 1u, s & 1u, s < 2u * COARSEST_SWEEPS);
+        for (var i = t; i < nb; i += TAIL_THREADS) {
+            relax(lb, i, colour, s == 0u);
+        }
+        storageBarrier();
+    }
+    for (var l = levels - 1u; l > top; l--) {
+        let lv = level(l - 1u);
+        let n = level_cells(l - 1u);
+        for (var i = t; i < n; i += TAIL_THREADS) {
+            prolong_cell(lv, i);
+        }
+        storageBarrier();
+        for (var i = t; i < n; i += TAIL_THREADS) {
+            relax(lv, i, 1u, false);
+        }
+        storageBarrier();
+        for (var i = t; i < n; i += TAIL_THREADS) {
+            relax(lv, i, 0u, false);
+        }
+        storageBarrier();
+    }
+}

@@ -1,0 +1,186 @@
+//! The multigrid preconditioner's level geometry, as `shaders/core/common.wgsl` computes it
+//! (`level_dims`, `level_count`, `level_offset`), and its V-cycle's recording. The kernels
+//! and the method are described at the top of `shaders/solver/multigrid.wgsl`.
+
+use bevy::render::render_resource::ComputePass;
+
+use crate::sim::{
+    gpu::{buffers::ARGS_CG, dispatch::StageCtx},
+    registry::KernelDef,
+};
+
+/// No axis of the coarsest level is longer than this (`MG_COARSEST` in common.wgsl): its
+/// at most 64 cells are solved in one workgroup.
+pub const MG_COARSEST: u32 = 4;
+
+/// `params.walls.w` bit: the CG solves use the multigrid preconditioner (`FLAG_MULTIGRID`
+/// in common.wgsl).
+pub const FLAG_MULTIGRID: u32 = 4;
+
+/// Most coarse levels (a 1023-cell axis needs 8).
+pub const MAX_COARSE_LEVELS: u32 = 9;
+
+/// First indirect slot of the coarse levels (`ARGS_MG` in control.wgsl), one per level.
+pub const ARGS_MG: u64 = 18;
+
+/// Slot of the V-cycle's tail (`ARGS_MG_TAIL` in control.wgsl), after the level slots.
+pub const ARGS_MG_TAIL: u64 = ARGS_MG + 3 * MAX_COARSE_LEVELS as u64;
+
+/// The levels from the first coarse one of at most this many cells down run in one
+/// workgroup (`MG_TAIL_CELLS` in common.wgsl).
+pub const MG_TAIL_CELLS: u64 = 512;
+
+crate::kernels! {
+    MG_COARSEN => ("multigrid", "coarsen"),
+    MG_SMOOTH_FIRST => ("multigrid", "smooth_first"),
+    MG_SMOOTH_BLACK => ("multigrid", "smooth_black"),
+    MG_SMOOTH_RED => ("multigrid", "smooth_red"),
+    MG_RESIDUAL_FINE => ("multigrid", "residual_fine"),
+    MG_RESIDUAL_COARSE => ("multigrid", "residual_coarse"),
+    MG_RESTRICT => ("multigrid", "restrict_residual"),
+    MG_PROLONG => ("multigrid", "prolong"),
+    MG_TAIL => ("multigrid", "tail"),
+}
+
+/// Cells per axis of level `l` of a grid of `dims` cells.
+pub fn level_dims(dims: [u32; 3], l: u32) -> [u32; 3] {
+    let mut n = dims;
+    for _ in 0..l {
+        n = n.map(|v| v.div_ceil(2));
+    }
+    n
+}
+
+/// Levels of the hierarchy, the grid itself included.
+pub fn level_count(dims: [u32; 3]) -> u32 {
+    let mut n = dims;
+    let mut l = 1;
+    while n.iter().copied().max().unwrap_or(0) > MG_COARSEST {
+        n = n.map(|v| v.div_ceil(2));
+        l += 1;
+    }
+    l
+}
+
+/// Cells of level `l`.
+pub fn level_cells(dims: [u32; 3], l: u32) -> u64 {
+    level_dims(dims, l).iter().map(|&v| v as u64).product()
+}
+
+/// The first level the V-cycle's tail handles (`mg_tail_level` in common.wgsl).
+pub fn tail_level(dims: [u32; 3]) -> u32 {
+    let levels = level_count(dims);
+    let mut l = 1;
+    while l + 1 < levels && level_cells(dims, l) > MG_TAIL_CELLS {
+        l += 1;
+    }
+    l
+}
+
+/// Cells of every coarse level together (the size of `mg_a`, `mg_b`, `mg_x`, `mg_r`).
+pub fn coarse_cells(dims: [u32; 3]) -> u64 {
+    (1..level_count(dims))
+        .map(|l| {
+            level_dims(dims, l)
+                .iter()
+                .map(|&v| v as u64)
+                .product::<u64>()
+        })
+        .sum()
+}
+
+/// Whether the grid has a hierarchy the multigrid can use (two levels or more, within the
+/// argument slots).
+pub fn usable(dims: [u32; 3]) -> bool {
+    let l = level_count(dims);
+    l >= 2 && l - 1 <= MAX_COARSE_LEVELS
+}
+
+fn slot(l: u32) -> u64 {
+    if l == 0 {
+        ARGS_CG
+    } else {
+        ARGS_MG + 3 * (l as u64 - 1)
+    }
+}
+
+/// Build the coarse operators (once per solve, after its start wrote the level slots).
+pub fn record_coarsen(ctx: &StageCtx, pass: &mut ComputePass, levels: u32) {
+    for l in 1..levels {
+        ctx.indirect(pass, MG_COARSEN, slot(l));
+    }
+}
+
+/// One V-cycle: z = M r on level 0 (cg_r to cg_z), leaving each tile's (r.z, r.r) in the
+/// partials. Levels above `tail` (see [`tail_level`]) take a dispatch per sweep; the tail
+/// one in all.
+pub fn record_vcycle(ctx: &StageCtx, pass: &mut ComputePass, tail: u32) {
+    for l in 0..tail {
+        ctx.indirect(pass, MG_SMOOTH_FIRST, slot(l));
+        ctx.indirect(pass, MG_SMOOTH_BLACK, slot(l));
+        let residual = if l == 0 {
+            MG_RESIDUAL_FINE
+        } else {
+            MG_RESIDUAL_COARSE
+        };
+        ctx.indirect(pass, residual, slot(l));
+        if l + 1 < tail {
+            ctx.indirect(pass, MG_RESTRICT, slot(l + 1));
+        }
+    }
+    ctx.indirect(pass, MG_TAIL, ARGS_MG_TAIL);
+    for l in (0..tail).rev() {
+        ctx.indirect(pass, MG_PROLONG, slot(l));
+        ctx.indirect(pass, MG_SMOOTH_BLACK, slot(l));
+        ctx.indirect(pass, MG_SMOOTH_RED, slot(l));
+    }
+}
+
+/// The kernels of the V-cycle (registered with the solver's).
+pub(crate) fn kernels() -> &'static [KernelDef] {
+    KERNELS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The value of `const NAME: u32 = Vu;` in a WGSL source.
+    fn wgsl_const(src: &str, name: &str) -> u64 {
+        let key = format!("const {name}: u32 = ");
+        let at = src
+            .find(&key)
+            .unwrap_or_else(|| panic!("{name} not in the WGSL"))
+            + key.len();
+        src[at..].split('u').next().unwrap().trim().parse().unwrap()
+    }
+
+    #[test]
+    fn mirrors_match_the_wgsl() {
+        let common = include_str!("../../shaders/core/common.wgsl");
+        let control = include_str!("../../shaders/core/control.wgsl");
+        assert_eq!(wgsl_const(common, "MG_COARSEST"), MG_COARSEST as u64);
+        assert_eq!(wgsl_const(common, "MG_TAIL_CELLS"), MG_TAIL_CELLS);
+        assert_eq!(wgsl_const(control, "ARGS_MG"), ARGS_MG);
+        assert_eq!(wgsl_const(control, "ARGS_MG_TAIL"), ARGS_MG_TAIL);
+        assert_eq!(wgsl_const(control, "ARGS_BODY") + 3, ARGS_MG);
+        assert_eq!(wgsl_const(common, "FLAG_MULTIGRID"), FLAG_MULTIGRID as u64);
+    }
+
+    #[test]
+    fn levels_halve_to_the_coarsest() {
+        // the dam break: 64x32x16 -> 32x16x8 -> 16x8x4 -> 8x4x2 -> 4x2x1
+        let d = [64, 32, 16];
+        assert_eq!(level_count(d), 5);
+        assert_eq!(level_dims(d, 4), [4, 2, 1]);
+        assert_eq!(coarse_cells(d), 4096 + 512 + 64 + 8);
+        // odd sizes round up, so every fine cell has a parent
+        assert_eq!(level_dims([33, 5, 1], 1), [17, 3, 1]);
+        assert_eq!(tail_level(d), 2);
+        assert_eq!(tail_level([128, 128, 128]), 4);
+        // the longest axis the 10-bit packing allows fits the argument slots
+        assert!(usable([1023, 1023, 1023]));
+        assert!(!usable([4, 4, 4]));
+        assert!(usable([5, 1, 1]));
+    }
+}
