@@ -16,8 +16,8 @@
 // when it is a volume term (heat capacity). For the 7-point Laplacian this is the coarse
 // grid's own Laplacian (rediscretisation, as in McAdams et al.), and it stays exact for
 // variable coefficients, free surfaces and walls at every level, since it is built from the
-// assembled rows. A coarse cell is an unknown where any child is one; elsewhere its row is the
-// identity and its value 0.
+// assembled rows. A coarse cell is an unknown where any child is one; elsewhere its row is
+// zero (diagonal 0 marks it) and its value 0.
 //
 // Symmetry (PCG needs M symmetric positive definite): pre-smoothing is red then black from a
 // zero guess, post-smoothing black then red, restriction is exactly the transpose of the
@@ -35,14 +35,14 @@
 // sweep over 30k cells.
 #import phasefluid::common::{
     cg_a, cg_r, cg_z, cg_q, partials, mg_a, mg_b, mg_x, mg_r, state_u, unit,
-    tile_cell, cg_block, level_dims, level_cells, level_count, level_offset, mg_tail_level,
+    cg_block, level_dims, level_cells, level_count, level_offset, mg_tail_level, params,
 }
 
 const NONE: u32 = 0xffffffffu;
 // colour sweeps each way on the coarsest level (at most 4 cells a side)
-const COARSEST_SWEEPS: u32 = 12u;
+const COARSEST_SWEEPS: u32 = 8u;
 // threads of the tail's one workgroup
-const TAIL_THREADS: u32 = 256u;
+const TAIL_THREADS: u32 = 64u;
 
 struct Level {
     l: u32,
@@ -96,16 +96,29 @@ fn is_identity(a: vec4<f32>) -> bool {
     return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
 }
 
-// The cell a thread works on at its level, or NONE.
-fn cell_of(lv: Level, wg: u32, lid: u32) -> u32 {
+// The cell a thread works on at its level (index NONE: none), with its coordinate: on level
+// 0 from the tile's (no integer division per thread).
+struct At {
+    i: u32,
+    c: vec3<i32>,
+}
+
+fn cell_of(lv: Level, wg: u32, lid: u32) -> At {
     if lv.l == 0u {
-        return tile_cell(cg_block(wg), lid);
+        let t = cg_block(wg);
+        let td = (params.dims.xyz + vec3<u32>(3u)) / 4u;
+        let tc = vec3<u32>(t % td.x, (t / td.x) % td.y, t / (td.x * td.y));
+        let c = 4u * tc + vec3<u32>(lid & 3u, (lid >> 2u) & 3u, lid >> 4u);
+        if any(c >= params.dims.xyz) {
+            return At(NONE, vec3<i32>(0));
+        }
+        return At(c.x + params.dims.x * (c.y + params.dims.y * c.z), vec3<i32>(c));
     }
     let i = wg * 64u + lid;
     if i >= level_cells(lv.l) {
-        return NONE;
+        return At(NONE, vec3<i32>(0));
     }
-    return i;
+    return At(i, lcoord(lv, i));
 }
 
 // Sum over the six neighbours j of a_ij x_j (the operator is stored by its upper half: the
@@ -136,12 +149,16 @@ fn parity(c: vec3<i32>) -> u32 {
 
 // One Gauss-Seidel update of cell i if it has colour `colour` (first: the other colour is
 // still zero, whatever the buffer holds).
-fn relax(lv: Level, i: u32, colour: u32, first: bool) {
-    let c = lcoord(lv, i);
+fn relax(lv: Level, i: u32, c: vec3<i32>, colour: u32, first: bool) {
     if parity(c) != colour {
         return;
     }
     let a = a_at(lv, i);
+    if a.x <= 0.0 {
+        // a coarse cell without an unknown
+        set_x(lv, i, 0.0);
+        return;
+    }
     var s = 0.0;
     if !first {
         s = off_sum(lv, c, a);
@@ -161,9 +178,9 @@ fn smooth_first(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i != NONE {
-        relax(lv, i, 0u, true);
+    let at = cell_of(lv, wg.x, lid);
+    if at.i != NONE {
+        relax(lv, at.i, at.c, 0u, true);
     }
 }
 
@@ -177,9 +194,9 @@ fn smooth_black(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i != NONE {
-        relax(lv, i, 1u, false);
+    let at = cell_of(lv, wg.x, lid);
+    if at.i != NONE {
+        relax(lv, at.i, at.c, 1u, false);
     }
 }
 
@@ -195,17 +212,17 @@ fn smooth_red(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i != NONE {
-        relax(lv, i, 0u, false);
+    let at = cell_of(lv, wg.x, lid);
+    if at.i != NONE {
+        relax(lv, at.i, at.c, 0u, false);
     }
     if lv.l != 0u {
         return;
     }
     var v = vec2<f32>(0.0);
-    if i != NONE {
-        let r = cg_r[i];
-        v = vec2<f32>(r * cg_z[i], r * r);
+    if at.i != NONE {
+        let r = cg_r[at.i];
+        v = vec2<f32>(r * cg_z[at.i], r * r);
     }
     red[lid] = v;
     workgroupBarrier();
@@ -224,12 +241,12 @@ fn smooth_red(
 @compute @workgroup_size(64)
 fn residual_fine(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     let lv = level(0u);
-    let i = cell_of(lv, wg.x, lid);
-    if i == NONE {
+    let at = cell_of(lv, wg.x, lid);
+    if at.i == NONE {
         return;
     }
-    let a = cg_a[i];
-    cg_q[i] = cg_r[i] - a.x * cg_z[i] - off_sum(lv, lcoord(lv, i), a);
+    let a = cg_a[at.i];
+    cg_q[at.i] = cg_r[at.i] - a.x * cg_z[at.i] - off_sum(lv, at.c, a);
 }
 
 fn residual_coarse_cell(lv: Level, i: u32) {
@@ -247,9 +264,9 @@ fn residual_coarse(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i != NONE {
-        residual_coarse_cell(lv, i);
+    let at = cell_of(lv, wg.x, lid);
+    if at.i != NONE {
+        residual_coarse_cell(lv, at.i);
     }
 }
 
@@ -271,33 +288,41 @@ fn residual_at(fine: Level, j: u32) -> f32 {
 
 // b of coarse cell i of level lv = P^T (residual of the level above), on its unknowns.
 fn restrict_cell(lv: Level, i: u32) {
-    if is_identity(mg_a[lv.off + i]) {
+    if mg_a[lv.off + i].x <= 0.0 {
         mg_b[lv.off + i] = 0.0;
         return;
     }
     let fine = level(lv.l - 1u);
     let k = lcoord(lv, i);
+    // the fine cells 2k - 1 .. 2k + 2 of each axis, and their weights (0 outside the grid)
+    var w: array<vec4<f32>, 3>;
+    for (var ax = 0u; ax < 3u; ax++) {
+        for (var d = 0; d < 4; d++) {
+            let f = 2 * k[ax] + d - 1;
+            var v = 0.0;
+            if f >= 0 && f < fine.n[ax] {
+                v = weight(f, k[ax], lv.n[ax]);
+            }
+            w[ax][d] = v;
+        }
+    }
+    let base = 2 * k - vec3<i32>(1);
     var s = 0.0;
-    for (var dz = -1; dz <= 2; dz++) {
-        let fz = 2 * k.z + dz;
-        if fz < 0 || fz >= fine.n.z {
+    for (var dz = 0; dz < 4; dz++) {
+        if w[2][dz] == 0.0 {
             continue;
         }
-        let wz = weight(fz, k.z, lv.n.z);
-        for (var dy = -1; dy <= 2; dy++) {
-            let fy = 2 * k.y + dy;
-            if fy < 0 || fy >= fine.n.y {
+        for (var dy = 0; dy < 4; dy++) {
+            let wy = w[2][dz] * w[1][dy];
+            if wy == 0.0 {
                 continue;
             }
-            let wy = wz * weight(fy, k.y, lv.n.y);
-            for (var dx = -1; dx <= 2; dx++) {
-                let fx = 2 * k.x + dx;
-                if fx < 0 || fx >= fine.n.x {
-                    continue;
-                }
-                let w = wy * weight(fx, k.x, lv.n.x);
-                if w != 0.0 {
-                    s += w * residual_at(fine, lidx(fine, vec3<i32>(fx, fy, fz)));
+            // the row's first cell (x = 2k - 1, which is -1 only where its weight is 0)
+            let row = base.x + fine.n.x * (base.y + dy + fine.n.y * (base.z + dz));
+            for (var dx = 0; dx < 4; dx++) {
+                let wx = w[0][dx];
+                if wx != 0.0 {
+                    s += wy * wx * residual_at(fine, u32(row + dx));
                 }
             }
         }
@@ -315,15 +340,14 @@ fn restrict_residual(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i != NONE {
-        restrict_cell(lv, i);
+    let at = cell_of(lv, wg.x, lid);
+    if at.i != NONE {
+        restrict_cell(lv, at.i);
     }
 }
 
 // x of cell i of level lv += (P x of the level below) there.
-fn prolong_cell(lv: Level, i: u32) {
-    let c = lcoord(lv, i);
+fn prolong_cell(lv: Level, i: u32, c: vec3<i32>) {
     let co = level(lv.l + 1u);
     let p = c >> vec3<u32>(1u);
     let side = select(vec3<i32>(-1), vec3<i32>(1), (c & vec3<i32>(1)) == vec3<i32>(1));
@@ -347,9 +371,9 @@ fn prolong(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i != NONE {
-        prolong_cell(lv, i);
+    let at = cell_of(lv, wg.x, lid);
+    if at.i != NONE {
+        prolong_cell(lv, at.i, at.c);
     }
 }
 
@@ -364,18 +388,18 @@ fn coarsen(
         return;
     }
     let lv = level(nwg.y - 1u);
-    let i = cell_of(lv, wg.x, lid);
-    if i == NONE {
+    let at = cell_of(lv, wg.x, lid);
+    if at.i == NONE {
         return;
     }
+    let i = at.i;
     let fine = level(lv.l - 1u);
-    let k = lcoord(lv, i);
+    let k = at.c;
     var excess = 0.0;
     // couplings across the coarse cell's upper faces (negative), and the magnitude of those
     // across its lower faces
     var upper = vec3<f32>(0.0);
     var lower = 0.0;
-    var unknown = false;
     for (var o = 0u; o < 8u; o++) {
         let oc = vec3<i32>(vec3<u32>(o & 1u, (o >> 1u) & 1u, o >> 2u));
         let f = 2 * k + oc;
@@ -383,32 +407,42 @@ fn coarsen(
             continue;
         }
         let a = a_at(fine, lidx(fine, f));
-        if is_identity(a) {
+        // the couplings into the child from its lower neighbours (in their rows)
+        var am = vec3<f32>(0.0);
+        for (var ax = 0u; ax < 3u; ax++) {
+            if f[ax] > 0 {
+                am[ax] = a_at(fine, lidx(fine, f - unit(ax)))[ax + 1u];
+            }
+        }
+        // An unknown by structure, not by value: on level 0 a row equal to the identity
+        // can still be coupled from below (a liquid cell whose one open face leads down to
+        // a neighbour); on the coarse levels a cell without one has a zero diagonal.
+        var child = a.x > 0.0;
+        if fine.l == 0u {
+            child = !is_identity(a) || any(am != vec3<f32>(0.0));
+        }
+        if !child {
             continue;
         }
-        unknown = true;
         var ex = a.x;
         for (var ax = 0u; ax < 3u; ax++) {
-            ex += a[ax + 1u];
+            ex += a[ax + 1u] + am[ax];
             if oc[ax] == 1 {
                 upper[ax] += a[ax + 1u];
-            }
-            if f[ax] > 0 {
-                let am = a_at(fine, lidx(fine, f - unit(ax)))[ax + 1u];
-                ex += am;
-                if oc[ax] == 0 {
-                    lower -= am;
-                }
+            } else {
+                lower -= am[ax];
             }
         }
         excess += ex;
     }
-    if !unknown {
-        mg_a[lv.off + i] = vec4<f32>(1.0, 0.0, 0.0, 0.0);
-        return;
-    }
     let couplings = lower - upper.x - upper.y - upper.z;
     let diag = 0.5 * couplings + state_u.mg_excess * max(excess, 0.0);
+    // no unknown among the children, or only a sealed pocket of them with no excess (a
+    // pure-Neumann null space this level cannot correct): a zero row, whose x is 0
+    if diag <= 0.0 {
+        mg_a[lv.off + i] = vec4<f32>(0.0);
+        return;
+    }
     mg_a[lv.off + i] = vec4<f32>(diag, 0.5 * upper);
 }
 
@@ -416,7 +450,7 @@ fn coarsen(
 // smooth, restrict, ... the coarsest level (at most 4x4x4 cells: COARSEST_SWEEPS red-black
 // sweeps, then as many black-red, from zero), and back up to that level, whose x the
 // prolongation of the level above then reads.
-@compute @workgroup_size(256)
+@compute @workgroup_size(64)
 fn tail(@builtin(local_invocation_index) t: u32) {
     let top = mg_tail_level();
     let levels = level_count();
@@ -429,11 +463,11 @@ fn tail(@builtin(local_invocation_index) t: u32) {
         let lv = level(l);
         let n = level_cells(l);
         for (var i = t; i < n; i += TAIL_THREADS) {
-            relax(lv, i, 0u, true);
+            relax(lv, i, lcoord(lv, i), 0u, true);
         }
         storageBarrier();
         for (var i = t; i < n; i += TAIL_THREADS) {
-            relax(lv, i, 1u, false);
+            relax(lv, i, lcoord(lv, i), 1u, false);
         }
         storageBarrier();
         for (var i = t; i < n; i += TAIL_THREADS) {
@@ -452,7 +486,7 @@ fn tail(@builtin(local_invocation_index) t: u32) {
         // forward: red, black, red, ...; backward: black, red, ... (a palindrome)
         let colour = select((s + 1u) & 1u, s & 1u, s < 2u * COARSEST_SWEEPS);
         for (var i = t; i < nb; i += TAIL_THREADS) {
-            relax(lb, i, colour, s == 0u);
+            relax(lb, i, lcoord(lb, i), colour, s == 0u);
         }
         storageBarrier();
     }
@@ -460,15 +494,15 @@ fn tail(@builtin(local_invocation_index) t: u32) {
         let lv = level(l - 1u);
         let n = level_cells(l - 1u);
         for (var i = t; i < n; i += TAIL_THREADS) {
-            prolong_cell(lv, i);
+            prolong_cell(lv, i, lcoord(lv, i));
         }
         storageBarrier();
         for (var i = t; i < n; i += TAIL_THREADS) {
-            relax(lv, i, 1u, false);
+            relax(lv, i, lcoord(lv, i), 1u, false);
         }
         storageBarrier();
         for (var i = t; i < n; i += TAIL_THREADS) {
-            relax(lv, i, 0u, false);
+            relax(lv, i, lcoord(lv, i), 0u, false);
         }
         storageBarrier();
     }

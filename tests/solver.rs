@@ -1,0 +1,113 @@
+//! The shared CG on the software adapter: each solve stops at its own tolerance and within
+//! its own budget, and the multigrid preconditioner solves the same systems as Jacobi in far
+//! fewer iterations, on a flow with a free surface, walls and a moving front.
+
+use phasefluid::{headless::HeadlessSim, scene::FluidScene, stats::FluidStatsRow};
+
+/// A small dam break (32 x 16 x 8 cells, a free surface and four walls), with heat: the
+/// column is warmer than the tank's air, so the heat stage solves every frame too.
+fn dam(solver: &str) -> FluidScene {
+    let text = format!(
+        "(domain: (size: (1.0, 0.5, 0.25), resolution: (32, 16, 8), capacity: 20000),
+          solver: ({solver}),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.3, 0.4, 0.25), temperature: 330.0)])"
+    );
+    FluidScene::from_ron(&text, "solver-test.ron").unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(solver: &str, steps: u32) -> Vec<FluidStatsRow> {
+    let mut sim = HeadlessSim::new(&dam(solver), None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(steps, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    sim.rows
+}
+
+/// Rows after the first (whose solves start from a lattice at rest).
+fn moving(rows: &[FluidStatsRow]) -> &[FluidStatsRow] {
+    &rows[2..]
+}
+
+/// Every tolerance and every budget is obeyed by its own solve: a loose tolerance stops a
+/// solve early, a tight one runs it further, and a budget of one iteration leaves it at one.
+/// The multigrid and Jacobi agree on the flow, and the multigrid needs at most a quarter of
+/// Jacobi's pressure iterations at this size.
+#[test]
+fn each_solve_obeys_its_own_tolerance_and_budget() {
+    let steps = 12;
+    let tight = "pressure_tolerance: 1e-6, density_tolerance: 1e-4, heat_tolerance: 1e-7, \
+                 pressure_iterations: 60, density_iterations: 60, heat_iterations: 60";
+    let loose = "pressure_tolerance: 1e-2, density_tolerance: 3e-1, heat_tolerance: 1e-2";
+    let capped = "pressure_iterations: 1, density_iterations: 1, heat_iterations: 1, \
+                  pressure_tolerance: 1e-6, density_tolerance: 1e-4, heat_tolerance: 1e-7";
+    let t = run(tight, steps);
+    let l = run(loose, steps);
+    let c = run(capped, steps);
+    for ((rt, rl), rc) in moving(&t).iter().zip(moving(&l)).zip(moving(&c)) {
+        // converged to each tolerance (the residual the GPU measured at its last iteration)
+        assert!(
+            rt.pressure_residual <= 1e-6,
+            "pressure {}",
+            rt.pressure_residual
+        );
+        assert!(
+            rt.density_residual <= 1e-4,
+            "density {}",
+            rt.density_residual
+        );
+        assert!(rt.heat_residual <= 1e-7, "heat {}", rt.heat_residual);
+        assert!(rl.pressure_residual <= 1e-2 && rl.density_residual <= 3e-1);
+        assert!(rl.heat_residual <= 1e-2);
+        // and a tighter tolerance took more iterations, each solve on its own
+        assert!(
+            rt.pressure_iterations > rl.pressure_iterations,
+            "step {}: pressure {} vs {}",
+            rt.step,
+            rt.pressure_iterations,
+            rl.pressure_iterations
+        );
+        assert!(rt.density_iterations > rl.density_iterations);
+        assert!(rt.heat_iterations > rl.heat_iterations);
+        // a budget of one: one iteration, and the residual above the tolerance
+        assert_eq!(
+            (
+                rc.pressure_iterations,
+                rc.density_iterations,
+                rc.heat_iterations
+            ),
+            (1, 1, 1)
+        );
+        assert!(rc.pressure_residual > 1e-6 && rc.heat_residual > 1e-7);
+    }
+}
+
+#[test]
+fn multigrid_and_jacobi_solve_the_same_flow() {
+    let steps = 15;
+    let common = "pressure_tolerance: 1e-5, density_correction: false";
+    let mg = run(
+        &format!("{common}, preconditioner: Multigrid, pressure_iterations: 40"),
+        steps,
+    );
+    let jac = run(
+        &format!("{common}, preconditioner: Jacobi, pressure_iterations: 400"),
+        steps,
+    );
+    let (mut it_mg, mut it_jac) = (0u32, 0u32);
+    for (a, b) in moving(&mg).iter().zip(moving(&jac)) {
+        assert!(a.pressure_residual <= 1e-5 && b.pressure_residual <= 1e-5);
+        it_mg = it_mg.max(a.pressure_iterations);
+        it_jac = it_jac.max(b.pressure_iterations);
+        // the same flow: the surge front within a quarter of a cell (h = 1/32 m), the
+        // largest speed within 1 %
+        let h = 1.0 / 32.0;
+        assert!(
+            (a.front_x - b.front_x).abs() < 0.25 * h,
+            "step {}: front {} vs {}",
+            a.step,
+            a.front_x,
+            b.front_x
+        );
+        assert!((a.max_speed - b.max_speed).abs() <= 0.01 * b.max_speed.max(1e-3));
+    }
+    assert!(it_mg <= 12, "multigrid took {it_mg} iterations");
+    assert!(4 * it_mg <= it_jac, "multigrid {it_mg}, Jacobi {it_jac}");
+}
