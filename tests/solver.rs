@@ -5,11 +5,12 @@
 use phasefluid::{headless::HeadlessSim, scene::FluidScene, stats::FluidStatsRow};
 
 /// A small dam break (32 x 16 x 8 cells, a free surface and four walls), with heat: the
-/// column is warmer than the tank's air, so the heat stage solves every frame too.
+/// column is warmer than the tank's air, so the heat stage solves every frame too, with heat
+/// sped up 10⁶ times (as the paper's scenes are) so that its solve has work to do.
 fn dam(solver: &str) -> FluidScene {
     let text = format!(
         "(domain: (size: (1.0, 0.5, 0.25), resolution: (32, 16, 8), capacity: 20000),
-          solver: ({solver}),
+          solver: (thermal_time_scale: 1e6, {solver}),
           bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.3, 0.4, 0.25), temperature: 330.0)])"
     );
     FluidScene::from_ron(&text, "solver-test.ron").unwrap_or_else(|e| panic!("{e}"))
