@@ -6,10 +6,18 @@ use serde::{Deserialize, Serialize};
 /// The preconditioner of the CG solves (pressure, density correction, heat).
 #[derive(Reflect, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Preconditioner {
+    /// The multigrid where matter fills at least an eighth of the grid (particles ≥ cells,
+    /// at 8 particles a cell), Jacobi elsewhere, decided each frame from the particle
+    /// count. The multigrid's coarse levels are swept whole (only level 0 keeps to the
+    /// tiles that hold matter), so in a big box with a little matter Jacobi's few
+    /// iterations cost less: on `melting.ron` (64³, 4 % full) the pressure took 714 GPU
+    /// ms/step with Jacobi and 1591 with the multigrid; on `dam_break.ron` (36 % full)
+    /// 1398 and 525 (llvmpipe).
+    #[default]
+    Auto,
     /// A geometric multigrid V-cycle (`shaders/solver/multigrid.wgsl`): iterations nearly
     /// independent of the grid's size. Grids too small for two levels (no axis longer than
     /// 4 cells) fall back to Jacobi.
-    #[default]
     Multigrid,
     /// The diagonal: cheap iterations, but their number grows with the grid's width.
     /// Give it 3 to 10 times the iterations (`pressure_iterations` 120 at 64 cells).
@@ -45,7 +53,8 @@ pub struct PhaseFluidSettings {
     /// CG iteration budget of the pressure solve (recorded each substep; converged
     /// iterations dispatch nothing). Every budget is the most the solve may take: record
     /// no more than it can need, since each recorded iteration costs its (empty)
-    /// dispatches after convergence.
+    /// dispatches after convergence. Under `Auto` the budgets are the multigrid's, and a
+    /// frame on which `Auto` chose Jacobi records 6 times as many.
     pub pressure_iterations: u32,
     /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
     pub pressure_tolerance: f32,
@@ -116,7 +125,7 @@ impl Default for PhaseFluidSettings {
             max_substeps: 4,
             keep_real_time: false,
             flip_alpha: 0.95,
-            preconditioner: Preconditioner::Multigrid,
+            preconditioner: Preconditioner::Auto,
             pressure_iterations: 20,
             pressure_tolerance: 1e-4,
             density_correction: true,

@@ -750,7 +750,7 @@ fn dam_break_at(n: u32, preconditioner: Preconditioner) -> Result<FluidScene, St
     scene.solver.preconditioner = preconditioner;
     scene.solver.pressure_tolerance = 1e-4;
     scene.solver.pressure_iterations = match preconditioner {
-        Preconditioner::Multigrid => 40,
+        Preconditioner::Multigrid | Preconditioner::Auto => 40,
         Preconditioner::Jacobi => 1000,
     };
     Ok(scene)

@@ -161,6 +161,20 @@ pub(crate) fn publish_frame(
     frame.check_finite = settings.check_finite;
 }
 
+/// The preconditioner's `params.walls.w` bits (the particle count settles `Auto` later,
+/// in the render world's prepare: [`crate::solver::multigrid::settle_auto`]).
+fn multigrid_flags(p: crate::settings::Preconditioner, dims: [u32; 3]) -> u32 {
+    use crate::{settings::Preconditioner, solver::multigrid};
+    if !multigrid::usable(dims) {
+        return 0;
+    }
+    match p {
+        Preconditioner::Multigrid => multigrid::FLAG_MULTIGRID,
+        Preconditioner::Auto => multigrid::FLAG_MULTIGRID | multigrid::FLAG_MULTIGRID_AUTO,
+        Preconditioner::Jacobi => 0,
+    }
+}
+
 /// GPU parameters of a domain under the given settings.
 pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuParams {
     let r = d.resolution;
@@ -184,13 +198,7 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             s.extrapolation_layers,
             u32::from(s.keep_real_time)
                 | (u32::from(s.cull_idle_stages) << 1)
-                | if s.preconditioner == crate::settings::Preconditioner::Multigrid
-                    && crate::solver::multigrid::usable([r.x, r.y, r.z])
-                {
-                    crate::solver::multigrid::FLAG_MULTIGRID
-                } else {
-                    0
-                },
+                | multigrid_flags(s.preconditioner, [r.x, r.y, r.z]),
         ],
         material: [
             d.materials.liquid_density,

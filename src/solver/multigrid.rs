@@ -17,6 +17,35 @@ pub const MG_COARSEST: u32 = 4;
 /// in common.wgsl).
 pub const FLAG_MULTIGRID: u32 = 4;
 
+/// `params.walls.w` bit, CPU side only: the multigrid was asked for by
+/// [`Preconditioner::Auto`](crate::settings::Preconditioner::Auto), so the particle count
+/// may still turn it off ([`settle_auto`]).
+pub const FLAG_MULTIGRID_AUTO: u32 = 8;
+
+/// Under `Auto`, keep the multigrid only where matter fills at least an eighth of the grid
+/// (particles >= cells at 8 particles a cell); `flags` is `params.walls.w`.
+pub fn settle_auto(flags: u32, particles: u32, cells: u32) -> u32 {
+    if flags & FLAG_MULTIGRID_AUTO != 0 && particles < cells {
+        flags & !FLAG_MULTIGRID
+    } else {
+        flags
+    }
+}
+
+/// How many times the budget a solve gets where `Auto` chose Jacobi (its iterations grow
+/// with the grid's width: 55, 113 and 229 at 32, 64 and 128 cells across against the
+/// multigrid's 7 to 9, `phasefluid bench --solvers`).
+pub const AUTO_JACOBI_BUDGET: u32 = 6;
+
+/// The budget multiplier of a frame with `params.walls.w` = `flags`.
+pub fn budget_scale(flags: u32) -> u32 {
+    if flags & FLAG_MULTIGRID_AUTO != 0 && flags & FLAG_MULTIGRID == 0 {
+        AUTO_JACOBI_BUDGET
+    } else {
+        1
+    }
+}
+
 /// Most coarse levels (a 1023-cell axis needs 8).
 pub const MAX_COARSE_LEVELS: u32 = 9;
 
@@ -165,6 +194,18 @@ mod tests {
         assert_eq!(wgsl_const(control, "ARGS_MG_TAIL"), ARGS_MG_TAIL);
         assert_eq!(wgsl_const(control, "ARGS_BODY") + 3, ARGS_MG);
         assert_eq!(wgsl_const(common, "FLAG_MULTIGRID"), FLAG_MULTIGRID as u64);
+    }
+
+    #[test]
+    fn auto_keeps_the_multigrid_only_where_matter_fills_an_eighth() {
+        let auto = FLAG_MULTIGRID | FLAG_MULTIGRID_AUTO | 2;
+        assert_eq!(
+            settle_auto(auto, 4096, 4096) & FLAG_MULTIGRID,
+            FLAG_MULTIGRID
+        );
+        assert_eq!(settle_auto(auto, 4095, 4096), FLAG_MULTIGRID_AUTO | 2);
+        // asked for by name: kept whatever the fill
+        assert_eq!(settle_auto(FLAG_MULTIGRID, 1, 4096), FLAG_MULTIGRID);
     }
 
     #[test]

@@ -436,6 +436,8 @@ fn prepare_fluid(
     }
     gpu.params = params;
     gpu.params.counts[0] = gpu.particles;
+    gpu.params.walls[3] =
+        crate::solver::multigrid::settle_auto(params.walls[3], gpu.particles, params.dims[3]);
     gpu.params.counts[3] = spawns.len() as u32;
     queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&gpu.params));
     queue.write_buffer(&bufs.thermal, 0, bytemuck::bytes_of(&frame.thermal));
