@@ -71,14 +71,7 @@ pub fn record_cg(
     ctx.direct(pass, CG_BLOCKS, groups(ctx.bufs.tiles));
     ctx.direct(pass, start, 1);
     let (levels, tail) = (ctx.mg_levels, ctx.mg_tail);
-    // where `Auto` chose Jacobi: the pressure's budget 6 times (its iterations grow with
-    // the width), the once-per-frame solves' 3 times (their systems are better conditioned:
-    // the heat's capacity term, the density's relaxed target)
-    let iterations = if ctx.budget_scale > 1 && start != CG_START_SUBSTEP {
-        iterations * 3
-    } else {
-        iterations * ctx.budget_scale
-    };
+    let iterations = multigrid::budget(iterations, ctx.auto_jacobi, start == CG_START_SUBSTEP);
     if levels > 0 {
         multigrid::record_coarsen(ctx, pass, levels);
         multigrid::record_vcycle(ctx, pass, tail);

@@ -32,17 +32,21 @@ pub fn settle_auto(flags: u32, particles: u32, cells: u32) -> u32 {
     }
 }
 
-/// How many times the budget a solve gets where `Auto` chose Jacobi (its iterations grow
-/// with the grid's width: 55, 113 and 229 at 32, 64 and 128 cells across against the
-/// multigrid's 7 to 9, `phasefluid bench --solvers`).
-pub const AUTO_JACOBI_BUDGET: u32 = 6;
+/// Whether `Auto` chose Jacobi this frame (`flags`: `params.walls.w`).
+pub fn auto_chose_jacobi(flags: u32) -> bool {
+    flags & FLAG_MULTIGRID_AUTO != 0 && flags & FLAG_MULTIGRID == 0
+}
 
-/// The budget multiplier of a frame with `params.walls.w` = `flags`.
-pub fn budget_scale(flags: u32) -> u32 {
-    if flags & FLAG_MULTIGRID_AUTO != 0 && flags & FLAG_MULTIGRID == 0 {
-        AUTO_JACOBI_BUDGET
-    } else {
-        1
+/// The iterations a solve records from its budget: where `Auto` chose Jacobi, the
+/// pressure's 6 times (Jacobi's iterations grow with the width: 55, 113 and 229 at 32, 64
+/// and 128 cells across against the multigrid's 7 to 9, `phasefluid bench --solvers`), the
+/// once-per-frame solves' 3 times (better conditioned: the heat's capacity term, the
+/// density's relaxed target).
+pub fn budget(iterations: u32, auto_jacobi: bool, pressure: bool) -> u32 {
+    match (auto_jacobi, pressure) {
+        (false, _) => iterations,
+        (true, true) => 6 * iterations,
+        (true, false) => 3 * iterations,
     }
 }
 

@@ -59,10 +59,9 @@ pub struct StageCtx<'a> {
     pub mg_levels: u32,
     /// Its first level handled by the V-cycle's one-workgroup tail.
     pub mg_tail: u32,
-    /// Multiplier of every CG budget: `Auto` budgets are the multigrid's, and where `Auto`
-    /// chose Jacobi its iterations are [`crate::solver::multigrid::AUTO_JACOBI_BUDGET`]
-    /// times as many.
-    pub budget_scale: u32,
+    /// `Auto` chose Jacobi this frame: the budgets, which are the multigrid's, are scaled
+    /// ([`crate::solver::multigrid::budget`]).
+    pub auto_jacobi: bool,
     queries: Cell<u32>,
 }
 
@@ -182,7 +181,7 @@ pub fn dispatch_frame(world: &World, mut render_context: RenderContext) {
             0
         },
         mg_tail: crate::solver::multigrid::tail_level(dims),
-        budget_scale: crate::solver::multigrid::budget_scale(gpu.params.walls[3]),
+        auto_jacobi: crate::solver::multigrid::auto_chose_jacobi(gpu.params.walls[3]),
         queries: Cell::new(0),
     };
     let encoder = render_context.command_encoder();
