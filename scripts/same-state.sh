@@ -8,8 +8,9 @@
 #   scripts/same-state.sh [BASE] [STEPS]
 #
 # BASE is built from a temporary git worktree into the same target folder (the dependencies
-# are shared, only the crate itself is rebuilt; `cargo test --no-run` builds the runner with
-# the same dependency features as the tests, so nothing else is rebuilt), so the check costs
+# are shared, only the crate itself is rebuilt; `cargo test --no-run --features viewer`, the
+# README's test build, builds the runner with the same dependency features as the tests, so
+# nothing else is rebuilt), so the check costs
 # two crate builds and 2 x 5 short runs. With BASE_BIN=path, that runner is used as the base
 # instead of building one. Exit status 0 only when every scene matches.
 set -euo pipefail
@@ -29,13 +30,13 @@ else
     wt="$top/target/same-state-worktree"
     git worktree remove --force "$wt" >/dev/null 2>&1 || true
     git worktree add --detach "$wt" "$base" >/dev/null
-    (cd "$wt" && cargo test --quiet --no-run >/dev/null 2>&1 || cargo test --no-run)
+    (cd "$wt" && cargo test --quiet --no-run --features viewer >/dev/null 2>&1 || cargo test --no-run --features viewer)
     cp target/debug/phasefluid "$work/phasefluid-base"
     git worktree remove --force "$wt"
 fi
 
 echo "== building the runner from the working tree"
-cargo test --quiet --no-run >/dev/null 2>&1 || cargo test --no-run
+cargo test --quiet --no-run --features viewer >/dev/null 2>&1 || cargo test --no-run --features viewer
 cp target/debug/phasefluid "$work/phasefluid-new"
 
 status=0

@@ -90,6 +90,10 @@ pub enum SceneBody {
         /// Initial velocity, m/s.
         #[serde(default, with = "vec3_serde")]
         velocity: Vec3,
+        /// Each particle moved by up to this fraction of the lattice spacing per axis
+        /// (0..=0.5; 0: the exact lattice).
+        #[serde(default)]
+        jitter: f32,
     },
     /// A sphere of liquid, filled once.
     LiquidSphere {
@@ -368,6 +372,7 @@ impl FluidScene {
             velocity,
             mode,
             phase: SpawnPhase::Liquid,
+            jitter: 0.0,
         };
         let ice = |shape, temperature| FluidSpawner {
             shape,
@@ -375,6 +380,7 @@ impl FluidScene {
             velocity: Vec3::ZERO,
             mode: SpawnMode::Once,
             phase: SpawnPhase::Solid,
+            jitter: 0.0,
         };
         let boxed = |min: Vec3, max: Vec3| SpawnShape::Box {
             half_extents: 0.5 * (max - min),
@@ -390,8 +396,12 @@ impl FluidScene {
                         max,
                         temperature,
                         velocity,
+                        jitter,
                     } => (
-                        liquid(boxed(min, max), temperature, velocity, SpawnMode::Once),
+                        FluidSpawner {
+                            jitter,
+                            ..liquid(boxed(min, max), temperature, velocity, SpawnMode::Once)
+                        },
                         at(0.5 * (min + max)),
                     ),
                     SceneBody::LiquidSphere {
@@ -758,6 +768,22 @@ mod tests {
             ))
             .contains("frame_dt")
         );
+        // a lattice jitter beyond half the spacing (or NaN) would stack particles
+        for bad in ["0.6", "-0.1", "NaN"] {
+            assert_eq!(
+                field_of(&OK.replace(
+                    "max: (0.5, 0.25, 0.5))",
+                    &format!("max: (0.5, 0.25, 0.5), jitter: {bad})")
+                )),
+                "bodies[0].jitter"
+            );
+        }
+        let s = FluidScene::from_ron(
+            &OK.replace("max: (0.5, 0.25, 0.5))", "max: (0.5, 0.25, 0.5), jitter: 0.25)"),
+            "t.ron",
+        )
+        .expect("a quarter-spacing jitter is valid");
+        assert_eq!(s.spawners()[0].1.jitter, 0.25);
     }
 
     #[test]

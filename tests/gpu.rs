@@ -43,6 +43,17 @@ fn tank_at_rest_stays_at_rest() {
     assert_all_pass(&rep);
 }
 
+/// The tank from a jittered lattice (a quarter of the spacing) with its level between two
+/// cell faces: no discrete equilibrium to start from, so the solver must bring it to rest.
+/// Over the second half of 5 s, max|u| <= 1e-3 sqrt(gH) and the volume within 0.5 % of the
+/// box's (issue #17; REFERENCE.md §4: u = 0); no particle is lost.
+#[test]
+fn jittered_tank_comes_to_rest_and_keeps_its_volume() {
+    let _g = gpu();
+    let rep = validate::tank_jittered(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
 /// A released column flows and spreads; particles are conserved exactly at every step and
 /// never leave the closed domain.
 #[test]
@@ -165,8 +176,10 @@ fn nan_spawner_is_refused_with_a_clear_error() {
     let _ = FluidDomain::new(Vec3::ONE, 0.1, 10);
 }
 
-/// Heat diffusion from a wall into water matches the erf solution (REFERENCE.md §2) within
-/// issue #3's 1 % relative L2 error, here at 32 cells and 300 s.
+/// Heat diffusion from a wall into a water slab with an insulated far wall matches the
+/// finite-slab series solution (Carslaw & Jaeger §3.3, REFERENCE.md §2), here at 32 cells and
+/// 300 s: within issue #17's 0.3 % (stated at 64 cells) scaled by second order to 32 cells,
+/// 1.2 % (measured 0.80 %; 0.23 % at 64 cells by `phasefluid validate heat-erf`).
 #[test]
 fn heat_erf_matches_the_analytic_solution() {
     let _g = gpu();

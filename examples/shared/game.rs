@@ -251,6 +251,7 @@ fn spawn_pour(commands: &mut Commands, scene: &FluidScene, at: Vec3, temperature
                 volume_per_second: 0.004 * scene.domain.size.x * scene.domain.size.z / 0.41,
             },
             phase: SpawnPhase::Liquid,
+            jitter: 0.0,
         },
         Transform::from_translation(at),
     ));

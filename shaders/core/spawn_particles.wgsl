@@ -17,7 +17,8 @@ struct Spawn {
     info: vec4<u32>,
     // lattice dims, seed
     lat: vec4<u32>,
-    // phase (0 liquid, 1 solid), body slot + 1, first mask word (mask shape), -
+    // phase (0 liquid, 1 solid), body slot + 1, first mask word (mask shape), lattice jitter
+    // (a fraction of the spacing, f32 bits; 0: none)
     extra: vec4<u32>,
 }
 
@@ -116,6 +117,10 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
         let rad = s.b.w * pow(r.z, 1.0 / 3.0);
         let q = sqrt(max(0.0, 1.0 - z * z));
         p = s.b.xyz + rad * vec3<f32>(q * cos(phi), q * sin(phi), z);
+    }
+    if s.extra.w != 0u && s.info.x != SHAPE_RANDOM_BOX && s.info.x != SHAPE_RANDOM_SPHERE {
+        // a jittered lattice point: up to the fraction along each axis, by its lattice index
+        p += (2.0 * rand3(s.lat.w, local) - 1.0) * bitcast<f32>(s.extra.w) * s.vel.w;
     }
     if slot >= s.info.z {
         atomicAdd(&counters[C_REJECTED], 1u);

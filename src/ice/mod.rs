@@ -146,6 +146,7 @@ impl IceBody {
             velocity: Vec3::ZERO,
             mode: SpawnMode::Once,
             phase: SpawnPhase::Solid,
+            jitter: 0.0,
         }
     }
 }

@@ -313,6 +313,11 @@ pub struct FluidSpawner {
     pub mode: SpawnMode,
     /// Liquid or (static) ice.
     pub phase: SpawnPhase,
+    /// Lattice fills only (`Once`): each particle is moved by up to this fraction of the
+    /// lattice spacing along each axis, by a hash of its lattice index (the same every run).
+    /// 0, the default, is the exact lattice; at most 0.5. A jittered start is not a discrete
+    /// equilibrium, which a rest test needs.
+    pub jitter: f32,
 }
 
 impl FluidSpawner {
@@ -324,6 +329,7 @@ impl FluidSpawner {
             velocity: Vec3::ZERO,
             mode: SpawnMode::Once,
             phase: SpawnPhase::Liquid,
+            jitter: 0.0,
         }
     }
 
@@ -361,6 +367,12 @@ impl FluidSpawner {
                 );
             }
             _ => {}
+        }
+        if !(0.0..=0.5).contains(&self.jitter) {
+            return Err(format!(
+                "jitter = {}: must be a fraction of the lattice spacing in 0..=0.5",
+                self.jitter
+            ));
         }
         if let SpawnMode::Rate { volume_per_second } = self.mode
             && (!volume_per_second.is_finite() || volume_per_second < 0.0)

@@ -184,8 +184,18 @@ pub(crate) fn plan_one(
                     b,
                     vel: [v.x, v.y, v.z, plan.spacing],
                     info: [shape, 0, 0, 0],
-                    lat: [plan.dims.x, plan.dims.y, plan.dims.z, 0],
-                    extra: [0; 4],
+                    // a jittered lattice: its hash seed, and the fraction of the spacing
+                    lat: [
+                        plan.dims.x,
+                        plan.dims.y,
+                        plan.dims.z,
+                        if spawner.jitter > 0.0 {
+                            seed.wrapping_mul(2_654_435_761)
+                        } else {
+                            0
+                        },
+                    ],
+                    extra: [0, 0, 0, spawner.jitter.to_bits()],
                 },
                 plan.count,
             )

@@ -47,9 +47,60 @@ const HEAT_ERF: &str = "(
     ],
 )";
 
-/// heat-erf: a wall stepped from 20 °C to 30 °C against a water slab; the exact answer is
-/// T = T_s + (T_i − T_s) erf(x / 2√(a t)) (REFERENCE.md §2). Relative L2 error of the particle
-/// temperatures at t = 600 s, against the size of the change.
+/// The insulated slab 0 ≤ x ≤ L, held at T_s at x = 0 from t = 0 and insulated at x = L:
+/// θ = (T − T_s)/(T_i − T_s) = Σₙ 4/((2n+1)π) sin(kₙx) e^{−kₙ² a t}, kₙ = (2n+1)π/(2L)
+/// (Carslaw & Jaeger §3.3; REFERENCE.md §2). Summed until the terms fall below 1e-16
+/// (t > 0).
+pub fn slab_theta(x: f64, len: f64, a: f64, t: f64) -> f64 {
+    let mut sum = 0.0;
+    for n in 0..100_000u32 {
+        let m = (2 * n + 1) as f64;
+        let k = m * std::f64::consts::PI / (2.0 * len);
+        let decay = (-k * k * a * t).exp();
+        sum += 4.0 / (m * std::f64::consts::PI) * (k * x).sin() * decay;
+        if decay < 1e-16 {
+            break;
+        }
+    }
+    sum
+}
+
+/// A slab 0 ≤ x ≤ A with both faces held at 0 from a uniform start of 1:
+/// f = Σ_{m odd} 4/(mπ) sin(mπx/A) e^{−m²π² Fo}, Fo = a t / A². The cube of side A is the
+/// product of three (REFERENCE.md §2 tabulates its centre and mean).
+pub fn wall_slab_theta(x: f64, side: f64, fo: f64) -> f64 {
+    let mut sum = 0.0;
+    for n in 0..100_000u32 {
+        let m = (2 * n + 1) as f64;
+        let decay = (-(m * std::f64::consts::PI).powi(2) * fo).exp();
+        sum += 4.0 / (m * std::f64::consts::PI) * (m * std::f64::consts::PI * x / side).sin() * decay;
+        if decay < 1e-16 {
+            break;
+        }
+    }
+    sum
+}
+
+/// The mean over 0 ≤ x ≤ A of [`wall_slab_theta`]: Σ_{m odd} 8/(m²π²) e^{−m²π² Fo}.
+pub fn wall_slab_mean(fo: f64) -> f64 {
+    let mut sum = 0.0;
+    for n in 0..100_000u32 {
+        let m = (2 * n + 1) as f64;
+        let decay = (-(m * std::f64::consts::PI).powi(2) * fo).exp();
+        sum += 8.0 / (m * std::f64::consts::PI).powi(2) * decay;
+        if decay < 1e-16 {
+            break;
+        }
+    }
+    sum
+}
+
+/// heat-erf: a wall stepped from 20 °C to 30 °C against a water slab 32 mm long whose far
+/// wall is insulated. The exact answer is the finite-slab series ([`slab_theta`]): at 600 s
+/// it differs from the semi-infinite erf solution by about 0.9 % (relative L2), so erf is
+/// only printed beside it. Relative L2 error of the particle temperatures at t = 600 s,
+/// against the size of the change. A sweep refines Δt with h (Δt = 1 s at 64 cells), so its
+/// observed order is that of the whole scheme (backward Euler in time: first order at best).
 pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(HEAT_ERF, "heat-erf")?;
     let steps = match size {
@@ -64,8 +115,10 @@ pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
             300
         }
     };
+    let mut steps = steps;
     if let Some(n) = size.cells() {
-        // n cells along the same 32 mm, two cells across
+        // n cells along the same 32 mm, two cells across; Δt ∝ h (1 s at 64 cells), the
+        // same 600 s
         let h = 0.032 / n as f32;
         scene.domain.resolution = Some([n, 2, 2]);
         scene.domain.size = bevy::math::Vec3::new(0.032, 2.0 * h, 2.0 * h);
@@ -73,10 +126,13 @@ pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
         if let Some(SceneBodyBox { max, .. }) = scene.bodies.first_mut().map(as_box) {
             *max = scene.domain.size;
         }
+        scene.solver.frame_dt = 64.0 / n as f32;
+        steps = (600 * n).div_ceil(64);
     }
     scene.solver.dump_every = steps;
     let m = scene.domain.materials;
     let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
+    let len = scene.domain.size.x as f64;
     let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let dump = sim.dumps.last().ok_or("no particle dump")?;
@@ -86,28 +142,50 @@ pub fn heat_erf(size: Size) -> Result<CaseReport, String> {
         .map(|r| r.time as f64)
         .ok_or("no statistics")?;
     let (ts, ti) = (303.15f64, 293.15f64);
-    let (mut num, mut den) = (0.0, 0.0);
+    let (mut num, mut den, mut num_erf) = (0.0, 0.0, 0.0);
     for p in &dump.particles {
-        let exact = ts + (ti - ts) * erf(p[1] as f64 / (2.0 * (a * t).sqrt()));
+        let x = p[1] as f64;
+        let exact = ts + (ti - ts) * slab_theta(x, len, a, t);
+        let semi_infinite = ts + (ti - ts) * erf(x / (2.0 * (a * t).sqrt()));
         num += (p[7] as f64 - exact).powi(2);
+        num_erf += (p[7] as f64 - semi_infinite).powi(2);
         den += (exact - ti).powi(2);
     }
     let rel = (num / den).sqrt();
+    let rel_erf = (num_erf / den).sqrt();
     let x_half = 0.954 * (a * t).sqrt();
     let last = sim.rows.last().ok_or("no statistics")?;
+    // issue #17's 0.3 % is stated at 64 cells; the small run (32 cells, Δt = 1 s, 300 s) is
+    // held to it scaled by the second order of the space discretisation, 4 × 0.3 %
+    let (tolerance, source) = match size {
+        Size::Small => (
+            0.012,
+            "issue #17's 0.3 % at 64 cells, scaled by (64/32)^2 (second order in space) to the \
+             small run's 32 cells; against the insulated finite slab's series solution \
+             (Carslaw & Jaeger §3.3, REFERENCE.md §2)",
+        ),
+        _ => (
+            0.003,
+            "issue #17: <= 0.3 % at 64 cells, against the insulated finite slab's series \
+             solution (Carslaw & Jaeger §3.3, REFERENCE.md §2)",
+        ),
+    };
     Ok(CaseReport {
         metrics: vec![Metric::new(
             "heat-erf",
             "relative_l2_error",
             rel,
-            Some(0.01),
-            "issue #3: <= 1 % at 64 cells; exact erf solution, REFERENCE.md §2",
+            Some(tolerance),
+            source,
         )],
         table: vec![format!(
-            "t = {t:.0} s, a = {a:.4e} m^2/s, half-way point {:.2} mm, heat CG {} it (res {:.1e})",
+            "t = {t:.0} s, dt = {:.3} s, a = {a:.4e} m^2/s, half-way point {:.2} mm, heat CG {} it \
+             (res {:.1e}); against erf (the semi-infinite body, not this slab) {:.4} %",
+            scene.solver.frame_dt,
             x_half * 1e3,
             last.heat_iterations,
-            last.heat_residual
+            last.heat_residual,
+            rel_erf * 100.0
         )],
         adapter: sim.adapter(),
         timing: Timing::of(&sim.rows),
@@ -155,6 +233,7 @@ struct StefanSpec {
     t_init: f32,
     far_wall_held: bool,
     seconds: f64,
+    tolerance: f64,
     source: &'static str,
 }
 
@@ -231,6 +310,8 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
     let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let mut worst: f64 = 0.0;
+    // the whole run, the first frames included (reported, not judged)
+    let mut worst_all: f64 = 0.0;
     // a grid so coarse that the front never spans 8 cells is judged at the end of the run
     let (mut resolved, mut last_err) = (false, f64::NAN);
     let mut worst_row = String::new();
@@ -249,6 +330,7 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
         };
         let front = fraction * len;
         let err = (front - exact).abs() / exact;
+        worst_all = worst_all.max(err);
         // the front is resolved once it has crossed 8 cells
         let mut new_worst = false;
         if exact >= 8.0 * h {
@@ -285,8 +367,15 @@ fn stefan_case(sp: &StefanSpec, size: Size) -> Result<CaseReport, String> {
                 sp.name,
                 "max_front_relative_error",
                 worst,
-                Some(0.05),
+                Some(sp.tolerance),
                 sp.source,
+            ),
+            Metric::new(
+                sp.name,
+                "max_front_relative_error_whole_run",
+                worst_all,
+                None,
+                "every frame, the first included (issue #17 asks for 3 %); reported",
             ),
             count_metric(sp.name, "ice_plus_water_count_changes", counts_constant),
         ],
@@ -310,7 +399,29 @@ pub fn stefan_melt(size: Size) -> Result<CaseReport, String> {
             t_init: 273.15,
             far_wall_held: false,
             seconds: 3600.0,
+            tolerance: 0.05,
             source: "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
+        },
+        size,
+    )
+}
+
+/// stefan-melt-st1: ice at 0 °C melted from a wall at 80 °C, Stefan number
+/// c_l ΔT / L = 1.01 (REFERENCE.md §2 tabulates λ = 0.620063 at St 1; the case solves for its
+/// own St). 64 cells over 16 mm, 600 s: the front reaches about 11 mm.
+pub fn stefan_melt_st1(size: Size) -> Result<CaseReport, String> {
+    stefan_case(
+        &StefanSpec {
+            name: "stefan-melt-st1",
+            cells: 64,
+            cell: 0.25e-3,
+            t_wall: 353.15,
+            ice: true,
+            t_init: 273.15,
+            far_wall_held: false,
+            seconds: 600.0,
+            tolerance: 0.03,
+            source: "issue #17: within 3 % of the Neumann solution at St 1 (once the front spans 8 cells); REFERENCE.md §2",
         },
         size,
     )
@@ -331,6 +442,7 @@ pub fn stefan_two_phase(size: Size) -> Result<CaseReport, String> {
             t_init: 263.15,
             far_wall_held: true,
             seconds: 600.0,
+            tolerance: 0.05,
             source: "issue #3: within 5 % of the two-phase Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
         },
         size,
@@ -350,6 +462,7 @@ pub fn stefan_freeze(size: Size) -> Result<CaseReport, String> {
             t_init: 273.15,
             far_wall_held: false,
             seconds: 3600.0,
+            tolerance: 0.05,
             source: "issue #3: within 5 % of the Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
         },
         size,
@@ -357,14 +470,17 @@ pub fn stefan_freeze(size: Size) -> Result<CaseReport, String> {
 }
 
 /// cube-cooling: a water cube at 30 °C whose six walls are held at 10 °C. REFERENCE.md §2
-/// tabulates the centre and mean of (T − T_w)/(T₀ − T_w) against Fo = a t / A²; issue #3
-/// asks for 2 % at Fo = 0.05 and 0.1. 20³ cells (A = 10 mm), Δt = 0.25 s (backward Euler's
-/// error on the slowest mode is ~n z²/2 ≈ 1.5 % at Fo 0.1).
+/// tabulates the centre and mean of (T − T_w)/(T₀ − T_w) against Fo = a t / A²; issue #17
+/// asks for 2 % relative error at Fo = 0.05 and 0.1. The exact solution is the product of
+/// three wall-held slabs ([`wall_slab_theta`], checked against the table in the unit tests),
+/// evaluated at the very particles that are averaged: the centre is the particles within a
+/// cell of it, the mean is every particle. 20³ cells (A = 10 mm), Δt = 0.1 s (backward
+/// Euler's error on the slowest mode is ~n z²/2 ≈ 0.6 % at Fo 0.1; 0.25 s at the small size).
 pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
-    let n = match size {
-        Size::Full => 20u32,
-        Size::Small => 12,
-        Size::Sweep(s) => s.cells,
+    let (n, dt) = match size {
+        Size::Full => (20u32, 0.1f32),
+        Size::Small => (12, 0.25),
+        Size::Sweep(s) => (s.cells, 0.1),
     };
     let a_side = 0.01f32;
     let (t0, tw) = (303.15f32, 283.15f32);
@@ -374,22 +490,24 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
         .collect();
     let text = format!(
         "(domain: (size: ({a_side}, {a_side}, {a_side}), resolution: ({n}, {n}, {n}), capacity: {cap}),
-          solver: (frame_dt: 0.25, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+          solver: (frame_dt: {dt}, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
           bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: ({a_side}, {a_side}, {a_side}), temperature: {t0}), {walls}])",
         cap = n * n * n * 8
     );
     let mut scene = parse(&text, "cube-cooling")?;
     let m = scene.domain.materials;
     let a = (m.liquid_conductivity / (m.liquid_density * m.liquid_specific_heat)) as f64;
-    let dt = scene.solver.frame_dt as f64;
-    let fo_time = |fo: f64| fo * (a_side as f64).powi(2) / a;
-    let step_05 = (fo_time(0.05) / dt).round() as u32;
+    let side = a_side as f64;
+    let fo_time = |fo: f64| fo * side.powi(2) / a;
+    let step_05 = (fo_time(0.05) / dt as f64).round() as u32;
     scene.solver.dump_every = step_05;
     let mut sim = start(&scene, size)?;
     sim.advance(2 * step_05, |_| {})?;
     let reference = [(0.05, 0.46066, 0.12196), (0.1, 0.10683, 0.02758)];
     let mut metrics = Vec::new();
-    let mut table = vec!["   Fo    centre   exact    mean    exact".to_string()];
+    let mut table = vec![
+        "   Fo   centre   exact (table)   mean   exact (table)   rel. error centre, mean".to_string(),
+    ];
     for (k, (fo, c_ref, m_ref)) in reference.iter().enumerate() {
         let step = step_05 * (k as u32 + 1);
         let dump = sim
@@ -402,41 +520,53 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
             .iter()
             .find(|r| r.step == step)
             .ok_or("cube-cooling: missing statistics")?;
-        let fo_actual = a * row.time as f64 / (a_side as f64).powi(2);
+        let fo_actual = a * row.time as f64 / side.powi(2);
+        let exact_at = |p: &[f32]| -> f64 {
+            (1..4)
+                .map(|i| wall_slab_theta(p[i] as f64, side, fo_actual))
+                .product()
+        };
+        let theta = |p: &[f32]| ((p[7] - tw) / (t0 - tw)) as f64;
         let half = 0.5 * a_side;
         let h = a_side / n as f32;
-        let centre: Vec<f64> = dump
+        let centre: Vec<&[f32]> = dump
             .particles
             .iter()
+            .map(|p| &p[..])
             .filter(|p| {
                 (p[1] - half).abs() < h && (p[2] - half).abs() < h && (p[3] - half).abs() < h
             })
-            .map(|p| ((p[7] - tw) / (t0 - tw)) as f64)
             .collect();
-        let c = centre.iter().sum::<f64>() / centre.len().max(1) as f64;
-        let mean = dump
-            .particles
-            .iter()
-            .map(|p| ((p[7] - tw) / (t0 - tw)) as f64)
-            .sum::<f64>()
-            / dump.particles.len().max(1) as f64;
+        let mean_of = |ps: &[&[f32]], f: &dyn Fn(&[f32]) -> f64| {
+            ps.iter().map(|p| f(p)).sum::<f64>() / ps.len().max(1) as f64
+        };
+        let all: Vec<&[f32]> = dump.particles.iter().map(|p| &p[..]).collect();
+        let (c, c_exact) = (mean_of(&centre, &theta), mean_of(&centre, &exact_at));
+        let (mean, mean_exact) = (mean_of(&all, &theta), mean_of(&all, &exact_at));
+        let (ec, em) = (
+            (c - c_exact).abs() / c_exact,
+            (mean - mean_exact).abs() / mean_exact,
+        );
         table.push(format!(
-            "{fo_actual:6.3} {c:8.5} {c_ref:8.5} {mean:8.5} {m_ref:8.5}"
+            "{fo_actual:6.3} {c:8.5} {c_exact:8.5} ({c_ref:.5}) {mean:8.5} {mean_exact:8.5} ({m_ref:.5}) {:7.3} % {:7.3} %",
+            ec * 100.0,
+            em * 100.0
         ));
-        // relative to the initial difference T0 - Tw (the table's unit)
+        let source = "issue #17: within 2 % relative error of the exact series at the same \
+                      particles (REFERENCE.md §2)";
         metrics.push(Metric::new(
             "cube-cooling",
-            &format!("centre_error_fo_{fo}"),
-            (c - c_ref).abs(),
+            &format!("centre_relative_error_fo_{fo}"),
+            ec,
             Some(0.02),
-            "issue #3: within 2 % (of T0 - Tw) of REFERENCE.md §2's table",
+            source,
         ));
         metrics.push(Metric::new(
             "cube-cooling",
-            &format!("mean_error_fo_{fo}"),
-            (mean - m_ref).abs(),
+            &format!("mean_relative_error_fo_{fo}"),
+            em,
             Some(0.02),
-            "issue #3: within 2 % (of T0 - Tw) of REFERENCE.md §2's table",
+            source,
         ));
     }
     // the case's error, first (the report plots the first metric)
@@ -445,10 +575,10 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
         0,
         Metric::new(
             "cube-cooling",
-            "max_error",
+            "max_relative_error",
             worst,
             Some(0.02),
-            "largest of the centre and mean errors at Fo 0.05 and 0.1 (of T0 - Tw)",
+            "largest of the centre and mean relative errors at Fo 0.05 and 0.1",
         ),
     );
     Ok(CaseReport {

@@ -12,8 +12,8 @@ mod plot;
 pub mod report;
 
 pub use heat::{
-    cube_cooling, enthalpy_insulated, erf, heat_erf, stefan_freeze, stefan_lambda, stefan_melt,
-    stefan_two_phase, stefan_two_phase_lambda,
+    cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
+    stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean, wall_slab_theta,
 };
 pub use ice::ice_float;
 
@@ -220,10 +220,12 @@ const fn case(
 /// Every case, in order.
 pub const CASES: &[Case] = &[
     case("tank-at-rest", Group::Validation, tank_at_rest),
+    case("tank-jittered", Group::Validation, tank_jittered),
     case("dam-break", Group::Validation, dam_break),
     case("heat-erf", Group::Validation, heat_erf),
     case("cube-cooling", Group::Validation, cube_cooling),
     case("stefan-melt", Group::Validation, stefan_melt),
+    case("stefan-melt-st1", Group::Validation, stefan_melt_st1),
     case("stefan-two-phase", Group::Validation, stefan_two_phase),
     case("stefan-freeze", Group::Validation, stefan_freeze),
     case("enthalpy-insulated", Group::Validation, enthalpy_insulated),
@@ -355,6 +357,114 @@ pub fn tank_at_rest(size: Size) -> Result<CaseReport, String> {
     })
 }
 
+/// tank-jittered: the resting tank from a start that is not a discrete equilibrium. Every
+/// particle is moved by up to a quarter of its spacing along each axis, and the level lies
+/// half-way between two cell faces (16.5 cells of 32). The exact answer is still u = 0
+/// (REFERENCE.md §4). After the start transient (the first half of the run) the largest
+/// particle speed must stay at or below 1e-3 √(gH), and the volume must stay within 0.5 % of
+/// the box's (issue #17). The start's own volume error is reported: the jittered lattice
+/// reads about 1.5 % low until the position correction has spread its clumps.
+pub fn tank_jittered(size: Size) -> Result<CaseReport, String> {
+    let mut scene = parse(TANK_AT_REST, "assets/scenes/tank_at_rest.ron")?;
+    let (n, seconds) = match size {
+        Size::Full => (32u32, 10.0f32),
+        Size::Small => (12, 5.0),
+        Size::Sweep(s) => (s.cells, 10.0),
+    };
+    let h = scene.domain.size.y / n as f32;
+    let level = (n / 2) as f32 * h + 0.5 * h;
+    scene.domain.resolution = Some([n, n, n]);
+    scene.domain.capacity = n * (n / 2 + 1) * n * 8;
+    match scene.bodies.first_mut() {
+        Some(crate::scene::SceneBody::LiquidBox { max, jitter, .. }) => {
+            max.y = level;
+            *jitter = 0.25;
+        }
+        _ => return Err("tank_at_rest.ron needs a LiquidBox first".into()),
+    }
+    let steps = (seconds / scene.solver.frame_dt).round() as u32;
+    let g = scene.solver.gravity.length() as f64;
+    let scale = (g * level as f64).sqrt();
+    let mut sim = start(&scene, size)?;
+    sim.advance(steps, |_| {})?;
+    let rows = &sim.rows;
+    let first = rows.first().ok_or("no statistics")?;
+    let last = rows.last().ok_or("no statistics")?;
+    let settle = 0.5 * seconds;
+    let late = |r: &&crate::stats::FluidStatsRow| r.time > settle;
+    let v_late = rows
+        .iter()
+        .filter(late)
+        .map(|r| r.max_speed as f64)
+        .fold(0.0, f64::max);
+    let v_all = rows.iter().map(|r| r.max_speed as f64).fold(0.0, f64::max);
+    let geometric = (scene.domain.size.x * scene.domain.size.z * level) as f64;
+    // the volume against the box's own: the jittered start reads low (cells a clump made
+    // over-dense count once) until the position correction has spread the clumps
+    let volume_error = |r: &crate::stats::FluidStatsRow| (r.volume as f64 / geometric - 1.0).abs();
+    let late_volume = rows
+        .iter()
+        .filter(late)
+        .map(volume_error)
+        .fold(0.0, f64::max);
+    let case = "tank-jittered";
+    let src = "issue #17: max|u| <= 1e-3 sqrt(gH) over the last half of the run, volume \
+               drift <= 0.5 %; REFERENCE.md §4 (u = 0)";
+    let counts_constant = rows
+        .iter()
+        .all(|r| r.particles == first.particles && r.liquid == first.liquid && r.outflow == 0);
+    let mut table = vec!["   t (s)   max speed / sqrt(gH)   volume / geometric".to_string()];
+    for (k, r) in rows.iter().enumerate() {
+        if k % (rows.len() / 10).max(1) == 0 || k + 1 == rows.len() {
+            table.push(format!(
+                "{:8.2} {:14.3e} {:16.5}",
+                r.time,
+                r.max_speed as f64 / scale,
+                r.volume as f64 / geometric
+            ));
+        }
+    }
+    table.push(format!(
+        "particles {}, level {level:.5} m ({:.1} cells), start transient peak {:.3e} sqrt(gH), pressure CG {} it (res {:.1e}), density {} it (res {:.1e})",
+        last.particles,
+        level / h,
+        v_all / scale,
+        last.pressure_iterations,
+        last.pressure_residual,
+        last.density_iterations,
+        last.density_residual,
+    ));
+    Ok(CaseReport {
+        metrics: vec![
+            Metric::new(
+                case,
+                "late_max_speed_over_sqrt_gH",
+                v_late / scale,
+                Some(1e-3),
+                src,
+            ),
+            Metric::new(
+                case,
+                "late_volume_error",
+                late_volume,
+                Some(0.005),
+                src,
+            ),
+            Metric::new(
+                case,
+                "start_volume_error",
+                volume_error(first),
+                None,
+                "the jittered lattice as first measured (clumps read as over-dense); reported",
+            ),
+            count_metric(case, "particle_count_changes", counts_constant),
+        ],
+        table,
+        adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
+    })
+}
+
 /// Dam break: the front position against time, as a table (no tolerance yet).
 pub fn dam_break(size: Size) -> Result<CaseReport, String> {
     let mut scene = parse(DAM_BREAK, "assets/scenes/dam_break.ron")?;
@@ -451,5 +561,39 @@ mod tests {
                 stefan_lambda(st)
             );
         }
+    }
+
+    #[test]
+    fn cube_series_reproduces_the_reference_table() {
+        // REFERENCE.md §2: the cube's centre and mean T/T0 against Fo
+        for (fo, centre, mean) in [
+            (0.02, 0.92732, 0.31561),
+            (0.05, 0.46066, 0.12196),
+            (0.1, 0.10683, 0.02758),
+            (0.2, 0.00553, 0.00143),
+        ] {
+            let c = wall_slab_theta(0.5, 1.0, fo).powi(3);
+            let m = wall_slab_mean(fo).powi(3);
+            // the table's five decimals: half a unit in the last place
+            assert!((c - centre).abs() < 6e-6, "Fo {fo}: centre {c}");
+            assert!((m - mean).abs() < 6e-6, "Fo {fo}: mean {m}");
+        }
+    }
+
+    #[test]
+    fn slab_series_departs_from_erf_where_reference_says() {
+        // REFERENCE.md §2: the water half-way point is 0.954 sqrt(a t) while the far wall is
+        // out of reach (theta = erf there), and the insulated slab warms past erf later
+        let (len, a) = (0.032, 1.43e-7);
+        let t = 60.0;
+        let x = 0.954 * (a * t as f64).sqrt();
+        assert!((slab_theta(x, len, a, t) - 0.5).abs() < 1e-3);
+        // (erf is Abramowitz & Stegun's, to 1.5e-7)
+        assert!((slab_theta(x, len, a, t) - erf(x / (2.0 * (a * t).sqrt()))).abs() < 3e-7);
+        // at 600 s, near the insulated wall, the slab is warmer than the semi-infinite body
+        let far = 0.03;
+        assert!(slab_theta(far, len, a, 600.0) < erf(far / (2.0 * (a * 600.0f64).sqrt())));
+        // and at x = 0 the wall temperature holds
+        assert!(slab_theta(0.0, len, a, 600.0).abs() < 1e-12);
     }
 }

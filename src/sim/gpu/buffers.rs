@@ -90,7 +90,8 @@ pub struct GpuSpawn {
     pub info: [u32; 4],
     /// lattice dims, seed
     pub lat: [u32; 4],
-    /// phase (0 liquid, 1 solid), ice body slot + 1 (0: none)
+    /// phase (0 liquid, 1 solid), ice body slot + 1 (0: none), first mask word, lattice
+    /// jitter (f32 bits)
     pub extra: [u32; 4],
 }
 
