@@ -779,7 +779,10 @@ mod tests {
             );
         }
         let s = FluidScene::from_ron(
-            &OK.replace("max: (0.5, 0.25, 0.5))", "max: (0.5, 0.25, 0.5), jitter: 0.25)"),
+            &OK.replace(
+                "max: (0.5, 0.25, 0.5))",
+                "max: (0.5, 0.25, 0.5), jitter: 0.25)",
+            ),
             "t.ron",
         )
         .expect("a quarter-spacing jitter is valid");

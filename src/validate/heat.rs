@@ -73,7 +73,8 @@ pub fn wall_slab_theta(x: f64, side: f64, fo: f64) -> f64 {
     for n in 0..100_000u32 {
         let m = (2 * n + 1) as f64;
         let decay = (-(m * std::f64::consts::PI).powi(2) * fo).exp();
-        sum += 4.0 / (m * std::f64::consts::PI) * (m * std::f64::consts::PI * x / side).sin() * decay;
+        sum +=
+            4.0 / (m * std::f64::consts::PI) * (m * std::f64::consts::PI * x / side).sin() * decay;
         if decay < 1e-16 {
             break;
         }
@@ -506,7 +507,8 @@ pub fn cube_cooling(size: Size) -> Result<CaseReport, String> {
     let reference = [(0.05, 0.46066, 0.12196), (0.1, 0.10683, 0.02758)];
     let mut metrics = Vec::new();
     let mut table = vec![
-        "   Fo   centre   exact (table)   mean   exact (table)   rel. error centre, mean".to_string(),
+        "   Fo   centre   exact (table)   mean   exact (table)   rel. error centre, mean"
+            .to_string(),
     ];
     for (k, (fo, c_ref, m_ref)) in reference.iter().enumerate() {
         let step = step_05 * (k as u32 + 1);

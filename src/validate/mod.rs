@@ -13,7 +13,8 @@ pub mod report;
 
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
-    stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean, wall_slab_theta,
+    stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean,
+    wall_slab_theta,
 };
 pub use ice::ice_float;
 
@@ -443,13 +444,7 @@ pub fn tank_jittered(size: Size) -> Result<CaseReport, String> {
                 Some(1e-3),
                 src,
             ),
-            Metric::new(
-                case,
-                "late_volume_error",
-                late_volume,
-                Some(0.005),
-                src,
-            ),
+            Metric::new(case, "late_volume_error", late_volume, Some(0.005), src),
             Metric::new(
                 case,
                 "start_volume_error",

@@ -190,8 +190,12 @@ pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
         // at 0.25 mm cells or finer
         ("stefan-two-phase", false) => pts(&[64, 128, 256], &[Some(1e-6)], &[None]),
         ("stefan-two-phase", true) => pts(&[128, 256], &[Some(1e-6)], &[None]),
-        ("stefan-melt" | "stefan-melt-st1" | "stefan-freeze", false) => pts(&[16, 32, 64], &[Some(1e-6)], &[None]),
-        ("stefan-melt" | "stefan-melt-st1" | "stefan-freeze", true) => pts(&[16, 32], &[Some(1e-6)], &[None]),
+        ("stefan-melt" | "stefan-melt-st1" | "stefan-freeze", false) => {
+            pts(&[16, 32, 64], &[Some(1e-6)], &[None])
+        }
+        ("stefan-melt" | "stefan-melt-st1" | "stefan-freeze", true) => {
+            pts(&[16, 32], &[Some(1e-6)], &[None])
+        }
         ("cube-cooling", false) => pts(&[8, 12, 16, 20], &[Some(1e-6)], &[None]),
         ("cube-cooling", true) => pts(&[8, 12], &[Some(1e-6)], &[None]),
         // the CG tolerance and the substep CFL, on the tank
