@@ -1,5 +1,7 @@
-//! Heat and phase-change cases: heat-erf, cube-cooling, the three Stefan problems and the
+//! Heat and phase-change cases: heat-erf, cube-cooling, the Stefan problems and the
 //! insulated box (REFERENCE.md §2).
+
+use std::f64::consts::PI;
 
 use super::{CaseReport, Metric, Size, Timing, count_metric, parse, start};
 
@@ -47,53 +49,45 @@ const HEAT_ERF: &str = "(
     ],
 )";
 
-/// The insulated slab 0 ≤ x ≤ L, held at T_s at x = 0 from t = 0 and insulated at x = L:
-/// θ = (T − T_s)/(T_i − T_s) = Σₙ 4/((2n+1)π) sin(kₙx) e^{−kₙ² a t}, kₙ = (2n+1)π/(2L)
-/// (Carslaw & Jaeger §3.3; REFERENCE.md §2). Summed until the terms fall below 1e-16
-/// (t > 0).
-pub fn slab_theta(x: f64, len: f64, a: f64, t: f64) -> f64 {
+/// Σ over odd m = 1, 3, 5, … of `coefficient(m) · e^{−rate(m)}`, summed until the
+/// exponential falls below 1e-16 (the series of the slab solutions below; positive rates).
+fn odd_series(coefficient: impl Fn(f64) -> f64, rate: impl Fn(f64) -> f64) -> f64 {
     let mut sum = 0.0;
     for n in 0..100_000u32 {
         let m = (2 * n + 1) as f64;
-        let k = m * std::f64::consts::PI / (2.0 * len);
-        let decay = (-k * k * a * t).exp();
-        sum += 4.0 / (m * std::f64::consts::PI) * (k * x).sin() * decay;
+        let decay = (-rate(m)).exp();
+        sum += coefficient(m) * decay;
         if decay < 1e-16 {
             break;
         }
     }
     sum
+}
+
+/// The insulated slab 0 ≤ x ≤ L, held at T_s at x = 0 from t = 0 and insulated at x = L:
+/// θ = (T − T_s)/(T_i − T_s) = Σₙ 4/((2n+1)π) sin(kₙx) e^{−kₙ² a t}, kₙ = (2n+1)π/(2L)
+/// (Carslaw & Jaeger §3.3; REFERENCE.md §2), for t > 0.
+pub fn slab_theta(x: f64, len: f64, a: f64, t: f64) -> f64 {
+    let k = |m: f64| m * PI / (2.0 * len);
+    odd_series(
+        |m| 4.0 / (m * PI) * (k(m) * x).sin(),
+        |m| k(m) * k(m) * a * t,
+    )
 }
 
 /// A slab 0 ≤ x ≤ A with both faces held at 0 from a uniform start of 1:
 /// f = Σ_{m odd} 4/(mπ) sin(mπx/A) e^{−m²π² Fo}, Fo = a t / A². The cube of side A is the
 /// product of three (REFERENCE.md §2 tabulates its centre and mean).
 pub fn wall_slab_theta(x: f64, side: f64, fo: f64) -> f64 {
-    let mut sum = 0.0;
-    for n in 0..100_000u32 {
-        let m = (2 * n + 1) as f64;
-        let decay = (-(m * std::f64::consts::PI).powi(2) * fo).exp();
-        sum +=
-            4.0 / (m * std::f64::consts::PI) * (m * std::f64::consts::PI * x / side).sin() * decay;
-        if decay < 1e-16 {
-            break;
-        }
-    }
-    sum
+    odd_series(
+        |m| 4.0 / (m * PI) * (m * PI * x / side).sin(),
+        |m| (m * PI).powi(2) * fo,
+    )
 }
 
 /// The mean over 0 ≤ x ≤ A of [`wall_slab_theta`]: Σ_{m odd} 8/(m²π²) e^{−m²π² Fo}.
 pub fn wall_slab_mean(fo: f64) -> f64 {
-    let mut sum = 0.0;
-    for n in 0..100_000u32 {
-        let m = (2 * n + 1) as f64;
-        let decay = (-(m * std::f64::consts::PI).powi(2) * fo).exp();
-        sum += 8.0 / (m * std::f64::consts::PI).powi(2) * decay;
-        if decay < 1e-16 {
-            break;
-        }
-    }
-    sum
+    odd_series(|m| 8.0 / (m * PI).powi(2), |m| (m * PI).powi(2) * fo)
 }
 
 /// heat-erf: a wall stepped from 20 °C to 30 °C against a water slab 32 mm long whose far
