@@ -16,7 +16,7 @@ pub use heat::{
     stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean,
     wall_slab_theta,
 };
-pub use ice::ice_float;
+pub use ice::{ice_drop, ice_float};
 
 /// The shipped tank-at-rest scene.
 pub const TANK_AT_REST: &str = include_str!("../../assets/scenes/tank_at_rest.ron");
@@ -231,6 +231,7 @@ pub const CASES: &[Case] = &[
     case("stefan-freeze", Group::Validation, stefan_freeze),
     case("enthalpy-insulated", Group::Validation, enthalpy_insulated),
     case("ice-float", Group::Validation, ice_float),
+    case("ice-drop", Group::Validation, ice_drop),
     case("dam-break-cfl1", Group::Hard, |s| {
         hard::dam_break_cfl(s, 1.0)
     }),
