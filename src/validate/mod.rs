@@ -5,12 +5,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::{headless::HeadlessSim, scene::FluidScene};
 
+mod experiment;
 pub mod hard;
 mod heat;
 mod ice;
 mod plot;
 pub mod report;
 
+pub use experiment::{
+    KOSHIZUKA_OKA_1996, KOSHIZUKA_OKA_1996_MPS, MARTIN_MOYCE_1952, dam_break_experiment,
+};
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
     stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean,
@@ -223,6 +227,11 @@ pub const CASES: &[Case] = &[
     case("tank-at-rest", Group::Validation, tank_at_rest),
     case("tank-jittered", Group::Validation, tank_jittered),
     case("dam-break", Group::Validation, dam_break),
+    case(
+        "dam-break-experiment",
+        Group::Validation,
+        dam_break_experiment,
+    ),
     case("heat-erf", Group::Validation, heat_erf),
     case("cube-cooling", Group::Validation, cube_cooling),
     case("stefan-melt", Group::Validation, stefan_melt),
