@@ -39,6 +39,7 @@
 //! | boiling, bubbles, MultiFLIP gas | not yet |
 #![warn(missing_docs)]
 
+pub mod gas;
 pub mod headless;
 pub mod heat;
 pub mod ice;
@@ -64,6 +65,7 @@ use bevy::prelude::*;
 pub mod prelude {
     pub use crate::{
         FluidSystems, PhaseFluidPlugin, PhaseFluidPlugins,
+        gas::GasPlugin,
         heat::{EmitterRegion, HeatEmitter, HeatOutput, HeatPlugin, WallSide},
         ice::{IceBody, IceBodyState, IceMotion, IcePlugin},
         liquid::LiquidPlugin,

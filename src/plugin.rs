@@ -5,6 +5,7 @@
 use bevy::{app::PluginGroupBuilder, prelude::*};
 
 use crate::{
+    gas::GasPlugin,
     heat::{HeatEmitter, HeatPlugin},
     ice::{IceBody, IcePlugin},
     liquid::LiquidPlugin,
@@ -37,6 +38,7 @@ impl Plugin for PhaseFluidPlugin {
 /// | [`LiquidPlugin`] | FLIP/PIC transfer, pressure, extrapolation, advection, walls, position correction |
 /// | [`HeatPlugin`] | heat transfer, latent-heat melting and freezing, [`HeatEmitter`]s |
 /// | [`IcePlugin`] | [`IceBody`]s, fixed or in two-way rigid coupling, frozen-liquid collection |
+/// | [`GasPlugin`] | bubbles (gas particles in the two-phase solve), bursting at the surface |
 ///
 /// ```no_run
 /// use bevy::prelude::*;
@@ -69,6 +71,7 @@ features! {
     LiquidPlugin => crate::liquid::stages::register,
     HeatPlugin => crate::heat::stages::register,
     IcePlugin => crate::ice::stages::register,
+    GasPlugin => crate::gas::stages::register,
 }
 
 impl PhaseFluidPlugins {
@@ -109,6 +112,13 @@ pub(crate) fn report_disabled_features(
     if !has("ice") {
         for e in &bodies {
             report(&mut diag, e, "IceBody", "ice", "IcePlugin");
+        }
+    }
+    if !has("gas") {
+        for (e, s) in &spawners {
+            if s.phase == SpawnPhase::Gas {
+                report(&mut diag, e, "gas FluidSpawner", "gas", "GasPlugin");
+            }
         }
     }
     if !has("liquid") {

@@ -166,6 +166,35 @@ pub enum SceneBody {
         #[serde(default = "enabled")]
         enabled: bool,
     },
+    /// A box of gas (a bubble, or an air layer trapped under a lid), filled once on the
+    /// liquid's lattice at `materials.gas_density`. Gas that touches free air bursts, so a
+    /// layer of gas stays only where it is closed in.
+    GasBox {
+        /// Minimum corner, m.
+        #[serde(with = "vec3_serde")]
+        min: Vec3,
+        /// Maximum corner, m.
+        #[serde(with = "vec3_serde")]
+        max: Vec3,
+        /// Initial velocity, m/s.
+        #[serde(default, with = "vec3_serde")]
+        velocity: Vec3,
+        /// Each particle moved by up to this fraction of the lattice spacing per axis
+        /// (0..=0.5; 0: the exact lattice).
+        #[serde(default)]
+        jitter: f32,
+    },
+    /// A sphere of gas (a bubble), filled once.
+    GasSphere {
+        /// Centre, m.
+        #[serde(with = "vec3_serde")]
+        center: Vec3,
+        /// Radius, m.
+        radius: f32,
+        /// Initial velocity, m/s.
+        #[serde(default, with = "vec3_serde")]
+        velocity: Vec3,
+    },
     /// A continuous source emitting liquid in a box.
     LiquidSource {
         /// Minimum corner, m.
@@ -366,6 +395,60 @@ impl FluidScene {
 
     /// Spawners for the bodies, with their transforms, by body index (emitters excluded).
     pub fn spawners(&self) -> Vec<(usize, FluidSpawner, Transform)> {
+        // gas is spawned at the air's temperature (it carries no heat of its own yet)
+        let air = self.domain.materials.air_temperature;
+        // gas bodies displace the liquid boxes they lie in (world coordinates)
+        let gas_holes: Vec<crate::sim::domain::Hole> = self
+            .bodies
+            .iter()
+            .filter_map(|b| match *b {
+                SceneBody::GasBox { min, max, .. } => {
+                    Some(crate::sim::domain::Hole::Box { min, max })
+                }
+                SceneBody::GasSphere { center, radius, .. } => {
+                    Some(crate::sim::domain::Hole::Sphere { center, radius })
+                }
+                _ => None,
+            })
+            .collect();
+        let liquid_box = |min: Vec3, max: Vec3| {
+            let c = 0.5 * (min + max);
+            let holes: Vec<crate::sim::domain::Hole> = gas_holes
+                .iter()
+                .filter_map(|h| {
+                    let (lo, hi) = match *h {
+                        crate::sim::domain::Hole::Box { min, max } => (min, max),
+                        crate::sim::domain::Hole::Sphere { center, radius } => {
+                            (center - radius, center + radius)
+                        }
+                    };
+                    let overlaps = lo.cmplt(max).all() && hi.cmpgt(min).all();
+                    overlaps.then_some(match *h {
+                        crate::sim::domain::Hole::Box { min, max } => {
+                            crate::sim::domain::Hole::Box {
+                                min: min - c,
+                                max: max - c,
+                            }
+                        }
+                        crate::sim::domain::Hole::Sphere { center, radius } => {
+                            crate::sim::domain::Hole::Sphere {
+                                center: center - c,
+                                radius,
+                            }
+                        }
+                    })
+                })
+                .collect();
+            let half_extents = 0.5 * (max - min);
+            if holes.is_empty() {
+                SpawnShape::Box { half_extents }
+            } else {
+                SpawnShape::Carved {
+                    half_extents,
+                    holes,
+                }
+            }
+        };
         let liquid = |shape, temperature, velocity, mode| FluidSpawner {
             shape,
             temperature,
@@ -400,7 +483,7 @@ impl FluidScene {
                     } => (
                         FluidSpawner {
                             jitter,
-                            ..liquid(boxed(min, max), temperature, velocity, SpawnMode::Once)
+                            ..liquid(liquid_box(min, max), temperature, velocity, SpawnMode::Once)
                         },
                         at(0.5 * (min + max)),
                     ),
@@ -459,6 +542,35 @@ impl FluidScene {
                         let centre = Vec3::new(c.x, min.y + half.y, c.z);
                         (ice(SpawnShape::Mesh(m), temperature), at(centre))
                     }
+                    SceneBody::GasBox {
+                        min,
+                        max,
+                        velocity,
+                        jitter,
+                    } => (
+                        FluidSpawner {
+                            jitter,
+                            phase: SpawnPhase::Gas,
+                            ..liquid(boxed(min, max), air, velocity, SpawnMode::Once)
+                        },
+                        at(0.5 * (min + max)),
+                    ),
+                    SceneBody::GasSphere {
+                        center,
+                        radius,
+                        velocity,
+                    } => (
+                        FluidSpawner {
+                            phase: SpawnPhase::Gas,
+                            ..liquid(
+                                SpawnShape::Sphere { radius },
+                                air,
+                                velocity,
+                                SpawnMode::Once,
+                            )
+                        },
+                        at(center),
+                    ),
                     SceneBody::HeatEmitter { .. } => return None,
                 };
                 Some((i, s, t))
@@ -552,8 +664,9 @@ impl FluidScene {
         }
         for (i, sp, tf) in self.spawners().iter() {
             let i = *i;
-            if let SceneBody::LiquidBox { min, max, .. } | SceneBody::LiquidSource { min, max, .. } =
-                self.bodies[i]
+            if let SceneBody::LiquidBox { min, max, .. }
+            | SceneBody::LiquidSource { min, max, .. }
+            | SceneBody::GasBox { min, max, .. } = self.bodies[i]
                 && !(max - min).cmpgt(Vec3::ZERO).all()
             {
                 return Err(invalid(

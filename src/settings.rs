@@ -56,6 +56,11 @@ pub struct PhaseFluidSettings {
     /// dispatches after convergence. Under `Auto` the budgets are the multigrid's, and a
     /// frame on which `Auto` chose Jacobi records 6 times as many.
     pub pressure_iterations: u32,
+    /// The pressure budget while the domain holds gas (the larger of the two is used): at
+    /// the liquid–gas density ratio of about 1000:1 the solve needs several times the
+    /// liquid's iterations (docs/GAS.md: about 85 with the multigrid and 100 with Jacobi at
+    /// 12³).
+    pub gas_pressure_iterations: u32,
     /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
     pub pressure_tolerance: f32,
     /// Position correction by implicit density projection (see `density_correct.wgsl`).
@@ -127,6 +132,7 @@ impl Default for PhaseFluidSettings {
             flip_alpha: 0.95,
             preconditioner: Preconditioner::Auto,
             pressure_iterations: 20,
+            gas_pressure_iterations: 200,
             pressure_tolerance: 1e-4,
             density_correction: true,
             heat_transfer: true,
@@ -215,6 +221,12 @@ impl PhaseFluidSettings {
             return Err(format!(
                 "pressure_iterations = {}: must be 1..=1000",
                 self.pressure_iterations
+            ));
+        }
+        if !(1..=1000).contains(&self.gas_pressure_iterations) {
+            return Err(format!(
+                "gas_pressure_iterations = {}: must be 1..=1000",
+                self.gas_pressure_iterations
             ));
         }
         if self.density_iterations > 1000 {

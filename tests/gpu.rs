@@ -597,10 +597,12 @@ fn culled_stages_change_nothing() {
         sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         let heat_ran = sim.rows.iter().any(|r| r.ran("heat"));
         let rigid_ran = sim.rows.iter().any(|r| r.ran("rigid"));
+        let burst_ran = sim.rows.iter().any(|r| r.ran("burst"));
         assert_eq!(
             heat_ran, rigid_ran,
             "both optional stages follow the switch"
         );
+        assert_eq!(heat_ran, burst_ran, "so does the gas's");
         (heat_ran, sim.dumps.last().expect("dump").particles.clone())
     };
     let (heat_culled, a) = run(true);
@@ -614,4 +616,85 @@ fn culled_stages_change_nothing() {
     for (p, q) in a.iter().zip(&b) {
         assert_eq!(p, q, "culling changed a particle");
     }
+}
+
+/// Water under a trapped layer of gas at 1000:1, from a jittered start, in a closed box with
+/// no free air (the pressure problem is pure Neumann): it stays at rest, max|u| <= 0.05
+/// sqrt(gH) over the last quarter of 0.5 s (issue #16's tolerance, for 5 s in `validate`),
+/// with no NaN, nothing burst and every kilogram accounted for (REFERENCE.md §4: u = 0).
+#[test]
+fn trapped_gas_layer_stays_at_rest() {
+    let _g = gpu();
+    let rep = validate::two_phase_rest(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
+/// Gas that touches free air bursts in the same frame, all of it: the flood fill from the
+/// air reaches every gas cell of a layer open above, no gas particle is simulated after, and
+/// each one is counted as burst (none lost, no liquid touched). A bubble under water does
+/// not burst, and rises: after 0.2 s its gas is higher than where it started by more than
+/// a bubble radius (buoyancy at 1000:1; it would sink or stay without the variable-density
+/// solve), and its gas is still all there.
+#[test]
+fn gas_bursts_at_free_air_and_bubbles_rise() {
+    let _g = gpu();
+    let open = scene(
+        "(domain: (size: (0.2, 0.2, 0.2), resolution: (8, 8, 8), capacity: 5000),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.1, 0.2)),
+            GasBox(min: (0.0, 0.1, 0.0), max: (0.2, 0.15, 0.2)),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&open, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(3, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let gas0 = 8 * 8 * 2 * 8;
+    for r in &sim.rows {
+        assert_eq!(
+            r.gas + r.burst,
+            gas0,
+            "step {}: gas created or lost",
+            r.step
+        );
+        assert_eq!(r.liquid, 8 * 8 * 4 * 8, "step {}: liquid changed", r.step);
+        assert!(r.ran("burst"));
+    }
+    let first = &sim.rows[0];
+    assert_eq!(first.gas, 0, "the open layer bursts in its first frame");
+    assert!((first.burst_mass() - gas0 as f32 * first.gas_particle_mass).abs() < 1e-9);
+    let expected = 1.204 / 998.2 * first.particle_mass;
+    assert!((first.gas_particle_mass / expected - 1.0).abs() < 1e-5);
+
+    let bubble = scene(
+        "(domain: (size: (0.16, 0.24, 0.16), resolution: (8, 12, 8), capacity: 20000),
+          solver: (dump_every: 12),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.2, 0.16)),
+            GasSphere(center: (0.08, 0.06, 0.08), radius: 0.04),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&bubble, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let n_gas = sim.rows[0].gas;
+    assert!(n_gas > 0);
+    for r in &sim.rows {
+        assert_eq!(
+            r.gas, n_gas,
+            "step {}: the submerged bubble lost gas",
+            r.step
+        );
+        assert_eq!(r.burst, 0);
+        assert!(r.max_speed.is_finite() && r.nonfinite_stage.is_none());
+    }
+    let d = sim.dumps.last().expect("dump");
+    let ys: Vec<f32> = d
+        .particles
+        .iter()
+        .filter(|p| p[0] == 2.0)
+        .map(|p| p[2])
+        .collect();
+    let mean = ys.iter().sum::<f32>() / ys.len() as f32;
+    assert!(
+        mean > 0.06 + 0.04,
+        "gas centroid at y = {mean} m after 0.2 s, started at 0.06 m"
+    );
 }

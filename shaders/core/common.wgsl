@@ -18,7 +18,8 @@ struct Params {
     walls: vec4<u32>,
     // liquid density (kg/m^3), particle mass (kg), rest weight per cell, air temperature (K)
     material: vec4<f32>,
-    // ice density / liquid density, -, -, -
+    // ice density / liquid density, FrozenIce slot + 1 (heat_transfer), gas density / liquid
+    // density, -
     rigid: vec4<f32>,
     // relative residual at which each solve stops: pressure, density correction, heat, -
     tolerances: vec4<f32>,
@@ -92,12 +93,27 @@ const C_STAT_T_MAX: u32 = 22u; // hottest particle after the frame
 const C_CG_BLOCKS: u32 = 23u; // active 64-cell blocks of the CG solve being set up
 const C_CG_BLOCKS_SEEN: u32 = 24u; // most active blocks of any solve this frame
 const C_STAGES_RUN: u32 = 25u; // bit s set: stage s (stats::STAGES) did work this frame
+// Free-air cells of this substep's classification, and the lowest fluid cell (the pressure's
+// reference cell when a closed box holds no free air: the Neumann problem is singular)
+const C_AIR_CELLS: u32 = 26u;
+const C_PIN_CELL: u32 = 27u;
+// cells the flood fill of the bursting (gas/bubbles.wgsl) opened in its last sweep
+const C_BURST_CHANGED: u32 = 28u;
+// burst gas particles (statistics, counted each frame)
+const C_BURST: u32 = 29u;
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;
 const PHASE_SOLID: u32 = 1u;
 const PHASE_GAS: u32 = 2u;
+// gas of a bubble that burst at the surface: kept in its slot, counted, never simulated
+const PHASE_BURST: u32 = 14u;
 const PHASE_OUTFLOW: u32 = 15u;
+
+// A particle that left the simulation (through an open wall, or as burst gas).
+fn removed(i: u32) -> bool {
+    return p_phase[i] >= PHASE_BURST;
+}
 
 // cell flags
 const CELL_AIR: u32 = 0u;
@@ -110,11 +126,58 @@ const CELL_ICE_EXPOSED: u32 = 4u;
 const CELL_ICE_INNER: u32 = 5u;
 // cell_solid counts static ice in its low 16 bits and dynamic ice in its high 16 (sort count)
 const DYNAMIC_ICE_UNIT: u32 = 65536u;
+// a cell holding gas particles and nothing else: inside a bubble (the gas is a phase of the
+// pressure solve, at the gas density; free air is AIR, p = 0)
+const CELL_GAS: u32 = 6u;
 
-// face_acc holds 4 accumulators per face (see transfer_p2g): water momentum, water weight,
-// dynamic-ice volume weight, and the slot + 1 of the dynamic body that touches the face. The
-// heat splat reuses it (free after the frame's transfers) as 5 accumulators per cell.
-const FACE_ACC: u32 = 4u;
+// Liquid or gas: an unknown of the pressure solve.
+fn is_fluid(flag: u32) -> bool {
+    return flag == CELL_LIQUID || flag == CELL_GAS;
+}
+
+// Gas density over liquid density (MultiFLIP's density ratio).
+fn gas_ratio() -> f32 {
+    return params.rigid.z;
+}
+
+// Liquid share of the particle volume splatted onto cell i's centre (1 where no gas).
+fn liquid_share(i: u32) -> f32 {
+    let wg = atomicLoad(&cell_weight[cell_total() + i]);
+    if wg <= 0 {
+        return 1.0;
+    }
+    let wl = f32(max(atomicLoad(&cell_weight[i]), 0));
+    return wl / (wl + f32(wg));
+}
+
+// Liquid fraction of the segment between the centres of cells a and b: the liquid-gas level
+// set of MultiFLIP (Boyd and Bridson 2012), phi = 1/2 - liquid share, linear between the
+// centres, negative on the liquid side.
+fn liquid_fraction(a: u32, b: u32) -> f32 {
+    let pa = 0.5 - liquid_share(a);
+    let pb = 0.5 - liquid_share(b);
+    if pa <= 0.0 && pb <= 0.0 {
+        return 1.0;
+    }
+    if pa >= 0.0 && pb >= 0.0 {
+        return 0.0;
+    }
+    let t = pa / (pa - pb);
+    return select(1.0 - t, t, pa < 0.0);
+}
+
+// Weight of a face in the variable-density pressure operator, rho_liquid / rho_face, with
+// the face's density blended by its liquid fraction (the ghost-fluid treatment of a density
+// jump without surface tension, Kang, Fedkiw and Liu 2000): 1 in liquid, 1 / gas_ratio in gas.
+fn density_weight(fraction: f32) -> f32 {
+    return 1.0 / (fraction + (1.0 - fraction) * gas_ratio());
+}
+
+// face_acc holds 6 accumulators per face (see transfer_p2g): water momentum, water weight,
+// dynamic-ice volume weight, the slot + 1 of the dynamic body that touches the face, gas
+// momentum and gas weight. The heat splat reuses it (free after the frame's transfers) as 5
+// accumulators per cell.
+const FACE_ACC: u32 = 6u;
 
 // Fixed-point scale of the deterministic particle-to-grid atomics: 2^16. A face receives at
 // most ~64 contributions of weight <= 1, so |v| up to 512 m/s fits in an i32.
@@ -148,8 +211,10 @@ fn counter_u(c: u32) -> u32 {
 @group(2) @binding(1) var<storage, read_write> face_old: array<f32>;
 @group(2) @binding(2) var<storage, read_write> face_acc: array<atomic<i32>>;
 @group(2) @binding(3) var<storage, read_write> face_valid: array<u32>;
+// particles per cell at [c], gas particles among them at [cells + c]
 @group(2) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
 @group(2) @binding(6) var<storage, read_write> cell_flag: array<u32>;
+// volume weight at cell centres: liquid and ice at [c], gas at [cells + c] (fixed point)
 @group(2) @binding(7) var<storage, read_write> cell_weight: array<atomic<i32>>;
 // CG vectors, shared by every symmetric 7-point solve (pressure, density correction, heat)
 @group(2) @binding(8) var<storage, read_write> cg_a: array<vec4<f32>>;

@@ -5,7 +5,7 @@
 // Bit tests, not `x != x`: WGSL lets compilers assume floats are finite.
 #import phasefluid::common::{
     params, counters, p_pos, p_vel, p_temp, p_phase, face_vel, cg_x, heat_cell, bodies,
-    body_slots, particle_count, cell_total, C_CHECK_SEQ, C_NONFINITE, PHASE_OUTFLOW,
+    body_slots, particle_count, cell_total, C_CHECK_SEQ, C_NONFINITE, removed,
 }
 
 fn bad(x: f32) -> bool {
@@ -33,7 +33,7 @@ fn report(found: bool) {
 fn check_particles(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     var found = false;
-    if i < particle_count() && p_phase[i] != PHASE_OUTFLOW {
+    if i < particle_count() && !removed(i) {
         found = bad4(p_pos[i]) || bad4(p_vel[i]) || bad(p_temp[i]);
     }
     report(found);

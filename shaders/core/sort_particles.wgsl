@@ -1,10 +1,10 @@
 // Stage 1: counting sort of particles by cell. `count` builds per-cell counts, `scan` turns
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
-    params, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
-    dynamic_ice,
-    to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_OUTFLOW, PHASE_SOLID,
-    DYNAMIC_ICE_UNIT,
+    params, counters, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
+    dynamic_ice, removed,
+    to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
+    DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL,
 }
 
 fn particle_cell(i: u32) -> u32 {
@@ -21,6 +21,13 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicStore(&cell_count[i], 0u);
         atomicStore(&cell_weight[i], 0);
         atomicStore(&cell_solid[i], 0u);
+        atomicStore(&cell_count[cell_total() + i], 0u);
+        atomicStore(&cell_weight[cell_total() + i], 0);
+    }
+    if i == 0u {
+        // the classification that follows counts these afresh
+        atomicStore(&counters[C_AIR_CELLS], 0u);
+        atomicStore(&counters[C_PIN_CELL], 0xffffffffu);
     }
     if i < params.counts.z {
         for (var k = 0u; k < FACE_ACC; k++) {
@@ -32,11 +39,14 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn count(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
         return;
     }
     let c = particle_cell(i);
     atomicAdd(&cell_count[c], 1u);
+    if p_phase[i] == PHASE_GAS {
+        atomicAdd(&cell_count[cell_total() + c], 1u);
+    }
     if p_phase[i] == PHASE_SOLID {
         // static ice blocks the flow; dynamic ice is part of it (counted apart, for classify)
         atomicAdd(&cell_solid[c], select(1u, DYNAMIC_ICE_UNIT, dynamic_ice(i)));
@@ -48,11 +58,14 @@ fn count(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn count_frame(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
         return;
     }
     let c = particle_cell(i);
     atomicAdd(&cell_count[c], 1u);
+    if p_phase[i] == PHASE_GAS {
+        atomicAdd(&cell_count[cell_total() + c], 1u);
+    }
     if p_phase[i] == PHASE_SOLID {
         atomicAdd(&cell_solid[c], 1u);
     }
@@ -99,7 +112,7 @@ fn scan(@builtin(local_invocation_id) lid: vec3<u32>) {
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
         return;
     }
     let c = particle_cell(i);

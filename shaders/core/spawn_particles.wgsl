@@ -17,7 +17,7 @@ struct Spawn {
     info: vec4<u32>,
     // lattice dims, seed
     lat: vec4<u32>,
-    // phase (0 liquid, 1 solid), body slot + 1, first mask word (mask shape), lattice jitter
+    // phase (0 liquid, 1 solid, 2 gas), body slot + 1, first mask word (mask shape), lattice jitter
     // (a fraction of the spacing, f32 bits; 0: none)
     extra: vec4<u32>,
 }
@@ -133,5 +133,6 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
     // a liquid holds its full latent heat, a solid none (paper eq. 8)
     p_vel[i] = vec4<f32>(select(s.vel.xyz, vec3<f32>(0.0), solid), select(thermal.phase.y, 0.0, solid));
     p_temp[i] = s.a.w;
-    p_phase[i] = select(PHASE_LIQUID, PHASE_SOLID, solid);
+    // extra.x is the phase itself: liquid, solid or gas (src/sim/spawn.rs)
+    p_phase[i] = s.extra.x;
 }

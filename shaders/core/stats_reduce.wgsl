@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -34,6 +34,7 @@ fn stats_begin() {
     }
     atomicStore(&counters[C_FRONT], 0u);
     atomicStore(&counters[C_OUTSIDE], 0u);
+    atomicStore(&counters[C_BURST], 0u);
     atomicStore(&counters[C_STAT_T_MIN], 0x7f7fffffu);
     atomicStore(&counters[C_STAT_T_MAX], 0u);
 }
@@ -49,6 +50,8 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
         let ph = p_phase[i];
         if ph == PHASE_OUTFLOW {
             atomicAdd(&counters[C_OUTFLOW], 1u);
+        } else if ph == PHASE_BURST {
+            atomicAdd(&counters[C_BURST], 1u);
         } else {
             let c = select(select(C_GAS, C_SOLID, ph == PHASE_SOLID), C_LIQUID, ph == PHASE_LIQUID);
             atomicAdd(&counters[c], 1u);
@@ -60,7 +63,8 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
             }
             t.z = p_vel[i].w / thermal.phase.y;
             let s = length(p_vel[i].xyz);
-            let m = params.material.y;
+            // a gas particle fills a liquid one's volume at the gas density
+            let m = select(params.material.y, params.material.y * gas_ratio(), ph == PHASE_GAS);
             let x = p_pos[i].xyz - params.origin_h.xyz;
             let extent = vec3<f32>(params.dims.xyz) * params.origin_h.w;
             let tk = bitcast<u32>(max(p_temp[i], 0.0));
@@ -195,6 +199,8 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[34] = atomicLoad(&counters[C_STAT_T_MAX]);
     stats_out[35] = atomicLoad(&counters[C_CG_BLOCKS_SEEN]);
     stats_out[36] = atomicLoad(&counters[C_STAGES_RUN]);
+    stats_out[37] = atomicLoad(&counters[C_BURST]);
+    stats_out[38] = bitcast<u32>(params.material.y * gas_ratio());
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

@@ -11,7 +11,7 @@
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_OUTFLOW,
+    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, removed,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -84,7 +84,7 @@ fn particle_weight_sum(g: vec3<f32>) -> f32 {
 @compute @workgroup_size(64)
 fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
         return;
     }
     let g = to_grid(p_pos[i].xyz);
@@ -360,7 +360,7 @@ fn cell_temperatures(ci: u32) -> vec2<f32> {
 @compute @workgroup_size(64)
 fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
         return;
     }
     let g = to_grid(p_pos[i].xyz);

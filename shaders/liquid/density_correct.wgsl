@@ -2,11 +2,14 @@
 // Thuerey, Bender, "Implicit density projection for volume conserving liquids", TVCG 2021).
 // Over-dense liquid cells get a source term e = rho/rho0 - 1; solving Lap(psi) = e with the
 // shared CG and moving particles by grad(psi) spreads them back to rest density, so FLIP
-// neither clumps nor loses volume.
+// neither clumps nor loses volume. With gas, the liquid and the gas are corrected together:
+// a cell's density is that of both phases, and bubble cells are unknowns, so a bubble keeps
+// its volume as the liquid does.
 #import phasefluid::common::{
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
     face_decode, face_index, face_beta, flag_at, in_grid, unit, p_pos, p_phase, particle_count, interp_face, to_grid,
-    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, PHASE_OUTFLOW, PHASE_SOLID,
+    clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, PHASE_SOLID,
+    is_fluid, removed,
 }
 
 @compute @workgroup_size(64)
@@ -17,11 +20,12 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
-    if cell_flag[i] == CELL_LIQUID {
+    if is_fluid(cell_flag[i]) {
         let op = correction_operator(cell_coord(i));
         if op.x > 0.0 {
             a = op;
-            let rho = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
+            let w = atomicLoad(&cell_weight[i]) + atomicLoad(&cell_weight[cell_total() + i]);
+            let rho = f32(w) / FIXED_SCALE / params.material.z;
             // over-dense cells push particles apart; under-dense cells pull them together
             // only away from the free surface (where a partly filled cell is the surface),
             // so FLIP neither clumps nor opens holes that would raise the liquid's level
@@ -62,7 +66,7 @@ fn correction_operator(c: vec3<i32>) -> vec4<f32> {
         let fp = flag_at(c + e);
         if fp != CELL_SOLID && !ice_wall(face_index(ax, c + e)) {
             a.x += 1.0;
-            if fp == CELL_LIQUID {
+            if is_fluid(fp) {
                 a[ax + 1u] = -1.0;
             }
         }
@@ -112,7 +116,7 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
     let fl = flag_at(lo);
     let fh = flag_at(hi);
     var d = 0.0;
-    if fl != CELL_SOLID && fh != CELL_SOLID && (fl == CELL_LIQUID || fh == CELL_LIQUID)
+    if fl != CELL_SOLID && fh != CELL_SOLID && (is_fluid(fl) || is_fluid(fh))
         && !ice_wall(f) {
         d = psi_at(hi) - psi_at(lo);
     }
@@ -122,7 +126,7 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn shift(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW || p_phase[i] == PHASE_SOLID {
+    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_SOLID {
         return;
     }
     let g = to_grid(p_pos[i].xyz);

@@ -1,6 +1,6 @@
-// Stage 4: gravity and external forces on faces next to liquid.
+// Stage 4: gravity and external forces on faces next to liquid or gas.
 #import phasefluid::common::{
-    params, state, face_vel, face_decode, flag_at, unit, dims, wall_open, CELL_LIQUID, CELL_SOLID,
+    params, state, face_vel, face_decode, flag_at, unit, dims, wall_open, CELL_LIQUID, CELL_SOLID, is_fluid,
 }
 
 @compute @workgroup_size(64)
@@ -20,7 +20,7 @@ fn gravity(@builtin(global_invocation_id) id: vec3<u32>) {
         face_vel[f] = 0.0;
         return;
     }
-    if fl == CELL_LIQUID || fh == CELL_LIQUID {
+    if is_fluid(fl) || is_fluid(fh) {
         face_vel[f] += params.gravity_dt[axis] * state.dt;
     }
 }

@@ -9,10 +9,17 @@
 // 2003): p = 0 where the level set phi = 1/2 - rho/rho0 (from the particle density) crosses
 // zero between a liquid cell and an air cell, not at the air cell's centre, so a thin or
 // half-filled surface cell does not shift the hydrostatic pressure by a cell.
+// Gas (MultiFLIP, Boyd and Bridson 2012): cells of bubbles are unknowns too, and each face
+// weighs 1 / rho by its blended density (`face_weight`), so the one solve holds the liquid
+// and the gas at their densities (1000:1 for water and air). Free air stays p = 0. A closed
+// domain with no free air at all (a sealed tank of water and gas) has no Dirichlet cell: its
+// lowest fluid cell (C_PIN_CELL) is held at p = 0, which fixes the free constant of the
+// Neumann problem and changes no gradient.
 #import phasefluid::common::{
-    params, state, state_u, face_vel, face_valid, face_beta, cg_a, cg_b, cg_x, cell_coord, cell_total,
+    params, state, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cell_coord, cell_total,
     cell_flag, cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit,
-    face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
+    face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, CELL_GAS,
+    is_fluid, liquid_fraction, density_weight, counter_u, C_AIR_CELLS, C_PIN_CELL, FACE_ACC,
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 
@@ -74,7 +81,7 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = cell_coord(i);
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
-    if cell_flag[i] == CELL_LIQUID {
+    if is_fluid(cell_flag[i]) && !pinned(i) {
         var op = beta_operator(c);
         if state_u.couple_groups != 0u {
             op.x += row_diag(cell_row(c));
@@ -89,30 +96,72 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 // The 7-point Laplacian (diag, +x, +y, +z; air neighbours Dirichlet at the ghost-fluid
-// surface, walls and solids Neumann), each face weighted by its liquid share.
+// surface, walls and solids Neumann), each face weighted by its liquid share and, where gas
+// is, by its inverse density.
 fn beta_operator(c: vec3<i32>) -> vec4<f32> {
     var a = vec4<f32>(0.0);
+    let i = cell_index(c);
     for (var ax = 0u; ax < 3u; ax++) {
         let e = unit(ax);
         let fm = flag_at(c - e);
-        let bm = face_beta[face_index(ax, c)];
-        if fm == CELL_AIR {
-            a.x += bm / theta(c, c - e);
+        let bm = face_beta[face_index(ax, c)] * face_weight(face_index(ax, c), c - e, c);
+        if fm == CELL_AIR || (is_fluid(fm) && pinned(cell_index(c - e))) {
+            a.x += bm / air_theta(c, c - e);
         } else if fm != CELL_SOLID {
             a.x += bm;
         }
         let fp = flag_at(c + e);
-        let bp = face_beta[face_index(ax, c + e)];
-        if fp == CELL_AIR {
-            a.x += bp / theta(c, c + e);
+        let bp = face_beta[face_index(ax, c + e)] * face_weight(face_index(ax, c + e), c, c + e);
+        let p_pinned = is_fluid(fp) && pinned(cell_index(c + e));
+        if fp == CELL_AIR || p_pinned {
+            a.x += bp / air_theta(c, c + e);
         } else if fp != CELL_SOLID {
             a.x += bp;
         }
-        if fp == CELL_LIQUID {
+        if is_fluid(fp) && !p_pinned {
             a[ax + 1u] = -bp;
         }
     }
     return a;
+}
+
+// The reference cell of a domain without free air (see the header), held at p = 0.
+fn pinned(i: u32) -> bool {
+    return counter_u(C_AIR_CELLS) == 0u && counter_u(C_PIN_CELL) == i;
+}
+
+// theta toward a Dirichlet neighbour: the free surface's for a liquid cell, the air cell's
+// centre (1) for gas and for the reference cell.
+fn air_theta(c: vec3<i32>, a: vec3<i32>) -> f32 {
+    if flag_at(c) == CELL_GAS || flag_at(a) != CELL_AIR {
+        return 1.0;
+    }
+    return theta(c, a);
+}
+
+// 1 / rho of face f between cells lo and hi, relative to the liquid: exactly 1 where no gas
+// reached the face and neither cell is gas, so a scene without gas solves what it did.
+fn face_weight(f: u32, lo: vec3<i32>, hi: vec3<i32>) -> f32 {
+    let fl = flag_at(lo);
+    let fh = flag_at(hi);
+    if atomicLoad(&face_acc[FACE_ACC * f + 5u]) <= 0 && fl != CELL_GAS && fh != CELL_GAS {
+        return 1.0;
+    }
+    return density_weight(face_fraction(lo, hi));
+}
+
+// Liquid fraction of a face between two cells; an air cell takes its fluid neighbour's
+// phase (the segment is the fluid's up to the surface).
+fn face_fraction(lo: vec3<i32>, hi: vec3<i32>) -> f32 {
+    let fl = flag_at(lo);
+    let fh = flag_at(hi);
+    if fl == CELL_AIR || fl == CELL_SOLID {
+        return select(0.0, 1.0, fh == CELL_LIQUID);
+    }
+    if fh == CELL_AIR || fh == CELL_SOLID {
+        return select(0.0, 1.0, fl == CELL_LIQUID);
+    }
+    return liquid_fraction(cell_index(lo), cell_index(hi));
 }
 
 fn solution_at(c: vec3<i32>) -> f32 {
@@ -138,21 +187,21 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
         face_valid[f] = 0u;
         return;
     }
-    if fl == CELL_LIQUID || fh == CELL_LIQUID {
+    if is_fluid(fl) || is_fluid(fh) {
         var s_hi = solution_at(hi);
         var s_lo = solution_at(lo);
         // ghost pressure of the air side: zero at the interface, linear from the liquid
         if fh == CELL_AIR {
-            s_hi = s_lo * (1.0 - 1.0 / theta(lo, hi));
+            s_hi = s_lo * (1.0 - 1.0 / air_theta(lo, hi));
         } else if fl == CELL_AIR {
-            s_lo = s_hi * (1.0 - 1.0 / theta(hi, lo));
+            s_lo = s_hi * (1.0 - 1.0 / air_theta(hi, lo));
         }
         let b = face_body(f);
         if b >= 0 && face_beta[f] <= 0.0 {
             // all ice: the face moves with its body (couple_velocity set its velocity)
             face_vel[f] = rigid_face_velocity(u32(b), f);
         } else {
-            face_vel[f] -= s_hi - s_lo;
+            face_vel[f] -= face_weight(f, lo, hi) * (s_hi - s_lo);
         }
         face_valid[f] = 0u;
     } else {

@@ -5,8 +5,9 @@
     dynamic_ice, body_of, face_body, rigid_face_velocity, FACE_ACC,
     cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims, face_dims, face_index, face_decode,
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
-    FIXED_SCALE, PHASE_OUTFLOW, PHASE_SOLID, CELL_AIR, CELL_LIQUID, CELL_SOLID, C_OCCUPIED,
+    FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
     CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
+    removed, liquid_fraction, is_fluid, C_AIR_CELLS, C_PIN_CELL,
 }
 
 fn fixed(x: f32) -> i32 {
@@ -17,14 +18,20 @@ fn fixed(x: f32) -> i32 {
 // weight of dynamic ice with the slot of its body; per cell centre, a volume weight. Dynamic
 // ice carries no momentum to the grid: its velocity is the body's, and the pressure solve
 // couples the body to the liquid through the ice share of each face (pressure_project).
+// Gas has a velocity field of its own (MultiFLIP): its momentum and weight go to the face's
+// gas accumulators, its volume weight to the gas half of cell_weight.
 @compute @workgroup_size(64)
 fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
         return;
     }
     let g = to_grid(p_pos[i].xyz);
     let v = p_vel[i].xyz;
+    if p_phase[i] == PHASE_GAS {
+        splat_gas(g, v);
+        return;
+    }
     let ice = p_phase[i] == PHASE_SOLID;
     if ice && !dynamic_ice(i) {
         // static ice: a boundary for the flow, not a carrier of momentum
@@ -52,6 +59,33 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     splat_density(g, vol);
 }
 
+fn splat_gas(g: vec3<f32>, v: vec3<f32>) {
+    for (var a = 0u; a < 3u; a++) {
+        let st = face_stencil(g, a);
+        let d = face_dims(a);
+        for (var k = 0u; k < 8u; k++) {
+            let cw = corner(st, k, d);
+            if cw.w > 0.0 {
+                let f = FACE_ACC * face_index(a, vec3<i32>(cw.xyz));
+                atomicAdd(&face_acc[f + 4u], fixed(cw.w * v[a]));
+                atomicAdd(&face_acc[f + 5u], fixed(cw.w));
+            }
+        }
+    }
+    splat_gas_density(g);
+}
+
+// Gas volume weight at cell centres (gas particles sit on the liquid's lattice).
+fn splat_gas_density(g: vec3<f32>) {
+    let st = stencil(g - vec3<f32>(0.5));
+    for (var k = 0u; k < 8u; k++) {
+        let cw = corner(st, k, dims());
+        if cw.w > 0.0 {
+            atomicAdd(&cell_weight[cell_total() + cell_index(vec3<i32>(cw.xyz))], fixed(cw.w));
+        }
+    }
+}
+
 // Volume of a particle relative to a liquid one: every particle has the same mass, so ice
 // (spawned on a wider lattice) fills rho_liquid / rho_ice as much.
 fn volume_of(i: u32) -> f32 {
@@ -73,7 +107,11 @@ fn splat_density(g: vec3<f32>, vol: f32) {
 @compute @workgroup_size(64)
 fn splat_density_only(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] == PHASE_OUTFLOW {
+    if i >= particle_count() || removed(i) {
+        return;
+    }
+    if p_phase[i] == PHASE_GAS {
+        splat_gas_density(to_grid(p_pos[i].xyz));
         return;
     }
     splat_density(to_grid(p_pos[i].xyz), volume_of(i));
@@ -117,10 +155,20 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
             phi = 1.0;
         }
     }
+    let wg = atomicLoad(&face_acc[FACE_ACC * f + 5u]);
     if w > 0 {
         v = f32(atomicLoad(&face_acc[FACE_ACC * f])) / f32(w);
     } else if phi > 0.0 {
         v = rigid_face_velocity(u32(face_body(f)), f);
+    }
+    if wg > 0 {
+        // the gas's own field, blended with the liquid's by the face's liquid fraction
+        let vg = f32(atomicLoad(&face_acc[FACE_ACC * f + 4u])) / f32(wg);
+        var h = 0.0;
+        if w > 0 {
+            h = face_liquid_fraction(fc);
+        }
+        v = h * v + (1.0 - h) * vg;
     }
     if phi == 0.0 {
         atomicStore(&face_acc[FACE_ACC * f + 3u], 0);
@@ -131,7 +179,17 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     face_vel[f] = v;
     face_old[f] = v;
-    face_valid[f] = select(0u, 1u, w > 0 || wi > 0);
+    face_valid[f] = select(0u, 1u, w > 0 || wi > 0 || wg > 0);
+}
+
+// Liquid fraction between the two cells a face separates (1 on the domain's boundary faces,
+// which take the inner cell's share).
+fn face_liquid_fraction(fc: vec4<i32>) -> f32 {
+    let axis = u32(fc.w);
+    let n = dims();
+    let hi = min(fc.xyz, n - vec3<i32>(1));
+    let lo = max(fc.xyz - unit(axis), vec3<i32>(0));
+    return liquid_fraction(cell_index(lo), cell_index(hi));
 }
 
 // Stage 3: a cell holding a static-ice particle is solid, else one holding any particle is
@@ -143,15 +201,23 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
     if c >= cell_total() {
         return;
     }
-    let n = atomicLoad(&cell_count[c]);
+    let gas = atomicLoad(&cell_count[cell_total() + c]);
+    let n = atomicLoad(&cell_count[c]) - gas;
     let solid = atomicLoad(&cell_solid[c]);
     var flag = select(CELL_AIR, CELL_LIQUID, n > 0u);
     if (solid & (DYNAMIC_ICE_UNIT - 1u)) > 0u {
         flag = CELL_SOLID;
     } else if n > 0u && solid / DYNAMIC_ICE_UNIT == n {
         flag = CELL_ICE_ONLY;
+    } else if n == 0u && gas > 0u {
+        flag = CELL_GAS;
     }
     cell_flag[c] = flag;
+    if flag == CELL_AIR {
+        atomicAdd(&counters[C_AIR_CELLS], 1u);
+    } else if flag == CELL_LIQUID || flag == CELL_GAS {
+        atomicMin(&counters[C_PIN_CELL], c);
+    }
 }
 
 // A cell of dynamic ice alone with an air neighbour is the body's surface above the water:
@@ -183,7 +249,9 @@ fn classify_resolve(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = cell_flag[i];
     if f == CELL_ICE_EXPOSED {
         cell_flag[i] = CELL_AIR;
-    } else if f >= CELL_ICE_ONLY {
+        atomicAdd(&counters[C_AIR_CELLS], 1u);
+    } else if f >= CELL_ICE_ONLY && f <= CELL_ICE_INNER {
         cell_flag[i] = CELL_LIQUID;
+        atomicMin(&counters[C_PIN_CELL], i);
     }
 }

@@ -34,8 +34,8 @@ fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> VsO
     let c = corners[v];
     var out: VsOut;
     out.uv = c;
-    if phase[i] == 15u {
-        // outflow particles are not drawn
+    if phase[i] >= 14u {
+        // outflow and burst particles are not drawn
         out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
         return out;
     }

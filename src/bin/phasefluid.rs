@@ -204,7 +204,7 @@ fn main() -> ExitCode {
 }
 
 fn csv_header(stages: &[&str]) -> String {
-    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage".to_string();
+    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage,burst,gas_kg,burst_kg".to_string();
     for s in stages {
         h.push_str(&format!(",ms_{s}"));
     }
@@ -213,7 +213,7 @@ fn csv_header(stages: &[&str]) -> String {
 
 fn csv_row(r: &FluidStatsRow, stages: &[&str]) -> String {
     let mut s = format!(
-        "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e},{},{:.6e},{},{}",
+        "{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{},{:.6e},{:.6e},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e},{},{:.6e},{},{},{},{:.6e},{:.6e}",
         r.step,
         r.time,
         r.dt,
@@ -242,7 +242,10 @@ fn csv_row(r: &FluidStatsRow, stages: &[&str]) -> String {
         u8::from(r.cfl_clamped),
         r.potential_energy,
         r.outside,
-        r.nonfinite_stage.unwrap_or("")
+        r.nonfinite_stage.unwrap_or(""),
+        r.burst,
+        r.gas_mass(),
+        r.burst_mass()
     );
     for name in stages {
         match r.stage(name) {
@@ -409,6 +412,7 @@ fn run(
                 0 => "liquid",
                 1 => "solid",
                 2 => "gas",
+                14 => "burst",
                 _ => "outflow",
             };
             writeln!(

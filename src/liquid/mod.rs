@@ -71,9 +71,22 @@ pub struct LiquidPlan {
     pub layers: u32,
 }
 
-fn publish_liquid(settings: Res<PhaseFluidSettings>, mut frame: ResMut<LiquidFrame>) {
+fn publish_liquid(
+    settings: Res<PhaseFluidSettings>,
+    active: Res<crate::sim::ActiveDomain>,
+    mut frame: ResMut<LiquidFrame>,
+) {
+    // with gas the 1000:1 density ratio needs a larger budget (converged iterations
+    // dispatch nothing, so a budget it does not use costs only empty dispatches)
+    let pressure = if active.gas_present {
+        settings
+            .pressure_iterations
+            .max(settings.gas_pressure_iterations)
+    } else {
+        settings.pressure_iterations
+    };
     *frame = LiquidFrame {
-        iterations: (settings.pressure_iterations, settings.density_iterations),
+        iterations: (pressure, settings.density_iterations),
         density_correction: settings.density_correction,
     };
 }

@@ -79,6 +79,10 @@ pub struct Materials {
     pub solid_conductivity: f32,
     /// Air conductivity, W/(m·K) (0.0257).
     pub air_conductivity: f32,
+    /// Density of gas (bubbles), kg/m³ (air at 20 °C: 1.204). A gas particle fills a liquid
+    /// particle's volume at this density; the pressure solve holds the liquid–gas density
+    /// ratio (about 1000:1 for water and air).
+    pub gas_density: f32,
     /// Melting point, K (273.15).
     pub melting_point: f32,
     /// Latent heat of fusion, J/kg (333.6e3; the paper rounds to 334e3).
@@ -97,6 +101,7 @@ impl Default for Materials {
             solid_specific_heat: 2101.0,
             solid_conductivity: 2.24,
             air_conductivity: 0.0257,
+            gas_density: 1.204,
             melting_point: 273.15,
             latent_heat_fusion: 333.6e3,
             air_temperature: 293.15,
@@ -131,6 +136,7 @@ impl Materials {
                 "2.24 W/(m·K)",
             ),
             ("air_conductivity", self.air_conductivity, "0.0257 W/(m·K)"),
+            ("gas_density", self.gas_density, "air: 1.204 kg/m³"),
             ("melting_point", self.melting_point, "273.15 K"),
             (
                 "latent_heat_fusion",
@@ -146,6 +152,12 @@ impl Materials {
                 ));
             }
         }
+        if self.gas_density >= self.liquid_density {
+            return Err(format!(
+                "materials.gas_density = {}: must be below liquid_density ({}); air: 1.204 kg/m³",
+                self.gas_density, self.liquid_density
+            ));
+        }
         Ok(())
     }
 }
@@ -158,6 +170,9 @@ pub enum SpawnPhase {
     Liquid,
     /// Static ice (fixed in place until it melts), holding no latent heat.
     Solid,
+    /// Gas (bubbles), on the liquid's lattice at `Materials::gas_density`; needs the gas
+    /// feature ([`crate::gas::GasPlugin`]).
+    Gas,
 }
 
 /// The simulation box. Its `Transform` translation is the box's minimum corner.
@@ -196,7 +211,7 @@ impl FluidDomain {
     pub fn particle_spacing(&self, phase: SpawnPhase) -> f32 {
         let s = self.cell_size() / PARTICLES_PER_CELL_AXIS as f32;
         match phase {
-            SpawnPhase::Liquid => s,
+            SpawnPhase::Liquid | SpawnPhase::Gas => s,
             // every particle has the same mass m; ice is less dense, so its lattice is
             // (ρ_liquid/ρ_ice)^(1/3) wider and holds ρ_ice per volume
             SpawnPhase::Solid => {
@@ -214,6 +229,11 @@ impl FluidDomain {
     pub fn particle_mass(&self) -> f32 {
         let s = self.cell_size() / PARTICLES_PER_CELL_AXIS as f32;
         self.materials.liquid_density * s * s * s
+    }
+
+    /// Mass of one gas particle, kg.
+    pub fn gas_particle_mass(&self) -> f32 {
+        self.particle_mass() * self.materials.gas_density / self.materials.liquid_density
     }
 
     /// Check the domain; the error names the field and the fix.
@@ -272,6 +292,44 @@ pub enum SpawnShape {
     /// `SpawnMode::Rate`). Scenes give it as `IceMesh(path: ...)`.
     #[serde(skip)]
     Mesh(crate::mesh::MeshShape),
+    /// An axis-aligned box with holes: lattice points inside any hole are left empty (water
+    /// around a bubble; scenes make one when a gas body lies in a liquid box). Filled once,
+    /// masked on the CPU when spawned.
+    Carved {
+        /// Half the box's extent, m.
+        half_extents: Vec3,
+        /// The holes, relative to the box's centre.
+        holes: Vec<Hole>,
+    },
+}
+
+/// A region left empty in a [`SpawnShape::Carved`] box, relative to the box's centre.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Hole {
+    /// A sphere.
+    Sphere {
+        /// Centre, m.
+        center: Vec3,
+        /// Radius, m.
+        radius: f32,
+    },
+    /// A box.
+    Box {
+        /// Minimum corner, m.
+        min: Vec3,
+        /// Maximum corner, m.
+        max: Vec3,
+    },
+}
+
+impl Hole {
+    /// Whether the point p (relative to the box's centre) is in the hole.
+    pub fn contains(&self, p: Vec3) -> bool {
+        match *self {
+            Hole::Sphere { center, radius } => p.distance_squared(center) < radius * radius,
+            Hole::Box { min, max } => p.cmpge(min).all() && p.cmplt(max).all(),
+        }
+    }
 }
 
 impl SpawnShape {
@@ -281,6 +339,7 @@ impl SpawnShape {
             SpawnShape::Box { half_extents } => *half_extents,
             SpawnShape::Sphere { radius } => Vec3::splat(*radius),
             SpawnShape::Mesh(m) => m.0.half_extents,
+            SpawnShape::Carved { half_extents, .. } => *half_extents,
         }
     }
 }
@@ -361,9 +420,12 @@ impl FluidSpawner {
             SpawnShape::Sphere { radius } if !radius.is_finite() || *radius <= 0.0 => {
                 return Err(format!("shape.radius = {radius}: must be > 0"));
             }
-            SpawnShape::Mesh(_) if matches!(self.mode, SpawnMode::Rate { .. }) => {
+            SpawnShape::Mesh(_) | SpawnShape::Carved { .. }
+                if matches!(self.mode, SpawnMode::Rate { .. }) =>
+            {
                 return Err(
-                    "shape: a mesh fills once (mode: Once); emit from a box or sphere".into(),
+                    "shape: a mesh or carved box fills once (mode: Once); emit from a box or sphere"
+                        .into(),
                 );
             }
             _ => {}
@@ -437,7 +499,7 @@ pub fn plan_lattice_spaced(
     let first = origin + (k0 + 0.5) * s;
     match shape {
         // a mesh: its bounding box's lattice, masked when spawned (crate::mesh)
-        SpawnShape::Box { .. } | SpawnShape::Mesh(_) => LatticePlan {
+        SpawnShape::Box { .. } | SpawnShape::Mesh(_) | SpawnShape::Carved { .. } => LatticePlan {
             first,
             dims,
             spacing: s,

@@ -47,6 +47,7 @@ pub(crate) fn configure_domain(
     active.entity = Some(entity);
     active.generation += 1;
     active.thermal_needed = false;
+    active.gas_present = false;
     active.bodies.clear();
     active.frozen_slot = None;
     active.spawners_seen = 0;
@@ -209,7 +210,7 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
         rigid: [
             d.materials.solid_density / d.materials.liquid_density,
             0.0,
-            0.0,
+            d.materials.gas_density / d.materials.liquid_density,
             0.0,
         ],
         tolerances: [

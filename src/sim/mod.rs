@@ -145,6 +145,8 @@ pub struct ActiveDomain {
     /// Some matter was spawned at a temperature other than the air's, or as ice, so the
     /// heat stage has work.
     pub thermal_needed: bool,
+    /// Some gas was spawned in this generation, so the gas stages have work.
+    pub gas_present: bool,
     /// Ice bodies by GPU slot (the ice feature's): the entity and whether it is dynamic.
     pub bodies: Vec<(Entity, bool)>,
     /// Slot of the [`FrozenIce`](crate::ice::FrozenIce) body, once reserved.

@@ -112,9 +112,12 @@ pub(crate) fn plan_spawns(
     let air = domain.materials.air_temperature;
     if pending.0[before..]
         .iter()
-        .any(|c| c.gpu.extra[0] != 0 || (c.gpu.a[3] - air).abs() > 1e-3)
+        .any(|c| c.gpu.extra[0] == 1 || (c.gpu.a[3] - air).abs() > 1e-3)
     {
         active.thermal_needed = true;
+    }
+    if pending.0[before..].iter().any(|c| c.gpu.extra[0] == 2) {
+        active.gas_present = true;
     }
 }
 
@@ -162,6 +165,21 @@ pub(crate) fn plan_one(
                 Some((c, r2)) => ([c.x, c.y, c.z, r2], 1),
                 None => ([0.0; 4], 0),
             };
+            if let SpawnShape::Carved { holes, .. } = &spawner.shape {
+                let points = plan.dims.x as u64 * plan.dims.y as u64 * plan.dims.z as u64;
+                if points > crate::mesh::MAX_MASK_POINTS as u64 {
+                    diag.error(format!(
+                        "FluidSpawner: the carved box covers {points} lattice points, more than \
+                         {}: split the liquid into boxes around the bubble; the spawner is skipped",
+                        crate::mesh::MAX_MASK_POINTS
+                    ));
+                    return;
+                }
+                let (words, count) = carve_mask(center, plan.first, plan.dims, plan.spacing, holes);
+                mask = Some(words);
+                plan.count = count;
+                shape = 4;
+            }
             if let SpawnShape::Mesh(m) = &spawner.shape {
                 match m
                     .0
@@ -223,8 +241,8 @@ pub(crate) fn plan_one(
                     [center.x, center.y, center.z, radius],
                     3,
                 ),
-                // refused by validate(): a mesh fills once
-                SpawnShape::Mesh(_) => return,
+                // refused by validate(): a mesh or carved box fills once
+                SpawnShape::Mesh(_) | SpawnShape::Carved { .. } => return,
             };
             (
                 GpuSpawn {
@@ -261,8 +279,36 @@ pub(crate) fn plan_one(
     cmd.extra[0] = match spawner.phase {
         crate::sim::domain::SpawnPhase::Liquid => 0,
         crate::sim::domain::SpawnPhase::Solid => 1,
+        crate::sim::domain::SpawnPhase::Gas => 2,
     };
     ledger.count += count;
     state.emitted += count as u64;
     pending.0.push(SpawnCmd { gpu: cmd, mask });
+}
+
+/// The lattice bit mask of a carved box (x fastest, then y, then z, as `crate::mesh`'s):
+/// every point outside the holes, and how many there are.
+fn carve_mask(
+    center: Vec3,
+    first: Vec3,
+    dims: UVec3,
+    s: f32,
+    holes: &[crate::sim::domain::Hole],
+) -> (std::sync::Arc<[u32]>, u32) {
+    let total = dims.x as usize * dims.y as usize * dims.z as usize;
+    let mut words = vec![0u32; total.div_ceil(32)];
+    let mut count = 0;
+    for z in 0..dims.z {
+        for y in 0..dims.y {
+            for x in 0..dims.x {
+                let p = first + Vec3::new(x as f32, y as f32, z as f32) * s - center;
+                if !holes.iter().any(|h| h.contains(p)) {
+                    let k = (z * dims.y + y) * dims.x + x;
+                    words[(k / 32) as usize] |= 1 << (k % 32);
+                    count += 1;
+                }
+            }
+        }
+    }
+    (words.into(), count)
 }

@@ -25,6 +25,10 @@ pub struct FluidStatsRow {
     pub solid: u32,
     /// Gas particles.
     pub gas: u32,
+    /// Gas particles whose bubble burst at the surface (kept, flagged, counted).
+    pub burst: u32,
+    /// Mass of one gas particle, kg.
+    pub gas_particle_mass: f32,
     /// Particles that left through open walls (kept, flagged, never silently dropped).
     pub outflow: u32,
     /// Spawn slots refused by the GPU for lack of capacity (cumulative).
@@ -137,6 +141,16 @@ impl FluidStatsRow {
         self.solid as f32 * self.particle_mass
     }
 
+    /// Gas mass in bubbles, kg.
+    pub fn gas_mass(&self) -> f32 {
+        self.gas as f32 * self.gas_particle_mass
+    }
+
+    /// Gas mass that burst into free air, kg (cumulative).
+    pub fn burst_mass(&self) -> f32 {
+        self.burst as f32 * self.gas_particle_mass
+    }
+
     /// Decode the statistics buffer (see `stats_reduce.wgsl`).
     pub fn decode(
         bytes: &[u8],
@@ -183,6 +197,8 @@ impl FluidStatsRow {
             liquid: w(3),
             solid: w(4),
             gas: w(5),
+            burst: w(37),
+            gas_particle_mass: f(38),
             outflow: w(6),
             rejected: w(7),
             time: f(8),

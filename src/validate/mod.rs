@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::{headless::HeadlessSim, scene::FluidScene};
 
 mod experiment;
+mod gas;
 pub mod hard;
 mod heat;
 mod ice;
@@ -15,6 +16,7 @@ pub mod report;
 pub use experiment::{
     KOSHIZUKA_OKA_1996, KOSHIZUKA_OKA_1996_MPS, MARTIN_MOYCE_1952, dam_break_experiment,
 };
+pub use gas::{bubble_rise, davies_taylor, two_phase_rest};
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
     stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean,
@@ -241,6 +243,8 @@ pub const CASES: &[Case] = &[
     case("enthalpy-insulated", Group::Validation, enthalpy_insulated),
     case("ice-float", Group::Validation, ice_float),
     case("ice-drop", Group::Validation, ice_drop),
+    case("two-phase-rest", Group::Validation, two_phase_rest),
+    case("bubble-rise", Group::Validation, bubble_rise),
     case("dam-break-cfl1", Group::Hard, |s| {
         hard::dam_break_cfl(s, 1.0)
     }),

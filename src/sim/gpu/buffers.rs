@@ -25,7 +25,7 @@ pub struct GpuParams {
     pub walls: [u32; 4],
     /// liquid density, particle mass, rest weight, air temperature
     pub material: [f32; 4],
-    /// ice density / liquid density, -, -, -
+    /// ice density / liquid density, FrozenIce slot + 1, gas density / liquid density, -
     pub rigid: [f32; 4],
     /// relative residual at which each solve stops: pressure, density, heat, -
     pub tolerances: [f32; 4],
@@ -90,7 +90,7 @@ pub struct GpuSpawn {
     pub info: [u32; 4],
     /// lattice dims, seed
     pub lat: [u32; 4],
-    /// phase (0 liquid, 1 solid), ice body slot + 1 (0: none), first mask word, lattice
+    /// phase (0 liquid, 1 solid, 2 gas), ice body slot + 1 (0: none), first mask word, lattice
     /// jitter (f32 bits)
     pub extra: [u32; 4],
 }
@@ -194,7 +194,10 @@ pub const ARGS_ONE: u64 = 9;
 pub const ARGS_CG: u64 = 12;
 /// Slot of the rigid-fluid coupling's reduction (one workgroup per body and tile).
 pub const ARGS_BODY: u64 = 15;
-const ARGS_WORDS: u64 = crate::solver::multigrid::ARGS_MG_TAIL + 3;
+/// Slot of the bursting flood fill's sweeps (`ARGS_BURST` in gas/bubbles.wgsl), zeroed once
+/// a round opens nothing.
+pub const ARGS_BURST: u64 = crate::solver::multigrid::ARGS_MG_TAIL + 3;
+const ARGS_WORDS: u64 = ARGS_BURST + 3;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
@@ -301,11 +304,14 @@ impl FluidBuffers {
         let grid: Vec<(&str, Buffer)> = [
             ("face_vel", 4 * faces),
             ("face_old", 4 * faces),
-            ("face_acc", 16 * faces),
+            // 6 accumulators per face (FACE_ACC in common.wgsl)
+            ("face_acc", 24 * faces),
             ("face_valid", 4 * faces),
-            ("cell_count", 4 * cells),
+            // all particles, then gas particles, per cell
+            ("cell_count", 8 * cells),
             ("cell_flag", 4 * cells),
-            ("cell_weight", 4 * cells),
+            // liquid and ice volume weight, then gas volume weight, per cell
+            ("cell_weight", 8 * cells),
             ("cg_a", 16 * cells),
             ("cg_b", 4 * cells),
             ("cg_x", 4 * cells),
@@ -326,6 +332,8 @@ impl FluidBuffers {
             ("mg_b", 4 * coarse),
             ("mg_x", 4 * coarse),
             ("mg_r", 4 * coarse),
+            // the gas's: the bursting flood fill's marks
+            ("gas_open", 4 * cells),
         ]
         .into_iter()
         .map(|(name, s)| (name, storage(device, &format!("phasefluid/{name}"), s)))

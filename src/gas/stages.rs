@@ -1,0 +1,82 @@
+//! The `burst` stage, once per frame after the position correction: phase separation (each
+//! particle back to its own side of the liquid–gas interface), the flood fill that finds the
+//! bubbles open to free air, and the removal of their gas (`shaders/gas/bubbles.wgsl`).
+
+use bevy::{prelude::*, render::render_resource::ComputePass};
+
+use super::GasPlan;
+use crate::sim::{
+    gpu::{
+        buffers::ARGS_BURST,
+        dispatch::{StageCtx, groups},
+    },
+    registry::{FluidRegistry, Place, StageDef},
+};
+
+crate::kernels! {
+    SEPARATE => ("bubbles", "separate", 1),
+    BURST_CLEAR => ("bubbles", "burst_clear", 1),
+    BURST_START => ("bubbles", "burst_start", 1),
+    BURST_SWEEP_X => ("bubbles", "burst_sweep", 1),
+    BURST_SWEEP_Y => ("bubbles", "burst_sweep", 2),
+    BURST_SWEEP_Z => ("bubbles", "burst_sweep", 3),
+    BURST_CHECK => ("bubbles", "burst_check", 1),
+    BURST_REMOVE => ("bubbles", "burst_remove", 1),
+}
+
+/// Rounds of the flood fill (three line sweeps each) recorded per frame; the GPU stops at
+/// the first round that opens nothing, and the rest are empty dispatches. A round opens
+/// whole runs of gas along each axis, so a bubble whose path to the free air turns fewer
+/// than this many times opens in one frame; a longer path keeps opening over the next
+/// frames' fills only if it is reached again, so it is the practical limit on bubble shape.
+pub const BURST_ROUNDS: u32 = 6;
+
+/// Register the gas shader, kernels and stage.
+pub(crate) fn register(r: &mut FluidRegistry) {
+    r.features.push("gas");
+    r.add_shader("bubbles", include_str!("../../shaders/gas/bubbles.wgsl"))
+        .add_kernels(KERNELS)
+        .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed));
+}
+
+fn needed(world: &World) -> bool {
+    world.get_resource::<GasPlan>().is_some_and(|p| p.burst)
+}
+
+fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.direct(pass, SEPARATE, groups(ctx.particles));
+    ctx.direct(pass, BURST_CLEAR, groups(ctx.bufs.cells));
+    ctx.direct(pass, BURST_START, 1);
+    for _ in 0..BURST_ROUNDS {
+        for sweep in [BURST_SWEEP_X, BURST_SWEEP_Y, BURST_SWEEP_Z] {
+            ctx.indirect(pass, sweep, ARGS_BURST);
+        }
+        ctx.direct(pass, BURST_CHECK, 1);
+    }
+    ctx.direct(pass, BURST_REMOVE, groups(ctx.particles));
+}
+
+#[cfg(test)]
+mod tests {
+    /// The WGSL's indirect slot is the one Rust allocates.
+    #[test]
+    fn burst_slot_matches() {
+        let src = include_str!("../../shaders/gas/bubbles.wgsl");
+        let line = src
+            .lines()
+            .find(|l| l.starts_with("const ARGS_BURST"))
+            .expect("ARGS_BURST in bubbles.wgsl");
+        let v: u64 = line
+            .split('=')
+            .nth(1)
+            .and_then(|s| {
+                s.trim()
+                    .trim_end_matches(';')
+                    .trim_end_matches('u')
+                    .parse()
+                    .ok()
+            })
+            .expect("a u32 literal");
+        assert_eq!(v, super::ARGS_BURST);
+    }
+}
