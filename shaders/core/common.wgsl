@@ -31,6 +31,13 @@ const FLAG_KEEP_REAL_TIME: u32 = 1u;
 const FLAG_CULL: u32 = 2u;
 // precondition the CG with the multigrid V-cycle (multigrid.wgsl), not Jacobi
 const FLAG_MULTIGRID: u32 = 4u;
+// the domain holds gas (src/sim/frame.rs): without it no kernel reads or clears the gas's
+// accumulators, so a scene without gas does the work it did before the gas feature
+const FLAG_GAS: u32 = 16u;
+
+fn gas_on() -> bool {
+    return (params.walls.w & FLAG_GAS) != 0u;
+}
 
 // Simulated seconds this frame advanced (less than frame_dt when substeps ran out).
 fn frame_advanced() -> f32 {
@@ -142,6 +149,9 @@ fn gas_ratio() -> f32 {
 
 // Liquid share of the particle volume splatted onto cell i's centre (1 where no gas).
 fn liquid_share(i: u32) -> f32 {
+    if !gas_on() {
+        return 1.0;
+    }
     let wg = atomicLoad(&cell_weight[cell_total() + i]);
     if wg <= 0 {
         return 1.0;
@@ -173,11 +183,16 @@ fn density_weight(fraction: f32) -> f32 {
     return 1.0 / (fraction + (1.0 - fraction) * gas_ratio());
 }
 
-// face_acc holds 6 accumulators per face (see transfer_p2g): water momentum, water weight,
-// dynamic-ice volume weight, the slot + 1 of the dynamic body that touches the face, gas
-// momentum and gas weight. The heat splat reuses it (free after the frame's transfers) as 5
-// accumulators per cell.
-const FACE_ACC: u32 = 6u;
+// face_acc holds 4 accumulators per face (see transfer_p2g): water momentum, water weight,
+// dynamic-ice volume weight, and the slot + 1 of the dynamic body that touches the face;
+// after them, 2 per face for the gas (momentum, weight; `gas_acc`). The heat splat reuses it
+// (free after the frame's transfers) as 5 accumulators per cell.
+const FACE_ACC: u32 = 4u;
+
+// First of face f's two gas accumulators in face_acc (momentum, then weight).
+fn gas_acc(f: u32) -> u32 {
+    return FACE_ACC * params.counts.z + 2u * f;
+}
 
 // Fixed-point scale of the deterministic particle-to-grid atomics: 2^16. A face receives at
 // most ~64 contributions of weight <= 1, so |v| up to 512 m/s fits in an i32.

@@ -2,7 +2,7 @@
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
     params, counters, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
-    dynamic_ice, removed,
+    dynamic_ice, removed, gas_on, gas_acc,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
     DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL,
 }
@@ -21,8 +21,10 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicStore(&cell_count[i], 0u);
         atomicStore(&cell_weight[i], 0);
         atomicStore(&cell_solid[i], 0u);
-        atomicStore(&cell_count[cell_total() + i], 0u);
-        atomicStore(&cell_weight[cell_total() + i], 0);
+        if gas_on() {
+            atomicStore(&cell_count[cell_total() + i], 0u);
+            atomicStore(&cell_weight[cell_total() + i], 0);
+        }
     }
     if i == 0u {
         // the classification that follows counts these afresh
@@ -32,6 +34,10 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
     if i < params.counts.z {
         for (var k = 0u; k < FACE_ACC; k++) {
             atomicStore(&face_acc[FACE_ACC * i + k], 0);
+        }
+        if gas_on() {
+            atomicStore(&face_acc[gas_acc(i)], 0);
+            atomicStore(&face_acc[gas_acc(i) + 1u], 0);
         }
     }
 }

@@ -9,7 +9,7 @@
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
     face_decode, face_index, face_beta, flag_at, in_grid, unit, p_pos, p_phase, particle_count, interp_face, to_grid,
     clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, PHASE_SOLID,
-    is_fluid, removed,
+    is_fluid, removed, gas_on,
 }
 
 @compute @workgroup_size(64)
@@ -24,7 +24,10 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
         let op = correction_operator(cell_coord(i));
         if op.x > 0.0 {
             a = op;
-            let w = atomicLoad(&cell_weight[i]) + atomicLoad(&cell_weight[cell_total() + i]);
+            var w = atomicLoad(&cell_weight[i]);
+            if gas_on() {
+                w += atomicLoad(&cell_weight[cell_total() + i]);
+            }
             let rho = f32(w) / FIXED_SCALE / params.material.z;
             // over-dense cells push particles apart; under-dense cells pull them together
             // only away from the free surface (where a partly filled cell is the surface),

@@ -19,7 +19,7 @@
     params, state, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cell_coord, cell_total,
     cell_flag, cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, CELL_GAS,
-    is_fluid, liquid_fraction, density_weight, counter_u, C_AIR_CELLS, C_PIN_CELL, FACE_ACC,
+    is_fluid, liquid_fraction, density_weight, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 
@@ -142,9 +142,12 @@ fn air_theta(c: vec3<i32>, a: vec3<i32>) -> f32 {
 // 1 / rho of face f between cells lo and hi, relative to the liquid: exactly 1 where no gas
 // reached the face and neither cell is gas, so a scene without gas solves what it did.
 fn face_weight(f: u32, lo: vec3<i32>, hi: vec3<i32>) -> f32 {
+    if !gas_on() {
+        return 1.0;
+    }
     let fl = flag_at(lo);
     let fh = flag_at(hi);
-    if atomicLoad(&face_acc[FACE_ACC * f + 5u]) <= 0 && fl != CELL_GAS && fh != CELL_GAS {
+    if atomicLoad(&face_acc[gas_acc(f) + 1u]) <= 0 && fl != CELL_GAS && fh != CELL_GAS {
         return 1.0;
     }
     return density_weight(face_fraction(lo, hi));

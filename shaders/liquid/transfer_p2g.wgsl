@@ -7,7 +7,7 @@
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
     FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
     CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
-    removed, liquid_fraction, is_fluid, C_AIR_CELLS, C_PIN_CELL,
+    removed, liquid_fraction, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
 }
 
 fn fixed(x: f32) -> i32 {
@@ -66,9 +66,9 @@ fn splat_gas(g: vec3<f32>, v: vec3<f32>) {
         for (var k = 0u; k < 8u; k++) {
             let cw = corner(st, k, d);
             if cw.w > 0.0 {
-                let f = FACE_ACC * face_index(a, vec3<i32>(cw.xyz));
-                atomicAdd(&face_acc[f + 4u], fixed(cw.w * v[a]));
-                atomicAdd(&face_acc[f + 5u], fixed(cw.w));
+                let f = gas_acc(face_index(a, vec3<i32>(cw.xyz)));
+                atomicAdd(&face_acc[f], fixed(cw.w * v[a]));
+                atomicAdd(&face_acc[f + 1u], fixed(cw.w));
             }
         }
     }
@@ -155,7 +155,10 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
             phi = 1.0;
         }
     }
-    let wg = atomicLoad(&face_acc[FACE_ACC * f + 5u]);
+    var wg = 0;
+    if gas_on() {
+        wg = atomicLoad(&face_acc[gas_acc(f) + 1u]);
+    }
     if w > 0 {
         v = f32(atomicLoad(&face_acc[FACE_ACC * f])) / f32(w);
     } else if phi > 0.0 {
@@ -163,7 +166,7 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     if wg > 0 {
         // the gas's own field, blended with the liquid's by the face's liquid fraction
-        let vg = f32(atomicLoad(&face_acc[FACE_ACC * f + 4u])) / f32(wg);
+        let vg = f32(atomicLoad(&face_acc[gas_acc(f)])) / f32(wg);
         var h = 0.0;
         if w > 0 {
             h = face_liquid_fraction(fc);
@@ -195,13 +198,41 @@ fn face_liquid_fraction(fc: vec4<i32>) -> f32 {
 // Stage 3: a cell holding a static-ice particle is solid, else one holding any particle is
 // liquid, else air; a cell holding dynamic ice and nothing else is settled by
 // `classify_exposed` and `classify_resolve`.
+var<workgroup> wg_air: atomic<u32>;
+var<workgroup> wg_pin: atomic<u32>;
+
 @compute @workgroup_size(64)
-fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
-    let c = id.x;
-    if c >= cell_total() {
-        return;
+fn classify(
+    @builtin(global_invocation_id) id: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    if lid == 0u {
+        atomicStore(&wg_air, 0u);
+        atomicStore(&wg_pin, 0xffffffffu);
     }
-    let gas = atomicLoad(&cell_count[cell_total() + c]);
+    workgroupBarrier();
+    let c = id.x;
+    if c < cell_total() {
+        classify_cell(c);
+    }
+    // one global atomic per workgroup: is there free air, and the lowest fluid cell
+    workgroupBarrier();
+    if lid == 0u {
+        if atomicLoad(&wg_air) != 0u {
+            atomicAdd(&counters[C_AIR_CELLS], 1u);
+        }
+        let pin = atomicLoad(&wg_pin);
+        if pin != 0xffffffffu {
+            atomicMin(&counters[C_PIN_CELL], pin);
+        }
+    }
+}
+
+fn classify_cell(c: u32) {
+    var gas = 0u;
+    if gas_on() {
+        gas = atomicLoad(&cell_count[cell_total() + c]);
+    }
     let n = atomicLoad(&cell_count[c]) - gas;
     let solid = atomicLoad(&cell_solid[c]);
     var flag = select(CELL_AIR, CELL_LIQUID, n > 0u);
@@ -214,9 +245,9 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     cell_flag[c] = flag;
     if flag == CELL_AIR {
-        atomicAdd(&counters[C_AIR_CELLS], 1u);
+        atomicStore(&wg_air, 1u);
     } else if flag == CELL_LIQUID || flag == CELL_GAS {
-        atomicMin(&counters[C_PIN_CELL], c);
+        atomicMin(&wg_pin, c);
     }
 }
 

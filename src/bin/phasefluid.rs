@@ -66,6 +66,10 @@ enum Command {
         /// Reduced resolution and duration.
         #[arg(long)]
         small: bool,
+        /// Run at this resolution instead (cells along the case's main axis: the bubble's
+        /// diameter for bubble-rise), with the full duration.
+        #[arg(long, conflicts_with = "small")]
+        cells: Option<u32>,
         /// The hard cases for numerical stability instead (NaN/Inf, lost particles, mass and
         /// energy drift, largest speed, particles in the domain).
         #[arg(long)]
@@ -159,8 +163,9 @@ fn main() -> ExitCode {
             cases,
             json,
             small,
+            cells,
             hard,
-        } => return validate_cmd(cases, json, small, hard),
+        } => return validate_cmd(cases, json, small, cells, hard),
         Command::Report {
             out,
             quick,
@@ -434,7 +439,13 @@ fn run(
     Ok(())
 }
 
-fn validate_cmd(cases: Vec<String>, json: bool, small: bool, hard: bool) -> ExitCode {
+fn validate_cmd(
+    cases: Vec<String>,
+    json: bool,
+    small: bool,
+    cells: Option<u32>,
+    hard: bool,
+) -> ExitCode {
     let group = if hard {
         validate::Group::Hard
     } else {
@@ -448,7 +459,15 @@ fn validate_cmd(cases: Vec<String>, json: bool, small: bool, hard: bool) -> Exit
     } else {
         cases
     };
-    let size = if small { Size::Small } else { Size::Full };
+    let size = match (small, cells) {
+        (true, _) => Size::Small,
+        (false, Some(cells)) => Size::Sweep(validate::Sweep {
+            cells,
+            tolerance: None,
+            cfl: None,
+        }),
+        (false, None) => Size::Full,
+    };
     let mut ok = true;
     for c in cases {
         match validate::run_case(&c, size) {

@@ -157,10 +157,18 @@ pub(crate) fn publish_frame(
     if let Some((d, _)) = active.domain.as_ref() {
         frame.thermal = gpu_thermal(d, &settings);
     }
+    if active.gas_present
+        && let Some(p) = frame.params.as_mut()
+    {
+        p.walls[3] |= FLAG_GAS;
+    }
     frame.run = settings_ok && !settings.paused && ledger.count > 0;
     frame.dump_every = settings.dump_every;
     frame.check_finite = settings.check_finite;
 }
+
+/// `params.walls.w` bit: the domain holds gas (`FLAG_GAS` in common.wgsl).
+pub const FLAG_GAS: u32 = 16;
 
 /// The preconditioner's `params.walls.w` bits (the particle count settles `Auto` later,
 /// in the render world's prepare: [`crate::solver::multigrid::settle_auto`]).

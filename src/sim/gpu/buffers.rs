@@ -304,7 +304,7 @@ impl FluidBuffers {
         let grid: Vec<(&str, Buffer)> = [
             ("face_vel", 4 * faces),
             ("face_old", 4 * faces),
-            // 6 accumulators per face (FACE_ACC in common.wgsl)
+            // 4 accumulators per face (FACE_ACC in common.wgsl), then 2 per face for the gas
             ("face_acc", 24 * faces),
             ("face_valid", 4 * faces),
             // all particles, then gas particles, per cell
