@@ -81,8 +81,9 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = cell_coord(i);
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
-    if is_fluid(cell_flag[i]) && !pinned(i) {
-        var op = beta_operator(c);
+    let pin = pin_cell();
+    if is_fluid(cell_flag[i]) && i != pin {
+        var op = beta_operator(c, pin);
         if state_u.couple_groups != 0u {
             op.x += row_diag(cell_row(c));
         }
@@ -98,21 +99,20 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
 // The 7-point Laplacian (diag, +x, +y, +z; air neighbours Dirichlet at the ghost-fluid
 // surface, walls and solids Neumann), each face weighted by its liquid share and, where gas
 // is, by its inverse density.
-fn beta_operator(c: vec3<i32>) -> vec4<f32> {
+fn beta_operator(c: vec3<i32>, pin: u32) -> vec4<f32> {
     var a = vec4<f32>(0.0);
-    let i = cell_index(c);
     for (var ax = 0u; ax < 3u; ax++) {
         let e = unit(ax);
         let fm = flag_at(c - e);
         let bm = face_beta[face_index(ax, c)] * face_weight(face_index(ax, c), c - e, c);
-        if fm == CELL_AIR || (is_fluid(fm) && pinned(cell_index(c - e))) {
+        if fm == CELL_AIR || (is_fluid(fm) && cell_index(c - e) == pin) {
             a.x += bm / air_theta(c, c - e);
         } else if fm != CELL_SOLID {
             a.x += bm;
         }
         let fp = flag_at(c + e);
         let bp = face_beta[face_index(ax, c + e)] * face_weight(face_index(ax, c + e), c, c + e);
-        let p_pinned = is_fluid(fp) && pinned(cell_index(c + e));
+        let p_pinned = is_fluid(fp) && cell_index(c + e) == pin;
         if fp == CELL_AIR || p_pinned {
             a.x += bp / air_theta(c, c + e);
         } else if fp != CELL_SOLID {
@@ -125,9 +125,13 @@ fn beta_operator(c: vec3<i32>) -> vec4<f32> {
     return a;
 }
 
-// The reference cell of a domain without free air (see the header), held at p = 0.
-fn pinned(i: u32) -> bool {
-    return counter_u(C_AIR_CELLS) == 0u && counter_u(C_PIN_CELL) == i;
+// The reference cell of a domain without free air (see the header), held at p = 0;
+// 0xffffffff (no cell) where there is free air.
+fn pin_cell() -> u32 {
+    if counter_u(C_AIR_CELLS) == 0u {
+        return counter_u(C_PIN_CELL);
+    }
+    return 0xffffffffu;
 }
 
 // theta toward a Dirichlet neighbour: the free surface's for a liquid cell, the air cell's

@@ -26,12 +26,12 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= particle_count() || removed(i) {
         return;
     }
-    let g = to_grid(p_pos[i].xyz);
-    let v = p_vel[i].xyz;
     if p_phase[i] == PHASE_GAS {
-        splat_gas(g, v);
+        // splat_gas_particles
         return;
     }
+    let g = to_grid(p_pos[i].xyz);
+    let v = p_vel[i].xyz;
     let ice = p_phase[i] == PHASE_SOLID;
     if ice && !dynamic_ice(i) {
         // static ice: a boundary for the flow, not a carrier of momentum
@@ -57,6 +57,16 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
         }
     }
     splat_density(g, vol);
+}
+
+// The gas's splat (dispatched only while the domain holds gas).
+@compute @workgroup_size(64)
+fn splat_gas_particles(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] != PHASE_GAS {
+        return;
+    }
+    splat_gas(to_grid(p_pos[i].xyz), p_vel[i].xyz);
 }
 
 fn splat_gas(g: vec3<f32>, v: vec3<f32>) {
@@ -155,23 +165,10 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
             phi = 1.0;
         }
     }
-    var wg = 0;
-    if gas_on() {
-        wg = atomicLoad(&face_acc[gas_acc(f) + 1u]);
-    }
     if w > 0 {
         v = f32(atomicLoad(&face_acc[FACE_ACC * f])) / f32(w);
     } else if phi > 0.0 {
         v = rigid_face_velocity(u32(face_body(f)), f);
-    }
-    if wg > 0 {
-        // the gas's own field, blended with the liquid's by the face's liquid fraction
-        let vg = f32(atomicLoad(&face_acc[gas_acc(f)])) / f32(wg);
-        var h = 0.0;
-        if w > 0 {
-            h = face_liquid_fraction(fc);
-        }
-        v = h * v + (1.0 - h) * vg;
     }
     if phi == 0.0 {
         atomicStore(&face_acc[FACE_ACC * f + 3u], 0);
@@ -182,7 +179,34 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     face_vel[f] = v;
     face_old[f] = v;
-    face_valid[f] = select(0u, 1u, w > 0 || wi > 0 || wg > 0);
+    face_valid[f] = select(0u, 1u, w > 0 || wi > 0);
+}
+
+// With gas (dispatched only while the domain holds gas, after `normalize`): the gas's own
+// field, blended with the liquid's by the face's liquid fraction (MultiFLIP).
+@compute @workgroup_size(64)
+fn blend_gas(@builtin(global_invocation_id) id: vec3<u32>) {
+    let f = id.x;
+    if f >= params.counts.z {
+        return;
+    }
+    let wg = atomicLoad(&face_acc[gas_acc(f) + 1u]);
+    if wg <= 0 {
+        return;
+    }
+    let fc = face_decode(f);
+    let vg = f32(atomicLoad(&face_acc[gas_acc(f)])) / f32(wg);
+    var h = 0.0;
+    if atomicLoad(&face_acc[FACE_ACC * f + 1u]) > 0 {
+        h = face_liquid_fraction(fc);
+    }
+    var v = h * face_vel[f] + (1.0 - h) * vg;
+    if on_closed_wall(u32(fc.w), fc.xyz) {
+        v = 0.0;
+    }
+    face_vel[f] = v;
+    face_old[f] = v;
+    face_valid[f] = 1u;
 }
 
 // Liquid fraction between the two cells a face separates (1 on the domain's boundary faces,

@@ -73,8 +73,8 @@ pub struct GasFrame {
 /// What the gas stage records this frame (render world).
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct GasPlan {
-    /// Record the bursting flood fill.
-    pub burst: bool,
+    /// Record the gas's kernels (its splat, its blend, separation and bursting).
+    pub active: bool,
 }
 
 fn publish_gas(
@@ -90,6 +90,6 @@ fn publish_gas(
 
 fn prepare_gas(frame: Res<GasFrame>, gpu: Res<FluidGpu>, mut plan: ResMut<GasPlan>) {
     *plan = GasPlan {
-        burst: frame.active && gpu.plan.run && gpu.plan.substeps > 0,
+        active: frame.active && gpu.plan.run && gpu.plan.substeps > 0,
     };
 }

@@ -40,7 +40,7 @@ pub(crate) fn register(r: &mut FluidRegistry) {
 }
 
 fn needed(world: &World) -> bool {
-    world.get_resource::<GasPlan>().is_some_and(|p| p.burst)
+    world.get_resource::<GasPlan>().is_some_and(|p| p.active)
 }
 
 fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {

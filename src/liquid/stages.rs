@@ -21,6 +21,8 @@ use crate::{
 crate::kernels! {
     P2G_SPLAT => ("transfer_p2g", "splat"),
     P2G_NORMALIZE => ("transfer_p2g", "normalize"),
+    P2G_GAS => ("transfer_p2g", "splat_gas_particles"),
+    P2G_BLEND_GAS => ("transfer_p2g", "blend_gas"),
     CLASSIFY => ("transfer_p2g", "classify"),
     CLASSIFY_EXPOSED => ("transfer_p2g", "classify_exposed"),
     CLASSIFY_RESOLVE => ("transfer_p2g", "classify_resolve"),
@@ -128,9 +130,20 @@ fn plan(world: &World) -> LiquidPlan {
         .unwrap_or_default()
 }
 
-fn record_p2g(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+/// The particle-to-grid transfer; with gas (the gas feature's plan), the gas's own splat
+/// and its blend into the face velocities (MultiFLIP).
+fn record_p2g(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let gas = world
+        .get_resource::<crate::gas::GasPlan>()
+        .is_some_and(|p| p.active);
     ctx.indirect(pass, P2G_SPLAT, ARGS_PARTICLES);
+    if gas {
+        ctx.indirect(pass, P2G_GAS, ARGS_PARTICLES);
+    }
     ctx.indirect(pass, P2G_NORMALIZE, ARGS_FACES);
+    if gas {
+        ctx.indirect(pass, P2G_BLEND_GAS, ARGS_FACES);
+    }
 }
 
 fn record_classify(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
