@@ -23,7 +23,7 @@
 //! `PhaseFluidPlugin` is the plugin group [`PhaseFluidPlugins`] with every feature on; the
 //! group lets a game leave a feature out (`PhaseFluidPlugins.build().disable::<HeatPlugin>()`)
 //! or start from its own settings (`PhaseFluidPlugins::with_settings(…)`). Each feature lives
-//! in its own module ([`liquid`], [`heat`], [`ice`]) on the core ([`sim`]) and the shared
+//! in its own module ([`liquid`], [`heat`], [`ice`], [`gas`]) on the core ([`sim`]) and the shared
 //! [`solver`]; `docs/ARCHITECTURE.md` is the map.
 //!
 //! | feature | status |
@@ -36,7 +36,8 @@
 //! | heat transfer (implicit CG), latent-heat melting/freezing, heat emitters, static ice | yes |
 //! | ice from meshes (`IceMesh`), frozen liquid collected in a `FrozenIce` body | yes |
 //! | dynamic ice rigid bodies (two-way coupling through the pressure solve) | yes |
-//! | boiling, bubbles, MultiFLIP gas | not yet |
+//! | MultiFLIP gas at 1000:1, bubbles that burst at free air (`docs/GAS.md`) | first part: bubbles break up as they rise |
+//! | boiling, dissolved gas, gas injectors, sub-grid (SPH) bubbles | not yet |
 #![warn(missing_docs)]
 
 pub mod gas;

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::{
     domain::{
-        FluidDomain, FluidSpawner, Materials, SpawnMode, SpawnPhase, SpawnShape, Walls,
+        FluidDomain, FluidSpawner, Hole, Materials, SpawnMode, SpawnPhase, SpawnShape, Walls,
         shape_inside,
     },
     heat::{EmitterRegion, HeatEmitter, HeatOutput, WallSide},
@@ -398,46 +398,23 @@ impl FluidScene {
         // gas is spawned at the air's temperature (it carries no heat of its own yet)
         let air = self.domain.materials.air_temperature;
         // gas bodies displace the liquid boxes they lie in (world coordinates)
-        let gas_holes: Vec<crate::sim::domain::Hole> = self
+        let gas_holes: Vec<Hole> = self
             .bodies
             .iter()
             .filter_map(|b| match *b {
-                SceneBody::GasBox { min, max, .. } => {
-                    Some(crate::sim::domain::Hole::Box { min, max })
-                }
+                SceneBody::GasBox { min, max, .. } => Some(Hole::Box { min, max }),
                 SceneBody::GasSphere { center, radius, .. } => {
-                    Some(crate::sim::domain::Hole::Sphere { center, radius })
+                    Some(Hole::Sphere { center, radius })
                 }
                 _ => None,
             })
             .collect();
         let liquid_box = |min: Vec3, max: Vec3| {
             let c = 0.5 * (min + max);
-            let holes: Vec<crate::sim::domain::Hole> = gas_holes
+            let holes: Vec<_> = gas_holes
                 .iter()
-                .filter_map(|h| {
-                    let (lo, hi) = match *h {
-                        crate::sim::domain::Hole::Box { min, max } => (min, max),
-                        crate::sim::domain::Hole::Sphere { center, radius } => {
-                            (center - radius, center + radius)
-                        }
-                    };
-                    let overlaps = lo.cmplt(max).all() && hi.cmpgt(min).all();
-                    overlaps.then_some(match *h {
-                        crate::sim::domain::Hole::Box { min, max } => {
-                            crate::sim::domain::Hole::Box {
-                                min: min - c,
-                                max: max - c,
-                            }
-                        }
-                        crate::sim::domain::Hole::Sphere { center, radius } => {
-                            crate::sim::domain::Hole::Sphere {
-                                center: center - c,
-                                radius,
-                            }
-                        }
-                    })
-                })
+                .filter(|h| h.overlaps(min, max))
+                .map(|h| h.shifted(-c))
                 .collect();
             let half_extents = 0.5 * (max - min);
             if holes.is_empty() {

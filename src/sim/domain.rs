@@ -330,6 +330,29 @@ impl Hole {
             Hole::Box { min, max } => p.cmpge(min).all() && p.cmplt(max).all(),
         }
     }
+
+    /// The same hole moved by `by`.
+    pub fn shifted(&self, by: Vec3) -> Hole {
+        match *self {
+            Hole::Sphere { center, radius } => Hole::Sphere {
+                center: center + by,
+                radius,
+            },
+            Hole::Box { min, max } => Hole::Box {
+                min: min + by,
+                max: max + by,
+            },
+        }
+    }
+
+    /// Whether the hole's bounding box overlaps the box `min`..`max`.
+    pub fn overlaps(&self, min: Vec3, max: Vec3) -> bool {
+        let (lo, hi) = match *self {
+            Hole::Sphere { center, radius } => (center - radius, center + radius),
+            Hole::Box { min, max } => (min, max),
+        };
+        lo.cmplt(max).all() && hi.cmpgt(min).all()
+    }
 }
 
 impl SpawnShape {
