@@ -14,7 +14,7 @@
 #import phasefluid::common::{
     params, counters, p_pos, p_phase, cell_flag, cell_index, cell_total, particle_count, dims,
     flag_at, to_grid, wall_open, unit, CELL_AIR, CELL_GAS, PHASE_GAS, PHASE_BURST, C_BURST_CHANGED,
-    C_STAGES_RUN, PHASE_LIQUID, cell_weight, stencil, corner, clamp_to_walls, cell_size,
+    C_STAGES_RUN, PHASE_LIQUID, cell_weight, stencil, corner, clamp_to_walls, cell_size, gas_on,
 }
 
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
@@ -143,7 +143,8 @@ const SEPARATE_STEP: f32 = 0.25;
 @compute @workgroup_size(64)
 fn separate(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() {
+    // without gas the gas weights are not kept (FLAG_GAS), so nothing is to be separated
+    if i >= particle_count() || !gas_on() {
         return;
     }
     let ph = p_phase[i];
