@@ -147,42 +147,6 @@ fn gas_ratio() -> f32 {
     return params.rigid.z;
 }
 
-// Liquid share of the particle volume splatted onto cell i's centre (1 where no gas).
-fn liquid_share(i: u32) -> f32 {
-    if !gas_on() {
-        return 1.0;
-    }
-    let wg = atomicLoad(&cell_weight[cell_total() + i]);
-    if wg <= 0 {
-        return 1.0;
-    }
-    let wl = f32(max(atomicLoad(&cell_weight[i]), 0));
-    return wl / (wl + f32(wg));
-}
-
-// Liquid fraction of the segment between the centres of cells a and b: the liquid-gas level
-// set of MultiFLIP (Boyd and Bridson 2012), phi = 1/2 - liquid share, linear between the
-// centres, negative on the liquid side.
-fn liquid_fraction(a: u32, b: u32) -> f32 {
-    let pa = 0.5 - liquid_share(a);
-    let pb = 0.5 - liquid_share(b);
-    if pa <= 0.0 && pb <= 0.0 {
-        return 1.0;
-    }
-    if pa >= 0.0 && pb >= 0.0 {
-        return 0.0;
-    }
-    let t = pa / (pa - pb);
-    return select(1.0 - t, t, pa < 0.0);
-}
-
-// Weight of a face in the variable-density pressure operator, rho_liquid / rho_face, with
-// the face's density blended by its liquid fraction (the ghost-fluid treatment of a density
-// jump without surface tension, Kang, Fedkiw and Liu 2000): 1 in liquid, 1 / gas_ratio in gas.
-fn density_weight(fraction: f32) -> f32 {
-    return 1.0 / (fraction + (1.0 - fraction) * gas_ratio());
-}
-
 // face_acc holds 4 accumulators per face (see transfer_p2g): water momentum, water weight,
 // dynamic-ice volume weight, and the slot + 1 of the dynamic body that touches the face;
 // after them, 2 per face for the gas (momentum, weight; `gas_acc`). The heat splat reuses it
@@ -648,7 +612,6 @@ fn clamp_to_walls(g: vec3<f32>) -> vec3<f32> {
     }
     return r;
 }
-
 
 
 // First sorted slot of cell c (c = cell_total(): the number of sorted particles).

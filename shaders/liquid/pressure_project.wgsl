@@ -19,8 +19,9 @@
     params, state, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cell_coord, cell_total,
     cell_flag, cell_weight, face_index, face_decode, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, CELL_GAS,
-    is_fluid, liquid_fraction, density_weight, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+    is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
 }
+#import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
 
 // Smallest interface fraction: keeps the operator's diagonal bounded.

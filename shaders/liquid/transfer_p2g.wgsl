@@ -7,8 +7,9 @@
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
     FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
     CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
-    removed, liquid_fraction, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+    removed, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
 }
+#import phasefluid::two_phase::liquid_fraction
 
 fn fixed(x: f32) -> i32 {
     return i32(round(x * FIXED_SCALE));

@@ -43,7 +43,13 @@ crate::kernels! {
     DENSITY_SHIFT => ("density_correct", "shift"),
 }
 
-const SHADERS: [(&str, &str); 7] = [
+const SHADERS: [(&str, &str); 8] = [
+    // the liquid-gas interface, imported by the transfer and the pressure (first: imports
+    // come before their importers)
+    (
+        "two_phase",
+        include_str!("../../shaders/liquid/two_phase.wgsl"),
+    ),
     (
         "transfer_p2g",
         include_str!("../../shaders/liquid/transfer_p2g.wgsl"),

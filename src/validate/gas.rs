@@ -21,6 +21,12 @@ fn gas_balance(rows: &[FluidStatsRow], gas0: u32) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// No stage made a NaN or Inf, and every speed is finite.
+fn all_finite(rows: &[FluidStatsRow]) -> bool {
+    rows.iter()
+        .all(|r| r.nonfinite_stage.is_none() && r.max_speed.is_finite())
+}
+
 /// two-phase-rest: a closed tank, the lower half water and the upper half gas (1.204 kg/m³
 /// against 998.2: 829:1, and the case sets 1000:1 exactly), both on a jittered lattice so
 /// that the start is no discrete equilibrium. The exact answer is u = 0 with hydrostatic
@@ -65,9 +71,7 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
         .map(|r| r.max_speed as f64)
         .fold(0.0, f64::max);
     let v_all = rows.iter().map(|r| r.max_speed as f64).fold(0.0, f64::max);
-    let finite = rows
-        .iter()
-        .all(|r| r.nonfinite_stage.is_none() && r.max_speed.is_finite());
+    let finite = all_finite(rows);
     let case = "two-phase-rest";
     let src = "issue #16: max|u| <= 0.05 sqrt(gH) after 5 s, no NaN; REFERENCE.md §4 (u = 0)";
     let gas0 = first.gas + first.burst;
@@ -295,9 +299,7 @@ pub fn bubble_rise(size: Size) -> Result<CaseReport, String> {
         ));
         prev = Some((t, b.centroid[1]));
     }
-    let finite = rows
-        .iter()
-        .all(|r| r.nonfinite_stage.is_none() && r.max_speed.is_finite());
+    let finite = all_finite(rows);
     let case = "bubble-rise";
     let src = "issue #16: one connected bubble until the surface, burst there";
     Ok(CaseReport {
