@@ -108,6 +108,19 @@ const C_PIN_CELL: u32 = 27u;
 const C_BURST_CHANGED: u32 = 28u;
 // burst gas particles (statistics, counted each frame)
 const C_BURST: u32 = 29u;
+// The gas's release books (gas/release.wgsl), in units of a gas particle's mass / 65536:
+// seed-pool slots used; then cumulative (lo, hi) pairs of air and vapour released by the
+// liquid, and of air and vapour seeded into gas particles; then this frame's pending air and
+// vapour in the cells; evaporated particles and boiling particles this frame.
+const C_SEEDED: u32 = 30u;
+const C_REL_AIR: u32 = 31u;
+const C_REL_VAP: u32 = 33u;
+const C_SEED_AIR: u32 = 35u;
+const C_SEED_VAP: u32 = 37u;
+const C_PEND_AIR: u32 = 39u;
+const C_PEND_VAP: u32 = 41u;
+const C_EVAPORATED: u32 = 43u;
+const C_BOILING: u32 = 44u;
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;
@@ -116,8 +129,13 @@ const PHASE_GAS: u32 = 2u;
 // gas of a bubble that burst at the surface: kept in its slot, counted, never simulated
 const PHASE_BURST: u32 = 14u;
 const PHASE_OUTFLOW: u32 = 15u;
+// liquid whose whole mass became vapour (gas/release.wgsl): kept in its slot, counted
+const PHASE_EVAPORATED: u32 = 16u;
+// a slot of the seed pool not yet holding a gas particle
+const PHASE_FREE: u32 = 17u;
 
-// A particle that left the simulation (through an open wall, or as burst gas).
+// A particle that left the simulation (through an open wall, as burst gas or as vapour), or
+// a free slot.
 fn removed(i: u32) -> bool {
     return p_phase[i] >= PHASE_BURST;
 }
@@ -181,6 +199,9 @@ fn counter_u(c: u32) -> u32 {
 @group(1) @binding(1) var<storage, read_write> p_vel: array<vec4<f32>>;
 @group(1) @binding(2) var<storage, read_write> p_temp: array<f32>;
 @group(1) @binding(3) var<storage, read_write> p_phase: array<u32>;
+// The gas's per-particle books (gas/release.wgsl): for matter, (dissolved air kg, vapour
+// taken kg, stored boiling heat J, 1 once seen); for seeded gas, (air kg, vapour kg, 0, 2).
+@group(1) @binding(5) var<storage, read_write> p_gas: array<vec4<f32>>;
 // The counting sort's output, one buffer: each cell's first slot at [0, cells] (cell c's
 // particles at slots start(c) .. start(c + 1)), then the particle indices in cell order.
 @group(1) @binding(4) var<storage, read_write> sorting: array<u32>;

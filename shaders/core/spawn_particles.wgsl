@@ -2,7 +2,7 @@
 // random points in a box or sphere (continuous emitters). Slots beyond a command's clamp are
 // counted as rejected, never written.
 #import phasefluid::common::{
-    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR,
+    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, p_gas, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR,
 }
 
 // Mirrors `GpuSpawn` in src/gpu/buffers.rs.
@@ -135,4 +135,6 @@ fn spawn(@builtin(global_invocation_id) id: vec3<u32>) {
     p_temp[i] = s.a.w;
     // extra.x is the phase itself: liquid, solid or gas (src/sim/spawn.rs)
     p_phase[i] = s.extra.x;
+    // no books yet: the release stage sees a fresh particle (gas/release.wgsl)
+    p_gas[i] = vec4<f32>(0.0);
 }

@@ -52,7 +52,7 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
             atomicAdd(&counters[C_OUTFLOW], 1u);
         } else if ph == PHASE_BURST {
             atomicAdd(&counters[C_BURST], 1u);
-        } else {
+        } else if ph < PHASE_BURST {
             let c = select(select(C_GAS, C_SOLID, ph == PHASE_SOLID), C_LIQUID, ph == PHASE_LIQUID);
             atomicAdd(&counters[c], 1u);
             if ph == PHASE_LIQUID {

@@ -11,7 +11,7 @@
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, removed,
+    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -404,6 +404,12 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     // in a cell that a 1000 °C emitter heats); the clamp to the physical range only acts then.
     let bounds = physical_bounds();
     let target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
+    if p_phase[i] == PHASE_GAS {
+        // gas takes its cells' temperature (it splats as liquid would, so a bubble is
+        // thermally water) and never melts or freezes
+        p_temp[i] = clamp(target_t, bounds.x, bounds.y);
+        return;
+    }
     // specific enthalpy relative to solid at the melting point
     var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
     e += select(cl, cs, solid) * (target_t - t0);

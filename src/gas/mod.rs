@@ -14,10 +14,15 @@
 //!   GPU, and the removal of the gas of every bubble it reaches (counted as `burst`, never
 //!   lost).
 //!
-//! The stage is culled until the scene has spawned gas. A scene without gas solves exactly
+//! - dissolved air and boiling ([`boiling`], `materials.boiling`): the `release` stage, after
+//!   the heat stage, releases gas by Henry's law and turns liquid above the boiling point into
+//!   vapour, and seeds gas particles at nucleation sites into a pool of slots reserved here.
+//!
+//! The stages are culled until the scene has spawned gas (or can release some). A scene without gas solves exactly
 //! what it did before this feature: every gas term is zero there and the kernels take the
 //! liquid's path (bit for bit; see `scripts/same-state.sh`).
 
+pub mod boiling;
 pub mod stages;
 
 use bevy::{
@@ -45,12 +50,18 @@ impl Plugin for GasPlugin {
     fn build(&self, app: &mut App) {
         stages::register(&mut app.fluid_registry());
         app.init_resource::<GasFrame>()
+            .init_resource::<SeedPool>()
             .add_plugins(ExtractResourcePlugin::<GasFrame>::default())
             .add_systems(
                 PostUpdate,
-                publish_gas
-                    .in_set(FluidSystems::Publish)
-                    .after(crate::sim::publish_frame),
+                (
+                    reserve_seed_pool
+                        .in_set(FluidSystems::Spawn)
+                        .after(crate::sim::plan_spawns),
+                    publish_gas
+                        .in_set(FluidSystems::Publish)
+                        .after(crate::sim::publish_frame),
+                ),
             );
         if let Some(render_app) = app.get_sub_app_mut(RenderApp) {
             render_app.init_resource::<GasPlan>().add_systems(
@@ -66,8 +77,11 @@ impl Plugin for GasPlugin {
 /// What the main world hands the gas stage each frame.
 #[derive(Resource, Clone, Copy, Debug, Default, ExtractResource)]
 pub struct GasFrame {
-    /// The domain holds gas (some was spawned in this generation), or culling is off.
+    /// The domain holds gas (some was spawned in this generation, or it may release some),
+    /// or culling is off.
     pub active: bool,
+    /// The release stage's constants, when the domain's liquid has dissolved gas or boils.
+    pub release: Option<boiling::GpuBoiling>,
 }
 
 /// What the gas stage records this frame (render world).
@@ -75,21 +89,108 @@ pub struct GasFrame {
 pub struct GasPlan {
     /// Record the gas's kernels (its splat, its blend, separation and bursting).
     pub active: bool,
+    /// Record the release stage (dissolved gas, boiling, seeding).
+    pub release: bool,
 }
+
+/// The slots reserved for seeded gas particles in this domain generation (main world).
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct SeedPool {
+    /// Domain generation the pool belongs to.
+    pub generation: u64,
+    /// First slot and length (length 0: none reserved).
+    pub slots: (u32, u32),
+    /// Reserved (or found impossible) in this generation.
+    pub done: bool,
+}
+
+/// Reserve the seed pool of a domain whose liquid can release gas, once its first matter is
+/// planned: a spawn of free slots (`PHASE_FREE`) that the release stage fills with gas.
+fn reserve_seed_pool(
+    mut active: ResMut<ActiveDomain>,
+    mut ledger: ResMut<crate::sim::ParticleLedger>,
+    mut pending: ResMut<crate::sim::PendingSpawns>,
+    mut diag: ResMut<crate::sim::stats::FluidDiagnostics>,
+    mut pool: ResMut<SeedPool>,
+) {
+    if pool.generation != active.generation {
+        *pool = SeedPool {
+            generation: active.generation,
+            ..default()
+        };
+    }
+    let Some((domain, origin)) = active.domain.clone() else {
+        return;
+    };
+    let Some(b) = domain.materials.boiling else {
+        return;
+    };
+    // liquid that can release gas makes the gas's stages needed
+    active.gas_present = true;
+    if pool.done || ledger.count == 0 {
+        return;
+    }
+    pool.done = true;
+    let len = b.pool_size(ledger.capacity, ledger.capacity - ledger.count);
+    if len == 0 {
+        diag.warn(format!(
+            "materials.boiling: no capacity is left for the seed pool (capacity {}); released gas \
+             stays dissolved in its cells until slots are free: raise FluidDomain::capacity",
+            ledger.capacity
+        ));
+        return;
+    }
+    let hi = origin + domain.size;
+    let cmd = crate::sim::gpu::buffers::GpuSpawn {
+        a: [origin.x, origin.y, origin.z, b.boiling_point],
+        b: [hi.x, hi.y, hi.z, 0.0],
+        vel: [0.0, 0.0, 0.0, 0.0],
+        // a random box (the positions are never used), phase PHASE_FREE
+        info: [2, ledger.count, len, 0],
+        lat: [len, 1, 1, 0],
+        extra: [PHASE_FREE, 0, 0, 0],
+    };
+    pool.slots = (ledger.count, len);
+    ledger.count += len;
+    pending.0.push(crate::sim::gpu::buffers::SpawnCmd {
+        gpu: cmd,
+        mask: None,
+    });
+}
+
+/// `PHASE_FREE` in common.wgsl: a slot of the seed pool not yet holding gas.
+pub const PHASE_FREE: u32 = 17;
 
 fn publish_gas(
     active: Res<ActiveDomain>,
     settings: Res<crate::settings::PhaseFluidSettings>,
+    pool: Res<SeedPool>,
     mut frame: ResMut<GasFrame>,
 ) {
+    let release = active.domain.as_ref().and_then(|(d, _)| {
+        d.materials
+            .boiling
+            .map(|b| boiling::GpuBoiling::new(&b, d.gas_particle_mass(), pool.slots))
+    });
     *frame = GasFrame {
         // `cull_idle_stages = false` runs it regardless, as it does every optional stage
         active: active.gas_present || !settings.cull_idle_stages,
+        release,
     };
 }
 
-fn prepare_gas(frame: Res<GasFrame>, gpu: Res<FluidGpu>, mut plan: ResMut<GasPlan>) {
+fn prepare_gas(
+    frame: Res<GasFrame>,
+    gpu: Res<FluidGpu>,
+    queue: Res<bevy::render::renderer::RenderQueue>,
+    mut plan: ResMut<GasPlan>,
+) {
+    let run = frame.active && gpu.plan.run && gpu.plan.substeps > 0;
+    if let (Some(b), Some(bufs)) = (frame.release.as_ref(), gpu.buffers()) {
+        queue.write_buffer(&bufs.boiling, 0, bytemuck::bytes_of(b));
+    }
     *plan = GasPlan {
-        active: frame.active && gpu.plan.run && gpu.plan.substeps > 0,
+        active: run,
+        release: run && frame.release.is_some(),
     };
 }

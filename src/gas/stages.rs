@@ -1,6 +1,8 @@
 //! The `burst` stage, once per frame after the position correction: phase separation (each
 //! particle back to its own side of the liquid–gas interface), the flood fill that finds the
-//! bubbles open to free air, and the removal of their gas (`shaders/gas/bubbles.wgsl`).
+//! bubbles open to free air, and the removal of their gas (`shaders/gas/bubbles.wgsl`); and
+//! the `release` stage, after the heat stage: dissolved gas, boiling and the seeding of gas
+//! particles (`shaders/gas/release.wgsl`).
 
 use bevy::{prelude::*, render::render_resource::ComputePass};
 
@@ -22,6 +24,13 @@ crate::kernels! {
     BURST_SWEEP_Z => ("bubbles", "burst_sweep", 3),
     BURST_CHECK => ("bubbles", "burst_check", 1),
     BURST_REMOVE => ("bubbles", "burst_remove", 1),
+    DISSOLVE => ("release", "dissolve"),
+    BOOKS_BEGIN => ("release", "books_begin"),
+    RELEASE => ("release", "release"),
+    SEED => ("release", "seed"),
+    BOOKS_PARTICLES => ("release", "books_particles"),
+    BOOKS_CELLS => ("release", "books_cells"),
+    BOOKS_FINISH => ("release", "books_finish"),
 }
 
 /// Rounds of the flood fill (three line sweeps each) recorded per frame; the GPU stops at
@@ -35,12 +44,45 @@ pub const BURST_ROUNDS: u32 = 6;
 pub(crate) fn register(r: &mut FluidRegistry) {
     r.features.push("gas");
     r.add_shader("bubbles", include_str!("../../shaders/gas/bubbles.wgsl"))
+        .add_shader("release", include_str!("../../shaders/gas/release.wgsl"))
         .add_kernels(KERNELS)
-        .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed));
+        .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))
+        // after the spawns (Begin 0): new liquid starts saturated at its spawn temperature
+        .add_stage(
+            StageDef::new("dissolve", "gas", Place::Begin, 5, record_dissolve)
+                .culled_by(releasing),
+        )
+        // after the heat stage (End 20): the temperatures it releases by are this frame's
+        .add_stage(
+            StageDef::new("release", "gas", Place::End, 25, record_release)
+                .culled_by(releasing),
+        );
 }
 
 fn needed(world: &World) -> bool {
     world.get_resource::<GasPlan>().is_some_and(|p| p.active)
+}
+
+fn releasing(world: &World) -> bool {
+    world
+        .get_resource::<GasPlan>()
+        .is_some_and(|p| p.active && p.release)
+}
+
+/// New liquid's dissolved air (`shaders/gas/release.wgsl`).
+fn record_dissolve(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    ctx.direct(pass, DISSOLVE, groups(ctx.particles));
+}
+
+/// Dissolved gas and boiling (`shaders/gas/release.wgsl`): release, seeding, and the books.
+fn record_release(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    let (n, cells) = (groups(ctx.particles), groups(ctx.bufs.cells));
+    ctx.direct(pass, BOOKS_BEGIN, 1);
+    ctx.direct(pass, RELEASE, n);
+    ctx.direct(pass, SEED, cells);
+    ctx.direct(pass, BOOKS_PARTICLES, n);
+    ctx.direct(pass, BOOKS_CELLS, cells);
+    ctx.direct(pass, BOOKS_FINISH, 1);
 }
 
 fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {

@@ -89,6 +89,9 @@ pub struct Materials {
     pub latent_heat_fusion: f32,
     /// Temperature of free air cells, K.
     pub air_temperature: f32,
+    /// Dissolved air and boiling ([`crate::gas::boiling`]); `None`: the liquid neither fizzes
+    /// nor boils (needs the gas feature).
+    pub boiling: Option<crate::gas::boiling::Boiling>,
 }
 
 impl Default for Materials {
@@ -105,6 +108,7 @@ impl Default for Materials {
             melting_point: 273.15,
             latent_heat_fusion: 333.6e3,
             air_temperature: 293.15,
+            boiling: None,
         }
     }
 }
@@ -157,6 +161,9 @@ impl Materials {
                 "materials.gas_density = {}: must be below liquid_density ({}); air: 1.204 kg/m³",
                 self.gas_density, self.liquid_density
             ));
+        }
+        if let Some(b) = &self.boiling {
+            b.validate()?;
         }
         Ok(())
     }

@@ -93,6 +93,67 @@ pub struct FluidStatsRow {
     pub stage_names: Vec<&'static str>,
     /// Ice bodies, by slot.
     pub bodies: Vec<BodyRow>,
+    /// The books of dissolved gas and boiling (`None`: the release stage did not run).
+    pub gas_books: Option<GasBooks>,
+}
+
+/// Where the dissolved air and the vapour are, kg (the release stage's books; see
+/// [`crate::gas::boiling`]). Released gas is counted in whole units of a gas particle's mass /
+/// 65536: `released = pending + seeded`, exactly.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct GasBooks {
+    /// Air still dissolved in the liquid (and in ice frozen from it).
+    pub dissolved: f64,
+    /// Liquid mass turned into vapour, as the particles book it.
+    pub vapour_taken: f64,
+    /// Heat stored above the boiling point, J.
+    pub stored_heat: f64,
+    /// Air the liquid would hold at saturation at its present temperatures.
+    pub solubility: f64,
+    /// Air and vapour in gas particles, kg (what their books say).
+    pub gas_air: f64,
+    /// See `gas_air`.
+    pub gas_vapour: f64,
+    /// Air and vapour in burst gas particles.
+    pub burst_air: f64,
+    /// See `burst_air`.
+    pub burst_vapour: f64,
+    /// Released by the liquid so far: air, vapour, in units.
+    pub released_units: (u64, u64),
+    /// Seeded into gas particles so far: air, vapour, in units.
+    pub seeded_units: (u64, u64),
+    /// Released but not yet seeded (in the cells): air, vapour, in units.
+    pub pending_units: (u64, u64),
+    /// One unit, kg.
+    pub unit_kg: f64,
+    /// Gas particles seeded so far, and the seed pool's slots.
+    pub seeded: u32,
+    /// See `seeded`.
+    pub pool: u32,
+    /// Liquid particles whose whole mass became vapour.
+    pub evaporated: u32,
+    /// Liquid particles that made vapour this frame (the pot is boiling while this stays up).
+    pub boiling: u32,
+}
+
+impl GasBooks {
+    /// Air released by the liquid so far, kg.
+    pub fn released_air(&self) -> f64 {
+        self.released_units.0 as f64 * self.unit_kg
+    }
+
+    /// Vapour made so far, kg.
+    pub fn released_vapour(&self) -> f64 {
+        self.released_units.1 as f64 * self.unit_kg
+    }
+
+    /// Released air and vapour still in the cells, kg.
+    pub fn pending(&self) -> (f64, f64) {
+        (
+            self.pending_units.0 as f64 * self.unit_kg,
+            self.pending_units.1 as f64 * self.unit_kg,
+        )
+    }
 }
 
 /// One ice body's state after a step.
@@ -233,6 +294,28 @@ impl FluidStatsRow {
             temperature_range: (f(33), f(34)),
             cg_active_blocks: w(35),
             stages_run: w(36),
+            gas_books: (w(39) == w(0) && w(0) > 0).then(|| {
+                let u64_at = |i: usize| w(i) as u64 | (w(i + 1) as u64) << 32;
+                let unit = f(38) as f64 / crate::gas::boiling::SEED_UNITS as f64;
+                GasBooks {
+                    dissolved: f(40) as f64,
+                    vapour_taken: f(41) as f64,
+                    stored_heat: f(42) as f64,
+                    solubility: f(43) as f64,
+                    gas_air: f(44) as f64,
+                    gas_vapour: f(45) as f64,
+                    burst_air: f(46) as f64,
+                    burst_vapour: f(47) as f64,
+                    released_units: (u64_at(48), u64_at(50)),
+                    seeded_units: (u64_at(52), u64_at(54)),
+                    pending_units: (u64_at(56), u64_at(58)),
+                    unit_kg: unit,
+                    seeded: w(60),
+                    pool: w(61),
+                    evaporated: w(62),
+                    boiling: w(63),
+                }
+            }),
             bodies: (0..w(28).min(super::gpu::buffers::MAX_BODIES as u32))
                 .map(|b| {
                     let o = registry.stats_body_offset() as usize / 4 + 20 * b as usize;

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::{headless::HeadlessSim, scene::FluidScene};
 
+mod boiling;
 mod experiment;
 mod gas;
 pub mod hard;
@@ -16,6 +17,7 @@ pub mod report;
 pub use experiment::{
     KOSHIZUKA_OKA_1996, KOSHIZUKA_OKA_1996_MPS, MARTIN_MOYCE_1952, dam_break_experiment,
 };
+pub use boiling::{gas_balance, henry_release};
 pub use gas::{bubble_rise, davies_taylor, two_phase_rest};
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
@@ -245,6 +247,8 @@ pub const CASES: &[Case] = &[
     case("ice-drop", Group::Validation, ice_drop),
     case("two-phase-rest", Group::Validation, two_phase_rest),
     case("bubble-rise", Group::Validation, bubble_rise),
+    case("henry-release", Group::Validation, henry_release),
+    case("gas-balance", Group::Validation, gas_balance),
     case("dam-break-cfl1", Group::Hard, |s| {
         hard::dam_break_cfl(s, 1.0)
     }),

@@ -216,6 +216,8 @@ pub struct FluidBuffers {
     pub thermal: Buffer,
     /// Heat emitters.
     pub emitters: Buffer,
+    /// Dissolved-gas and boiling constants (uniform; the gas feature writes it).
+    pub boiling: Buffer,
     /// Timestamp queries, their resolve target, and how many there are.
     pub timestamps: Option<(QuerySet, Buffer, u32)>,
     /// Every buffer by the name of the WGSL variable it binds to (the two read-back buffers,
@@ -243,7 +245,7 @@ pub struct FluidBuffers {
 
 /// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
 /// `counters_u` holds as many, as `COUNTER_VEC4S` vec4s).
-pub const COUNTER_WORDS: u64 = 32;
+pub const COUNTER_WORDS: u64 = 48;
 
 /// A storage buffer that some kernels read through a uniform view.
 fn viewed(device: &RenderDevice, label: &str, size: u64) -> Buffer {
@@ -299,6 +301,14 @@ impl FluidBuffers {
         let vel = storage(device, "phasefluid/p_vel", 16 * cap);
         let temp = storage(device, "phasefluid/p_temp", 4 * cap);
         let phase = storage(device, "phasefluid/p_phase", 4 * cap);
+        // dissolved air, vapour taken, stored boiling heat, seen (liquid); air, vapour (gas)
+        let p_gas = storage(device, "phasefluid/p_gas", 16 * cap);
+        let boiling = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/boiling"),
+            size: std::mem::size_of::<crate::gas::boiling::GpuBoiling>() as u64,
+            usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         // the counting sort: cell starts (cells + 1), then the particles in cell order
         let sorting = storage(device, "phasefluid/sorting", 4 * (cells + 1 + cap));
         let grid: Vec<(&str, Buffer)> = [
@@ -334,6 +344,10 @@ impl FluidBuffers {
             ("mg_r", 4 * coarse),
             // the gas's: the bursting flood fill's marks
             ("gas_open", 4 * cells),
+            // released air, then vapour, per cell, in units of a gas particle / 65536
+            ("cell_release", 8 * cells),
+            // the gas books' reduction partials, two per particle workgroup
+            ("gas_partials", 32 * groups_p),
         ]
         .into_iter()
         .map(|(name, s)| (name, storage(device, &format!("phasefluid/{name}"), s)))
@@ -390,6 +404,8 @@ impl FluidBuffers {
             ("p_vel", vel.clone()),
             ("p_temp", temp.clone()),
             ("p_phase", phase.clone()),
+            ("p_gas", p_gas),
+            ("boiling", boiling.clone()),
             ("sorting", sorting),
             ("bodies", bodies.clone()),
             ("args", args.clone()),
@@ -406,6 +422,7 @@ impl FluidBuffers {
             spawns,
             thermal,
             emitters,
+            boiling,
             timestamps,
             slots,
             capacity: cap as u32,

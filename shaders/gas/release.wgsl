@@ -1,0 +1,360 @@
+// Dissolved gas and boiling (paper §4.3, eq. 9-12, as REFERENCE.md §1 and §3 correct them),
+// once per frame after the heat stage; the model is written down in src/gas/boiling.rs.
+//
+// - `release` (per particle): a liquid particle above the boiling point is held there and
+//   stores the heat above it; beyond the vapour threshold the store turns liquid mass into
+//   vapour; below the boiling point the store returns to sensible heat. Dissolved air beyond
+//   the Henry's-law solubility at the particle's temperature is released. Both go to the
+//   particle's cell, in whole units of a gas particle's mass / SEED_UNITS; what is left of a
+//   unit stays with the particle, so the books are exact.
+// - `seed` (per cell): a cell holding a gas particle's worth that has a nucleation site (a
+//   preset site on a closed wall, or gas already there) turns it into gas particles in free
+//   slots of the seed pool.
+// - `books_*`: the books' sums for the statistics (stats_out words 39-59).
+#import phasefluid::common::{
+    params, thermal, state_u, counters, p_pos, p_temp, p_phase, p_gas, cell_count, cell_total,
+    particle_count, to_grid, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
+    PHASE_GAS, PHASE_BURST, PHASE_OUTFLOW, PHASE_EVAPORATED, PHASE_FREE, C_SEEDED, C_REL_AIR, C_REL_VAP,
+    C_SEED_AIR, C_SEED_VAP, C_PEND_AIR, C_PEND_VAP, C_EVAPORATED, C_BOILING, gas_on,
+}
+
+// Mirrors `GpuBoiling` in src/gas/boiling.rs.
+struct Boiling {
+    // O2, N2: Henry's constant at 298.15 K (mol/(m^3 Pa)), van 't Hoff C (K), mole fraction,
+    // molar mass (kg/mol)
+    o2: vec4<f32>,
+    n2: vec4<f32>,
+    // boiling point (K), latent heat of vaporisation (J/kg), vapour threshold (J/kg),
+    // ambient pressure (Pa)
+    vapour: vec4<f32>,
+    // one release unit (kg), nucleation-site share, -, -
+    misc: vec4<f32>,
+    // seed pool: first slot, length; flags (BOIL_*); site seed
+    pool: vec4<u32>,
+}
+
+@group(3) @binding(6) var<uniform> boiling: Boiling;
+@group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
+// released air at [c], vapour at [cells + c], in units
+@group(3) @binding(9) var<storage, read_write> cell_release: array<atomic<u32>>;
+@group(3) @binding(10) var<storage, read_write> gas_partials: array<vec4<f32>>;
+
+const SEED_UNITS: u32 = 65536u;
+const BOIL_DISSOLVED: u32 = 1u;
+const BOIL_VAPOUR: u32 = 2u;
+// gas particles one cell seeds per frame at most
+const MAX_SEEDS: u32 = 4u;
+const T_STANDARD: f32 = 298.15;
+
+// Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
+fn add64(c: u32, x: u32) {
+    let old = atomicAdd(&counters[c], x);
+    if old + x < old {
+        atomicAdd(&counters[c + 1u], 1u);
+    }
+}
+
+// Saturation vapour pressure of water, Pa (Buck 1981).
+fn vapour_pressure(t: f32) -> f32 {
+    let c = t - 273.15;
+    return 611.21 * exp((18.678 - c / 234.5) * (c / (257.14 + c)));
+}
+
+fn henry(g: vec4<f32>, inv: f32) -> f32 {
+    return g.x * exp(g.y * inv) * g.z * g.w;
+}
+
+// Air a cubic metre of water holds at temperature t, kg/m^3 (`air_solubility` in Rust).
+fn saturation(t: f32) -> f32 {
+    let p_air = max(boiling.vapour.w - vapour_pressure(t), 0.0);
+    let inv = 1.0 / max(t, 1.0) - 1.0 / T_STANDARD;
+    return (henry(boiling.o2, inv) + henry(boiling.n2, inv)) * p_air;
+}
+
+// Air a liquid particle holding `mass` kg of water dissolves at saturation, kg.
+fn capacity_kg(t: f32, mass: f32) -> f32 {
+    return mass / params.material.x * saturation(t);
+}
+
+fn flag(b: u32) -> bool {
+    return (boiling.pool.z & b) != 0u;
+}
+
+fn cell_of(x: vec3<f32>) -> u32 {
+    let c = clamp(vec3<i32>(floor(to_grid(x))), vec3<i32>(0), dims() - vec3<i32>(1));
+    return cell_index(c);
+}
+
+// Whole units of `kg` (at most 2^31, so they fit the u32 books).
+fn units(kg: f32) -> u32 {
+    return u32(clamp(floor(kg / boiling.misc.x), 0.0, 2147483648.0));
+}
+
+// At the start of a frame, after the spawns: a new liquid particle holds its air at
+// saturation for its spawn temperature.
+@compute @workgroup_size(64)
+fn dissolve(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] != PHASE_LIQUID || p_gas[i].w != 0.0 {
+        return;
+    }
+    let s = select(0.0, capacity_kg(p_temp[i], params.material.y), flag(BOIL_DISSOLVED));
+    p_gas[i] = vec4<f32>(s, 0.0, 0.0, 1.0);
+}
+
+@compute @workgroup_size(64)
+fn release(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] != PHASE_LIQUID {
+        return;
+    }
+    let m = params.material.y;
+    let unit_kg = boiling.misc.x;
+    var g = p_gas[i];
+    var t = p_temp[i];
+    let c = cell_of(p_pos[i].xyz);
+    if flag(BOIL_VAPOUR) {
+        let tb = boiling.vapour.x;
+        let left = m - g.y;
+        let cap = left * thermal.liquid.z;
+        if t > tb {
+            g.z += cap * (t - tb);
+            t = tb;
+        } else if g.z > 0.0 {
+            // cooled below the boiling point: the store is sensible heat again
+            let back = min(g.z / cap, tb - t);
+            t += back;
+            g.z = max(g.z - back * cap, 0.0);
+        }
+        let threshold = boiling.vapour.z * left;
+        if g.z > threshold {
+            let u = units(min((g.z - threshold) / boiling.vapour.y, left));
+            if u > 0u {
+                let kg = f32(u) * unit_kg;
+                g.y += kg;
+                g.z = max(g.z - kg * boiling.vapour.y, 0.0);
+                add64(C_REL_VAP, u);
+                atomicAdd(&cell_release[cell_total() + c], u);
+            }
+            atomicAdd(&counters[C_BOILING], 1u);
+        }
+    }
+    if flag(BOIL_DISSOLVED) {
+        let u = units(g.x - capacity_kg(t, m - g.y));
+        if u > 0u {
+            g.x -= f32(u) * unit_kg;
+            add64(C_REL_AIR, u);
+            atomicAdd(&cell_release[c], u);
+        }
+    }
+    p_gas[i] = g;
+    p_temp[i] = t;
+    if g.y >= m - unit_kg {
+        // all of it is vapour now (what is left of the last unit stays in its books)
+        p_phase[i] = PHASE_EVAPORATED;
+    }
+}
+
+fn hash(x: u32) -> u32 {
+    var h = x * 747796405u + 2891336453u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    return (h >> 22u) ^ h;
+}
+
+// A preset nucleation site: a cell on a closed wall of the domain, chosen at random (fixed
+// for the run) with the share boiling.misc.y.
+fn preset_site(c: u32) -> bool {
+    let x = cell_coord(c);
+    let n = dims();
+    var wall = false;
+    for (var a = 0u; a < 3u; a++) {
+        wall = wall || (x[a] == 0 && !wall_open(2u * a)) || (x[a] == n[a] - 1 && !wall_open(2u * a + 1u));
+    }
+    if !wall {
+        return false;
+    }
+    return f32(hash(c ^ boiling.pool.w) >> 8u) < boiling.misc.y * 16777216.0;
+}
+
+@compute @workgroup_size(64)
+fn seed(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() {
+        return;
+    }
+    let site = preset_site(c) || (gas_on() && atomicLoad(&cell_count[cell_total() + c]) > 0u);
+    if !site {
+        return;
+    }
+    // a site gathers what the cells around it released: a cell's own release is a small
+    // part of a gas particle (water at 20 °C holds a fiftieth of its volume of air), so
+    // gas collects at the sites as it does on a pot's wall and on a rising bubble. Every
+    // take is an exchange, so a unit is taken by one site only.
+    var a = atomicExchange(&cell_release[c], 0u);
+    var v = atomicExchange(&cell_release[cell_total() + c], 0u);
+    let x = cell_coord(c);
+    for (var k = 0; k < 125; k++) {
+        let o = vec3<i32>(k % 5 - 2, (k / 5) % 5 - 2, k / 25 - 2);
+        let y = x + o;
+        if all(o == vec3<i32>(0)) || any(y < vec3<i32>(0)) || any(y >= dims()) {
+            continue;
+        }
+        let j = cell_index(y);
+        if atomicLoad(&cell_release[j]) > 0u {
+            a += atomicExchange(&cell_release[j], 0u);
+        }
+        if atomicLoad(&cell_release[cell_total() + j]) > 0u {
+            v += atomicExchange(&cell_release[cell_total() + j], 0u);
+        }
+    }
+    let h = params.origin_h.w;
+    let lo = params.origin_h.xyz + vec3<f32>(cell_coord(c)) * h;
+    for (var k = 0u; k < MAX_SEEDS; k++) {
+        if a < SEED_UNITS && v < SEED_UNITS && a + v < SEED_UNITS {
+            break;
+        }
+        let s = atomicAdd(&counters[C_SEEDED], 1u);
+        if s >= boiling.pool.y {
+            // the pool is used up: the gas stays in its cell, counted
+            atomicSub(&counters[C_SEEDED], 1u);
+            break;
+        }
+        // the particle's composition is the cell's, in whole units
+        var ua = u32(round(f32(SEED_UNITS) * f32(a) / (f32(a) + f32(v))));
+        ua = min(ua, a);
+        var uv = SEED_UNITS - ua;
+        if uv > v {
+            uv = v;
+            ua = SEED_UNITS - v;
+        }
+        a -= ua;
+        v -= uv;
+        add64(C_SEED_AIR, ua);
+        add64(C_SEED_VAP, uv);
+        let i = boiling.pool.x + s;
+        let r = vec3<f32>(
+            f32(hash(c * 3u + k * 7919u + state_u.step * 104729u) >> 8u),
+            f32(hash(c * 5u + k * 6151u + state_u.step * 15485863u) >> 8u),
+            f32(hash(c * 11u + k * 3571u + state_u.step * 32452843u) >> 8u),
+        ) / 16777216.0;
+        p_pos[i] = vec4<f32>(lo + (0.1 + 0.8 * r) * h, 0.0);
+        p_gas[i] = vec4<f32>(f32(ua) * boiling.misc.x, f32(uv) * boiling.misc.x, 0.0, 2.0);
+        p_phase[i] = PHASE_GAS;
+    }
+    // what is left waits in the site's cell
+    atomicAdd(&cell_release[c], a);
+    atomicAdd(&cell_release[cell_total() + c], v);
+}
+
+@compute @workgroup_size(1)
+fn books_begin() {
+    for (var k = C_PEND_AIR; k <= C_BOILING; k++) {
+        atomicStore(&counters[k], 0u);
+    }
+}
+
+var<workgroup> red: array<vec4<f32>, 64>;
+var<workgroup> red_b: array<vec4<f32>, 64>;
+
+// Per workgroup: (dissolved air kg, vapour taken kg, stored heat J, solubility kg at the
+// particles' temperatures) over matter, and (air kg, vapour kg) over gas and burst gas.
+@compute @workgroup_size(64)
+fn books_particles(
+    @builtin(global_invocation_id) id: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+) {
+    let i = id.x;
+    var a = vec4<f32>(0.0);
+    var b = vec4<f32>(0.0);
+    if i < particle_count() {
+        let ph = p_phase[i];
+        let g = p_gas[i];
+        if g.w == 2.0 {
+            // seeded gas: in a bubble, or gone (burst, or out through an open wall)
+            if ph == PHASE_GAS {
+                b = vec4<f32>(g.x, g.y, 0.0, 0.0);
+            } else {
+                b = vec4<f32>(0.0, 0.0, g.x, g.y);
+            }
+        } else if ph == PHASE_LIQUID || ph == PHASE_SOLID || ph == PHASE_EVAPORATED || ph == PHASE_OUTFLOW {
+            var s = 0.0;
+            if ph == PHASE_LIQUID && flag(BOIL_DISSOLVED) {
+                s = capacity_kg(p_temp[i], params.material.y - g.y);
+            }
+            a = vec4<f32>(g.x, g.y, g.z, s);
+            if ph == PHASE_EVAPORATED {
+                atomicAdd(&counters[C_EVAPORATED], 1u);
+            }
+        }
+    }
+    red[lid] = a;
+    red_b[lid] = b;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+            red_b[lid] += red_b[lid + off];
+        }
+        workgroupBarrier();
+    }
+    if lid == 0u {
+        gas_partials[2u * wg.x] = red[0];
+        gas_partials[2u * wg.x + 1u] = red_b[0];
+    }
+}
+
+@compute @workgroup_size(64)
+fn books_cells(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() {
+        return;
+    }
+    let a = atomicLoad(&cell_release[c]);
+    let v = atomicLoad(&cell_release[cell_total() + c]);
+    if a > 0u {
+        add64(C_PEND_AIR, a);
+    }
+    if v > 0u {
+        add64(C_PEND_VAP, v);
+    }
+}
+
+@compute @workgroup_size(64)
+fn books_finish(@builtin(local_invocation_index) lid: u32) {
+    let groups = (particle_count() + 63u) / 64u;
+    var a = vec4<f32>(0.0);
+    var b = vec4<f32>(0.0);
+    for (var k = lid; k < groups; k += 64u) {
+        a += gas_partials[2u * k];
+        b += gas_partials[2u * k + 1u];
+    }
+    red[lid] = a;
+    red_b[lid] = b;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+            red_b[lid] += red_b[lid + off];
+        }
+        workgroupBarrier();
+    }
+    if lid != 0u {
+        return;
+    }
+    // the step this row belongs to (the core's stats stage counts it after this one)
+    stats_out[39] = state_u.step + 1u;
+    let s = red[0];
+    let g = red_b[0];
+    let words = array<f32, 8>(s.x, s.y, s.z, s.w, g.x, g.y, g.z, g.w);
+    for (var k = 0u; k < 8u; k++) {
+        stats_out[40u + k] = bitcast<u32>(words[k]);
+    }
+    for (var k = 0u; k < 12u; k++) {
+        stats_out[48u + k] = atomicLoad(&counters[C_REL_AIR + k]);
+    }
+    stats_out[60] = atomicLoad(&counters[C_SEEDED]);
+    stats_out[61] = boiling.pool.y;
+    stats_out[62] = atomicLoad(&counters[C_EVAPORATED]);
+    stats_out[63] = atomicLoad(&counters[C_BOILING]);
+}
