@@ -15,7 +15,7 @@
     params, thermal, state_u, counters, p_pos, p_temp, p_phase, p_gas, cell_count, cell_total,
     particle_count, to_grid, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
     PHASE_GAS, PHASE_BURST, PHASE_OUTFLOW, PHASE_EVAPORATED, PHASE_FREE, C_SEEDED, C_REL_AIR, C_REL_VAP,
-    C_SEED_AIR, C_SEED_VAP, C_PEND_AIR, C_PEND_VAP, C_EVAPORATED, C_BOILING, gas_on,
+    C_SEED_AIR, C_SEED_VAP, C_PEND_AIR, C_PEND_VAP, C_EVAPORATED, C_BOILING, gas_on, heat_cell,
 }
 
 // Mirrors `GpuBoiling` in src/gas/boiling.rs.
@@ -105,7 +105,19 @@ fn dissolve(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn release(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] != PHASE_LIQUID {
+    if i >= particle_count() {
+        return;
+    }
+    if p_phase[i] == PHASE_GAS {
+        // gas takes its cell's temperature (this frame's heat splat; the heat stage does
+        // not update gas, which must not melt or freeze)
+        let cell = heat_cell[cell_of(p_pos[i].xyz)];
+        if cell.w != 0.0 {
+            p_temp[i] = cell.x;
+        }
+        return;
+    }
+    if p_phase[i] != PHASE_LIQUID {
         return;
     }
     let m = params.material.y;

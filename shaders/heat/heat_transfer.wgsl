@@ -360,7 +360,9 @@ fn cell_temperatures(ci: u32) -> vec2<f32> {
 @compute @workgroup_size(64)
 fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) {
+    // gas splats as liquid would (so a bubble is thermally water) but never melts or
+    // freezes: the gas's release stage gives it its cell's temperature
+    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
         return;
     }
     let g = to_grid(p_pos[i].xyz);
@@ -404,12 +406,6 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     // in a cell that a 1000 °C emitter heats); the clamp to the physical range only acts then.
     let bounds = physical_bounds();
     let target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
-    if p_phase[i] == PHASE_GAS {
-        // gas takes its cells' temperature (it splats as liquid would, so a bubble is
-        // thermally water) and never melts or freezes
-        p_temp[i] = clamp(target_t, bounds.x, bounds.y);
-        return;
-    }
     // specific enthalpy relative to solid at the melting point
     var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
     e += select(cl, cs, solid) * (target_t - t0);

@@ -209,7 +209,7 @@ fn main() -> ExitCode {
 }
 
 fn csv_header(stages: &[&str]) -> String {
-    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage,burst,gas_kg,burst_kg".to_string();
+    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage,burst,gas_kg,burst_kg,dissolved_kg,air_released_kg,vapour_kg,pending_air_kg,pending_vapour_kg,seeded,boiling,evaporated".to_string();
     for s in stages {
         h.push_str(&format!(",ms_{s}"));
     }
@@ -252,6 +252,24 @@ fn csv_row(r: &FluidStatsRow, stages: &[&str]) -> String {
         r.gas_mass(),
         r.burst_mass()
     );
+    // the release stage's books (empty where it did not run)
+    match &r.gas_books {
+        Some(b) => {
+            let (pa, pv) = b.pending();
+            s.push_str(&format!(
+                ",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{}",
+                b.dissolved,
+                b.released_air(),
+                b.released_vapour(),
+                pa,
+                pv,
+                b.seeded,
+                b.boiling,
+                b.evaporated
+            ));
+        }
+        None => s.push_str(",,,,,,,,"),
+    }
     for name in stages {
         match r.stage(name) {
             Some(ms) => s.push_str(&format!(",{ms:.4}")),

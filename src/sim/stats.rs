@@ -178,9 +178,13 @@ pub struct BodyRow {
 }
 
 impl FluidStatsRow {
-    /// Liquid mass, kg.
+    /// Liquid mass, kg: its particles, less the mass boiling turned into vapour.
     pub fn liquid_mass(&self) -> f32 {
-        self.liquid as f32 * self.particle_mass
+        let whole = self.liquid as f32 * self.particle_mass;
+        match &self.gas_books {
+            Some(b) => whole + b.evaporated as f32 * self.particle_mass - b.vapour_taken as f32,
+            None => whole,
+        }
     }
 
     /// Whether the optional stage `name` (`"heat"` or `"rigid"`) did work this frame.
