@@ -269,15 +269,41 @@ fn inspector(
                 ui.end_row();
                 ui.label("gas");
                 ui.label(row.gas.to_string());
-                ui.label("–");
+                ui.label(format!("{:.3e}", row.gas_mass()));
                 ui.label("–");
                 ui.end_row();
+                if row.burst > 0 {
+                    ui.label("burst at the surface");
+                    ui.label(row.burst.to_string());
+                    ui.label(format!("{:.3e}", row.burst_mass()));
+                    ui.end_row();
+                }
                 if row.outflow > 0 {
                     ui.label("left by open walls");
                     ui.label(row.outflow.to_string());
                     ui.end_row();
                 }
             });
+            if let Some(b) = &row.gas_books {
+                let (pa, pv) = b.pending();
+                ui.label(format!(
+                    "air: {:.2} mg dissolved, {:.2} mg released ({:.2} mg waiting at no site)",
+                    b.dissolved * 1e6,
+                    b.released_air() * 1e6,
+                    pa * 1e6
+                ));
+                ui.label(format!(
+                    "vapour: {:.3} g made ({:.3} g waiting); {}",
+                    b.released_vapour() * 1e3,
+                    pv * 1e3,
+                    if b.boiling > 0 {
+                        format!("boiling ({} particles)", b.boiling)
+                    } else {
+                        "not boiling".into()
+                    }
+                ));
+                ui.label(format!("seed pool: {} of {} slots used", b.seeded, b.pool));
+            }
             for b in bodies.iter() {
                 ui.label(format!(
                     "ice body {}: {:.4} kg, {} particles, at ({:.3}, {:.3}, {:.3})",

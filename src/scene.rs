@@ -156,6 +156,27 @@ pub enum SceneBody {
         #[serde(default)]
         dynamic: bool,
     },
+    /// A source of bubbles ([`crate::gas::GasInjector`]): `rate` m³/s of gas from a box of
+    /// `size` centred at `center` (a sphere of `radius` when that is > 0).
+    GasInjector {
+        /// Centre, m.
+        #[serde(with = "vec3_serde")]
+        center: Vec3,
+        /// Box size, m.
+        #[serde(default, with = "vec3_serde")]
+        size: Vec3,
+        /// Sphere radius, m (0: a box).
+        #[serde(default)]
+        radius: f32,
+        /// Gas volume per second, m³/s.
+        rate: f32,
+        /// Initial velocity, m/s.
+        #[serde(default, with = "vec3_serde")]
+        velocity: Vec3,
+        /// Releasing at the start.
+        #[serde(default = "enabled")]
+        enabled: bool,
+    },
     /// A heat emitter: a region or wall held at a temperature or heating with a power.
     HeatEmitter {
         /// Where it acts.
@@ -548,7 +569,9 @@ impl FluidScene {
                         },
                         at(center),
                     ),
-                    SceneBody::HeatEmitter { .. } => return None,
+                    SceneBody::HeatEmitter { .. } | SceneBody::GasInjector { .. } => {
+                        return None;
+                    }
                 };
                 Some((i, s, t))
             })
@@ -718,6 +741,11 @@ impl FluidScene {
         }
         for (i, e, t) in self.emitters() {
             commands.spawn((Name::new(format!("phasefluid/emitter{i}")), e, t));
+        }
+        for (i, b) in self.bodies.iter().enumerate() {
+            if let Some((inj, t)) = crate::gas::injector::from_scene(b) {
+                commands.spawn((Name::new(format!("phasefluid/injector{i}")), inj, t));
+            }
         }
         Ok(e)
     }

@@ -698,3 +698,21 @@ fn gas_bursts_at_free_air_and_bubbles_rise() {
         "gas centroid at y = {mean} m after 0.2 s, started at 0.06 m"
     );
 }
+
+/// Dissolved air (issue #16, eq. 10-12 with REFERENCE.md §3's T⊖ = 298.15 K): water heated
+/// evenly from 20 °C to 92 °C gives up its air as Henry's law with van 't Hoff dependence
+/// says, within the issue's 1 % at every step (the law evaluated in Rust, at the GPU's mean
+/// temperature), starting saturated; and a pot boiling hard from 96 °C, whose vapour fills the
+/// seed pool within frames, keeps every kilogram of air and vapour booked at every step (to
+/// 1e-6 of the total mass; the integer parts exactly).
+#[test]
+fn dissolved_air_follows_henry_and_the_books_close() {
+    let _g = gpu();
+    for rep in [
+        validate::henry_release(Size::Small),
+        validate::gas_balance(Size::Small),
+    ] {
+        let rep = rep.unwrap_or_else(|e| panic!("{e}"));
+        assert_all_pass(&rep);
+    }
+}

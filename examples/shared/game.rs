@@ -6,7 +6,8 @@
 //!   temperature, speed);
 //! - hold the left mouse button to pour water where the cursor points (`Pour`);
 //! - right click drops an ice cube there (`IceDrop`);
-//! - `B` toggles every heat emitter, the burner (`Burner`).
+//! - `B` toggles every heat emitter, the burner; `↑` and `↓` turn it up and down (10 K, or
+//!   25 % of its power).
 //!
 //! Under `--headless` there is no window and no mouse: an autopilot pours and drops ice on
 //! a schedule, every camera renders into an image, and frames are saved to `--out`.
@@ -20,6 +21,7 @@ use clap::Parser;
 use phasefluid::{
     headless::{HeadlessRun, headless_plugins, run_headless},
     inspector::{FluidViewKind, InspectorView, PhaseFluidInspectorPlugin},
+    heat::HeatOutput,
     prelude::*,
     scene::SceneBody,
 };
@@ -209,6 +211,23 @@ fn keys(
     if keys.just_pressed(KeyCode::KeyB) {
         for mut e in emitters.iter_mut() {
             e.enabled = !e.enabled;
+        }
+    }
+    // the burner (every emitter): up and down by 10 K, or 25 % of its power
+    let step = if keys.just_pressed(KeyCode::ArrowUp) {
+        1.0
+    } else if keys.just_pressed(KeyCode::ArrowDown) {
+        -1.0
+    } else {
+        0.0
+    };
+    if step != 0.0 {
+        for mut e in emitters.iter_mut() {
+            e.output = match e.output {
+                HeatOutput::Temperature(t) => HeatOutput::Temperature((t + 10.0 * step).max(1.0)),
+                HeatOutput::Power(p) => HeatOutput::Power(p * 1.25f32.powf(step)),
+            };
+            info!("burner: {:?}", e.output);
         }
     }
 }

@@ -121,6 +121,22 @@ const C_PEND_AIR: u32 = 39u;
 const C_PEND_VAP: u32 = 41u;
 const C_EVAPORATED: u32 = 43u;
 const C_BOILING: u32 = 44u;
+// Seeded gas that burst gives its slot back to the pool (a stack in seed_free, C_FREE_TOP
+// entries): the burst gas is then booked here, cumulative: particles, air and vapour (units,
+// lo/hi pairs); and seeding events in all.
+const C_FREE_TOP: u32 = 45u;
+const C_GONE: u32 = 46u;
+const C_GONE_AIR: u32 = 47u;
+const C_GONE_VAP: u32 = 49u;
+const C_SEEDS: u32 = 51u;
+
+// Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
+fn add64(c: u32, x: u32) {
+    let old = atomicAdd(&counters[c], x);
+    if old + x < old {
+        atomicAdd(&counters[c + 1u], 1u);
+    }
+}
 
 // particle phases
 const PHASE_LIQUID: u32 = 0u;

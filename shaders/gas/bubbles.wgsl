@@ -15,11 +15,13 @@
     params, counters, p_pos, p_phase, cell_flag, cell_index, cell_total, particle_count, dims,
     flag_at, to_grid, wall_open, unit, CELL_AIR, CELL_GAS, PHASE_GAS, PHASE_BURST, C_BURST_CHANGED,
     C_STAGES_RUN, PHASE_LIQUID, cell_weight, stencil, corner, clamp_to_walls, cell_size, gas_on,
+    p_gas, add64, C_GONE, C_GONE_AIR, C_GONE_VAP, C_FREE_TOP, PHASE_FREE,
 }
 
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
 // 1: this gas cell is connected to free air (this frame's fill)
 @group(3) @binding(8) var<storage, read_write> gas_open: array<u32>;
+@group(3) @binding(11) var<storage, read_write> seed_free: array<u32>;
 
 // The fill's indirect slot (ARGS_BURST in src/sim/gpu/buffers.rs).
 const ARGS_BURST: u32 = 48u;
@@ -124,10 +126,26 @@ fn burst_remove(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let g = to_grid(p_pos[i].xyz);
     let c = clamp(vec3<i32>(floor(g)), vec3<i32>(0), dims() - vec3<i32>(1));
-    if is_open(c) {
-        p_phase[i] = PHASE_BURST;
+    if !is_open(c) {
+        return;
     }
+    let books = p_gas[i];
+    if books.w != 2.0 {
+        p_phase[i] = PHASE_BURST;
+        return;
+    }
+    // seeded gas (gas/release.wgsl) is booked and gives its slot back to the seed pool
+    let ua = u32(books.z);
+    add64(C_GONE_AIR, ua);
+    add64(C_GONE_VAP, SEED_UNITS - ua);
+    atomicAdd(&counters[C_GONE], 1u);
+    p_phase[i] = PHASE_FREE;
+    p_gas[i] = vec4<f32>(0.0);
+    seed_free[atomicAdd(&counters[C_FREE_TOP], 1u)] = i;
 }
+
+// Units of a gas particle's mass (SEED_UNITS in gas/release.wgsl).
+const SEED_UNITS: u32 = 65536u;
 
 // Largest move of one separation pass, in cells.
 const SEPARATE_STEP: f32 = 0.25;

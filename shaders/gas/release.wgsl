@@ -10,12 +10,13 @@
 // - `seed` (per cell): a cell holding a gas particle's worth that has a nucleation site (a
 //   preset site on a closed wall, or gas already there) turns it into gas particles in free
 //   slots of the seed pool.
-// - `books_*`: the books' sums for the statistics (stats_out words 39-59).
+// - `books_*`: the books' sums for the statistics (stats_out words 39-70).
 #import phasefluid::common::{
-    params, thermal, state_u, counters, p_pos, p_temp, p_phase, p_gas, cell_count, cell_total,
+    params, thermal, state_u, counters, p_pos, p_vel, p_temp, p_phase, p_gas, cell_count, cell_total,
     particle_count, to_grid, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
     PHASE_GAS, PHASE_BURST, PHASE_OUTFLOW, PHASE_EVAPORATED, PHASE_FREE, C_SEEDED, C_REL_AIR, C_REL_VAP,
     C_SEED_AIR, C_SEED_VAP, C_PEND_AIR, C_PEND_VAP, C_EVAPORATED, C_BOILING, gas_on, heat_cell,
+    add64, C_FREE_TOP, C_GONE, C_GONE_AIR, C_GONE_VAP, C_SEEDS,
 }
 
 // Mirrors `GpuBoiling` in src/gas/boiling.rs.
@@ -38,6 +39,8 @@ struct Boiling {
 // released air at [c], vapour at [cells + c], in units
 @group(3) @binding(9) var<storage, read_write> cell_release: array<atomic<u32>>;
 @group(3) @binding(10) var<storage, read_write> gas_partials: array<vec4<f32>>;
+// free slots of the seed pool given back by burst gas (C_FREE_TOP of them)
+@group(3) @binding(11) var<storage, read_write> seed_free: array<u32>;
 
 const SEED_UNITS: u32 = 65536u;
 const BOIL_DISSOLVED: u32 = 1u;
@@ -45,14 +48,6 @@ const BOIL_VAPOUR: u32 = 2u;
 // gas particles one cell seeds per frame at most
 const MAX_SEEDS: u32 = 4u;
 const T_STANDARD: f32 = 298.15;
-
-// Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
-fn add64(c: u32, x: u32) {
-    let old = atomicAdd(&counters[c], x);
-    if old + x < old {
-        atomicAdd(&counters[c + 1u], 1u);
-    }
-}
 
 // Saturation vapour pressure of water, Pa (Buck 1981).
 fn vapour_pressure(t: f32) -> f32 {
@@ -188,6 +183,22 @@ fn preset_site(c: u32) -> bool {
     return f32(hash(c ^ boiling.pool.w) >> 8u) < boiling.misc.y * 16777216.0;
 }
 
+// A free slot of the seed pool: one that burst gas gave back, else the next never used;
+// 0xffffffff when there is none. Every take is an atomic step, so no slot is given twice.
+fn take_slot() -> u32 {
+    let t = atomicSub(&counters[C_FREE_TOP], 1u);
+    if t >= 1u && t <= boiling.pool.y {
+        return seed_free[t - 1u];
+    }
+    atomicAdd(&counters[C_FREE_TOP], 1u);
+    let s = atomicAdd(&counters[C_SEEDED], 1u);
+    if s >= boiling.pool.y {
+        atomicSub(&counters[C_SEEDED], 1u);
+        return 0xffffffffu;
+    }
+    return boiling.pool.x + s;
+}
+
 @compute @workgroup_size(64)
 fn seed(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
@@ -225,10 +236,9 @@ fn seed(@builtin(global_invocation_id) id: vec3<u32>) {
         if a < SEED_UNITS && v < SEED_UNITS && a + v < SEED_UNITS {
             break;
         }
-        let s = atomicAdd(&counters[C_SEEDED], 1u);
-        if s >= boiling.pool.y {
+        let i = take_slot();
+        if i == 0xffffffffu {
             // the pool is used up: the gas stays in its cell, counted
-            atomicSub(&counters[C_SEEDED], 1u);
             break;
         }
         // the particle's composition is the cell's, in whole units
@@ -243,14 +253,16 @@ fn seed(@builtin(global_invocation_id) id: vec3<u32>) {
         v -= uv;
         add64(C_SEED_AIR, ua);
         add64(C_SEED_VAP, uv);
-        let i = boiling.pool.x + s;
         let r = vec3<f32>(
             f32(hash(c * 3u + k * 7919u + state_u.step * 104729u) >> 8u),
             f32(hash(c * 5u + k * 6151u + state_u.step * 15485863u) >> 8u),
             f32(hash(c * 11u + k * 3571u + state_u.step * 32452843u) >> 8u),
         ) / 16777216.0;
         p_pos[i] = vec4<f32>(lo + (0.1 + 0.8 * r) * h, 0.0);
-        p_gas[i] = vec4<f32>(f32(ua) * boiling.misc.x, f32(uv) * boiling.misc.x, 0.0, 2.0);
+        // (air kg, vapour kg, air units, seeded): the units go back to the books on bursting
+        p_gas[i] = vec4<f32>(f32(ua) * boiling.misc.x, f32(uv) * boiling.misc.x, f32(ua), 2.0);
+        atomicAdd(&counters[C_SEEDS], 1u);
+        p_vel[i] = vec4<f32>(0.0);
         p_phase[i] = PHASE_GAS;
     }
     // what is left waits in the site's cell
@@ -369,4 +381,8 @@ fn books_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[61] = boiling.pool.y;
     stats_out[62] = atomicLoad(&counters[C_EVAPORATED]);
     stats_out[63] = atomicLoad(&counters[C_BOILING]);
+    // the recycled slots and the gas that burst from them
+    for (var k = 0u; k < 7u; k++) {
+        stats_out[64u + k] = atomicLoad(&counters[C_FREE_TOP + k]);
+    }
 }

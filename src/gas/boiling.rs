@@ -13,6 +13,9 @@
 //!   is stored (the paper's ΔL_p). Beyond `vapour_threshold` (the paper's L_THmax, J/kg) the
 //!   store turns liquid mass into vapour at `latent_heat_vaporisation` (eq. 9's c_trans), taken
 //!   from the particle. A particle whose whole mass is vapour is `evaporated` (kept, counted).
+//!   Under `thermal_time_scale` s > 1 (heat flowing s times faster, so that a pot heats in
+//!   seconds), each kilogram of vapour takes s·L_v: vapour forms at the rate the physical heat
+//!   flow would make it, not s times faster (which would fill a game's pot with steam).
 //!   Below the boiling point a particle's store returns to sensible heat first, so a boil
 //!   stops when cold water (or melting ice) cools the bottom.
 //! - **Seeding** (paper §4.3). Released air and vapour are summed per cell in integer units
@@ -163,15 +166,18 @@ pub const BOIL_DISSOLVED: u32 = 1;
 pub const BOIL_VAPOUR: u32 = 2;
 
 impl GpuBoiling {
-    /// The uniform for `b`, a gas particle of `gas_particle_mass` kg, and the pool.
-    pub fn new(b: &Boiling, gas_particle_mass: f32, pool: (u32, u32)) -> Self {
+    /// The uniform for `b`, a gas particle of `gas_particle_mass` kg, the pool, and the
+    /// heat's time acceleration (`PhaseFluidSettings::thermal_time_scale`): heat flows that
+    /// much faster, and each kilogram of vapour takes that many times `L_v`, so a pot boils at
+    /// the rate its physical heat flow would make vapour (at 1, the physical rate).
+    pub fn new(b: &Boiling, gas_particle_mass: f32, pool: (u32, u32), time_scale: f32) -> Self {
         let g = |c: [f64; 4]| [c[0] as f32, c[1] as f32, c[2] as f32, c[3] as f32];
         Self {
             o2: g(OXYGEN),
             n2: g(NITROGEN),
             vapour: [
                 b.boiling_point,
-                b.latent_heat_vaporisation,
+                b.latent_heat_vaporisation * time_scale.max(1.0),
                 b.vapour_threshold,
                 b.ambient_pressure,
             ],

@@ -14,6 +14,7 @@
 //!   GPU, and the removal of the gas of every bubble it reaches (counted as `burst`, never
 //!   lost).
 //!
+//! - [`GasInjector`]: bubbles released at a rate from a region (a component and a scene body).
 //! - dissolved air and boiling ([`boiling`], `materials.boiling`): the `release` stage, after
 //!   the heat stage, releases gas by Henry's law and turns liquid above the boiling point into
 //!   vapour, and seeds gas particles at nucleation sites into a pool of slots reserved here.
@@ -23,7 +24,10 @@
 //! liquid's path (bit for bit; see `scripts/same-state.sh`).
 
 pub mod boiling;
+pub mod injector;
 pub mod stages;
+
+pub use injector::{GasInjector, InjectorRegion};
 
 use bevy::{
     prelude::*,
@@ -51,10 +55,12 @@ impl Plugin for GasPlugin {
         stages::register(&mut app.fluid_registry());
         app.init_resource::<GasFrame>()
             .init_resource::<SeedPool>()
+            .register_type::<GasInjector>()
             .add_plugins(ExtractResourcePlugin::<GasFrame>::default())
             .add_systems(
                 PostUpdate,
                 (
+                    injector::sync_injectors.in_set(FluidSystems::Configure),
                     reserve_seed_pool
                         .in_set(FluidSystems::Spawn)
                         .after(crate::sim::plan_spawns),
@@ -170,7 +176,14 @@ fn publish_gas(
     let release = active.domain.as_ref().and_then(|(d, _)| {
         d.materials
             .boiling
-            .map(|b| boiling::GpuBoiling::new(&b, d.gas_particle_mass(), pool.slots))
+            .map(|b| {
+                boiling::GpuBoiling::new(
+                    &b,
+                    d.gas_particle_mass(),
+                    pool.slots,
+                    settings.thermal_time_scale,
+                )
+            })
     });
     *frame = GasFrame {
         // `cull_idle_stages = false` runs it regardless, as it does every optional stage

@@ -114,7 +114,7 @@ pub struct GasBooks {
     pub gas_air: f64,
     /// See `gas_air`.
     pub gas_vapour: f64,
-    /// Air and vapour in burst gas particles.
+    /// Air and vapour in seeded gas particles that left through an open wall.
     pub burst_air: f64,
     /// See `burst_air`.
     pub burst_vapour: f64,
@@ -126,7 +126,7 @@ pub struct GasBooks {
     pub pending_units: (u64, u64),
     /// One unit, kg.
     pub unit_kg: f64,
-    /// Gas particles seeded so far, and the seed pool's slots.
+    /// Slots of the seed pool taken so far (never used before), and the pool's size.
     pub seeded: u32,
     /// See `seeded`.
     pub pool: u32,
@@ -134,6 +134,14 @@ pub struct GasBooks {
     pub evaporated: u32,
     /// Liquid particles that made vapour this frame (the pot is boiling while this stays up).
     pub boiling: u32,
+    /// Free slots given back to the pool by seeded gas that burst.
+    pub free_returned: u32,
+    /// Seeded gas particles that burst (their slots went back to the pool), so far.
+    pub gone: u32,
+    /// The air and vapour that burst from them, in units.
+    pub gone_units: (u64, u64),
+    /// Gas particles seeded so far (into new slots and returned ones).
+    pub seeds: u32,
 }
 
 impl GasBooks {
@@ -318,6 +326,10 @@ impl FluidStatsRow {
                     pool: w(61),
                     evaporated: w(62),
                     boiling: w(63),
+                    free_returned: w(64),
+                    gone: w(65),
+                    gone_units: (u64_at(66), u64_at(68)),
+                    seeds: w(70),
                 }
             }),
             bodies: (0..w(28).min(super::gpu::buffers::MAX_BODIES as u32))

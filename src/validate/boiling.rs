@@ -106,8 +106,8 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
             law0 * 1e6,
             last.time,
             bl.released_air() * 1e6,
-            bl.seeded,
-            last.burst
+            bl.seeds,
+            bl.gone
         ),
     );
     Ok(CaseReport {
@@ -143,19 +143,24 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
 
 /// The worst of the books' errors at one step, relative to the total mass, and whether the
 /// exact (integer) parts closed: released = pending + seeded in units, a seeded particle is
-/// exactly one gas particle's mass, every particle is in one phase or a free pool slot, and
-/// the gas in particles is the gas seeded.
+/// exactly one gas particle's mass, the seeded gas is in gas particles or booked as burst (its
+/// slot returned), every slot holds one phase or is free in the pool.
 fn books_error(r: &FluidStatsRow, b: &crate::stats::GasBooks, d0: f64, total: f64) -> (f64, bool) {
     let air = (b.dissolved + b.released_air() - d0).abs();
     let vapour = (b.vapour_taken - b.released_vapour()).abs();
-    let seeded = (b.seeded_units.0 + b.seeded_units.1) as f64 * b.unit_kg;
-    let in_particles = (b.gas_air + b.gas_vapour + b.burst_air + b.burst_vapour - seeded).abs();
+    // what was seeded is in gas particles, or burst (booked in units as it did)
+    let live = (b.seeded_units.0 + b.seeded_units.1 - b.gone_units.0 - b.gone_units.1) as f64;
+    let in_particles =
+        (b.gas_air + b.gas_vapour + b.burst_air + b.burst_vapour - live * b.unit_kg).abs();
+    let free = (b.pool - b.seeded + b.free_returned) as u64;
     let exact = b.released_units.0 == b.pending_units.0 + b.seeded_units.0
         && b.released_units.1 == b.pending_units.1 + b.seeded_units.1
-        && b.seeded_units.0 + b.seeded_units.1 == b.seeded as u64 * SEED_UNITS as u64
-        && r.gas + r.burst == b.seeded
-        && r.liquid + r.solid + r.gas + r.burst + r.outflow + b.evaporated + (b.pool - b.seeded)
-            == r.particles;
+        && b.seeded_units.0 + b.seeded_units.1 == b.seeds as u64 * SEED_UNITS as u64
+        && b.gone_units.0 + b.gone_units.1 == b.gone as u64 * SEED_UNITS as u64
+        && r.gas + b.gone == b.seeds
+        && b.seeds - b.gone + b.free_returned == b.seeded
+        && (r.liquid + r.solid + r.gas + r.burst + r.outflow + b.evaporated) as u64 + free
+            == r.particles as u64;
     (air.max(vapour).max(in_particles) / total, exact)
 }
 
@@ -241,8 +246,8 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
         ],
         table: vec![format!(
             "{n}^3, {} s, total {:.6} kg; boiling from {}; air released {:.4} mg (pending {:.4}), vapour \
-             {:.4} g (pending {:.4} g); {} of {} pool slots seeded, {} gas, {} burst, {} evaporated; \
-             worst books error {:.2e} of the total",
+             {:.4} g (pending {:.4} g); {} of {} pool slots used, {} seeded, {} gas, {} burst (slots \
+             returned), {} evaporated; worst books error {:.2e} of the total",
             last.time,
             total,
             boiling_from.map_or("never".into(), |t| format!("{t:.3} s")),
@@ -252,8 +257,9 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
             pv * 1e3,
             bl.seeded,
             bl.pool,
+            bl.seeds,
             last.gas,
-            last.burst,
+            bl.gone,
             bl.evaporated,
             worst
         )],

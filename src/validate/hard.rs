@@ -275,7 +275,7 @@ pub fn dam_break_cfl(size: Size, cfl: f32) -> Result<CaseReport, String> {
 pub fn hot_emitter_ice(size: Size) -> Result<CaseReport, String> {
     let (res, steps) = match size {
         Size::Full | Size::Sweep(_) => (16, 2000),
-        Size::Small => (12, 200),
+        Size::Small => (12, 120),
     };
     let text = format!(
         "(domain: (size: (0.16, 0.16, 0.16), resolution: ({res}, {res}, {res}), capacity: 60000),

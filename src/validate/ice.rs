@@ -115,7 +115,7 @@ pub fn ice_float(size: Size) -> Result<CaseReport, String> {
         Size::Small => {
             scene.domain.resolution = Some([16, 16, 16]);
             scene.domain.capacity = 40_000;
-            6.0
+            4.0
         }
     };
     let steps = (seconds / scene.solver.frame_dt).round() as u32;

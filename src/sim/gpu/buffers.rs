@@ -245,7 +245,7 @@ pub struct FluidBuffers {
 
 /// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
 /// `counters_u` holds as many, as `COUNTER_VEC4S` vec4s).
-pub const COUNTER_WORDS: u64 = 48;
+pub const COUNTER_WORDS: u64 = 64;
 
 /// A storage buffer that some kernels read through a uniform view.
 fn viewed(device: &RenderDevice, label: &str, size: u64) -> Buffer {
@@ -346,6 +346,8 @@ impl FluidBuffers {
             ("gas_open", 4 * cells),
             // released air, then vapour, per cell, in units of a gas particle / 65536
             ("cell_release", 8 * cells),
+            // the seed pool's free slots (gas that burst gives its slot back), a stack
+            ("seed_free", 4 * cap),
             // the gas books' reduction partials, two per particle workgroup
             ("gas_partials", 32 * groups_p),
         ]
