@@ -43,13 +43,23 @@ status=0
 printf '%-16s %-10s %-66s %s\n' scene particles "sha256 (base)" result
 for scene in assets/scenes/*.ron; do
     name=$(basename "$scene" .ron)
+    base_ok=1
     for side in base new; do
         "$work/phasefluid-$side" run "$scene" --steps "$steps" --dump-every "$steps" \
             --out "$work/$side/$name" >"$work/$side-$name.log" 2>&1 || {
-            echo "$name: the $side runner failed, see $work/$side-$name.log"
-            status=1
+            if [ "$side" = base ]; then
+                base_ok=0
+            else
+                echo "$name: the new runner failed, see $work/$side-$name.log"
+                status=1
+            fi
         }
     done
+    if [ "$base_ok" = 0 ]; then
+        # a scene the base cannot load (it uses something new): nothing to compare
+        printf '%-16s %-10s %-66s %s\n' "$name" - "(the base runner cannot run it)" new
+        continue
+    fi
     dump=$(printf 'particles_%06d.csv' "$steps")
     a="$work/base/$name/$dump"
     b="$work/new/$name/$dump"

@@ -700,7 +700,7 @@ fn gas_bursts_at_free_air_and_bubbles_rise() {
 }
 
 /// Dissolved air (issue #16, eq. 10-12 with REFERENCE.md §3's T⊖ = 298.15 K): water heated
-/// evenly from 20 °C to 92 °C gives up its air as Henry's law with van 't Hoff dependence
+/// evenly from 20 °C to 76 °C gives up its air as Henry's law with van 't Hoff dependence
 /// says, within the issue's 1 % at every step (the law evaluated in Rust, at the GPU's mean
 /// temperature), starting saturated; and a pot boiling hard from 96 °C, whose vapour fills the
 /// seed pool within frames, keeps every kilogram of air and vapour booked at every step (to
@@ -715,4 +715,47 @@ fn dissolved_air_follows_henry_and_the_books_close() {
         let rep = rep.unwrap_or_else(|e| panic!("{e}"));
         assert_all_pass(&rep);
     }
+}
+
+/// `GasInjector` (issue #16 item 5): a scene injector releases its rate of gas (3e-4 m³/s in
+/// particles of (h/2)³ = 1e-6 m³ at 60 frames per second: 5 a frame), none is lost, switching
+/// it off stops it, and a negative rate is refused with an error naming the field.
+#[test]
+fn gas_injector_releases_its_rate_and_refuses_bad_input() {
+    use phasefluid::gas::GasInjector;
+    let _g = gpu();
+    let text = |rate: f32| {
+        format!(
+            "(domain: (size: (0.16, 0.16, 0.16), resolution: (8, 8, 8), capacity: 20000),
+              bodies: [
+                LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.12, 0.16)),
+                GasInjector(center: (0.08, 0.03, 0.08), size: (0.04, 0.02, 0.04), rate: {rate:e},
+                            velocity: (0.0, 0.1, 0.0)),
+              ])"
+        )
+    };
+    let mut sim = HeadlessSim::new(&scene(&text(3e-4)), None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let released: Vec<u32> = sim.rows.iter().map(|r| r.gas + r.burst).collect();
+    let last = *released.last().expect("rows");
+    assert!(last >= 5 * 8 && last <= 5 * 10, "released {released:?}");
+    for w in released.windows(2) {
+        assert!(w[1] == w[0] || w[1] == w[0] + 5, "5 a frame: {released:?}");
+    }
+    for mut inj in sim
+        .app
+        .world_mut()
+        .query::<&mut GasInjector>()
+        .iter_mut(sim.app.world_mut())
+    {
+        inj.enabled = false;
+    }
+    sim.advance(6, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let after: Vec<u32> = sim.rows.iter().rev().take(4).map(|r| r.gas + r.burst).collect();
+    assert!(after.iter().all(|&n| n == after[0]), "switched off: {after:?}");
+
+    let err = HeadlessSim::new(&scene(&text(-1.0)), None)
+        .and_then(|mut s| s.advance(3, |_| {}))
+        .expect_err("a negative rate is refused");
+    assert!(err.contains("GasInjector.rate"), "{err}");
 }

@@ -263,7 +263,7 @@ fn csv_row(r: &FluidStatsRow, stages: &[&str]) -> String {
                 b.released_vapour(),
                 pa,
                 pv,
-                b.seeded,
+                b.seeds,
                 b.boiling,
                 b.evaporated
             ));

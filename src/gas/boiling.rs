@@ -228,6 +228,37 @@ mod tests {
         }
     }
 
+    /// The shipped boiling scenes load, boil, and have room for their water and seed pool.
+    #[test]
+    fn the_boiling_scenes_load() {
+        let scenes = [
+            ("boiling_pot", include_str!("../../assets/scenes/boiling_pot.ron")),
+            ("boiling", include_str!("../../assets/scenes/paper/boiling.ron")),
+            (
+                "melting_boiling",
+                include_str!("../../assets/scenes/paper/melting_boiling.ron"),
+            ),
+        ];
+        for (name, text) in scenes {
+            let s = crate::scene::FluidScene::from_ron(text, name).unwrap_or_else(|e| panic!("{e}"));
+            let d = s.fluid_domain().unwrap_or_else(|e| panic!("{name}: {e}"));
+            let b = d.materials.boiling.unwrap_or_else(|| panic!("{name} does not boil"));
+            let water: u32 = s
+                .spawners()
+                .iter()
+                .map(|(_, sp, _)| match sp.shape {
+                    crate::domain::SpawnShape::Box { half_extents } => {
+                        let n = (2.0 * half_extents / d.particle_spacing(sp.phase)).round();
+                        (n.x * n.y * n.z) as u32
+                    }
+                    _ => 0,
+                })
+                .sum();
+            let pool = b.pool_size(d.capacity, d.capacity - water.min(d.capacity));
+            assert!(water + pool <= d.capacity && pool > 0, "{name}: {water} + {pool}");
+        }
+    }
+
     #[test]
     fn bad_values_name_the_field() {
         let b = Boiling {

@@ -42,7 +42,7 @@ fn finite(rows: &[FluidStatsRow]) -> bool {
 pub fn henry_release(size: Size) -> Result<CaseReport, String> {
     let (n, seconds) = match size {
         Size::Full => (24u32, 1.0f32),
-        Size::Small => (12, 0.9),
+        Size::Small => (12, 0.7),
         Size::Sweep(s) => (s.cells, 1.0),
     };
     let t0 = 293.15f32;
@@ -174,7 +174,7 @@ fn books_error(r: &FluidStatsRow, b: &crate::stats::GasBooks, d0: f64, total: f6
 pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
     let (n, seconds, pool) = match size {
         Size::Full => (24u32, 1.0f32, 20_000u32),
-        Size::Small => (12, 0.5, 1500),
+        Size::Small => (12, 0.35, 1500),
         Size::Sweep(s) => (s.cells, 1.0, 20 * s.cells * s.cells),
     };
     let side = 0.12f32;

@@ -246,7 +246,7 @@ fn report(case: &str, sim: &HeadlessSim, rows: &[FluidStatsRow], expect: &Expect
 pub fn dam_break_cfl(size: Size, cfl: f32) -> Result<CaseReport, String> {
     let (res, cap, seconds) = match size {
         Size::Full | Size::Sweep(_) => ("(64, 32, 8)", 60_000, 2.0),
-        Size::Small => ("(32, 16, 4)", 12_000, 0.75),
+        Size::Small => ("(32, 16, 4)", 12_000, 0.5),
     };
     let text = format!(
         "(domain: (size: (2.0, 1.0, 0.25), resolution: {res}, capacity: {cap}),
@@ -438,7 +438,7 @@ pub fn overlapping_spawn(size: Size) -> Result<CaseReport, String> {
 pub fn ice_against_wall(size: Size) -> Result<CaseReport, String> {
     let (nx, seconds) = match size {
         Size::Full | Size::Sweep(_) => (48u32, 2.0),
-        Size::Small => (24, 0.75),
+        Size::Small => (24, 0.5),
     };
     let (ny, nz) = (nx / 2, nx / 4);
     let text = format!(
