@@ -1,9 +1,8 @@
 //! The boiling pot (paper Fig. 6): a pot of water at 20 °C on a burner (its bottom wall held at
-//! 130 °C). The water carries dissolved air and gives it up as it warms, so small bubbles grow
-//! on the pot's walls well before 100 °C; then the bottom reaches the boiling point and vapour
-//! bubbles rise and burst at the surface. Drop ice into it (right click) and the boil stops
-//! while the ice melts, then starts again. Heat runs 2·10⁴ times faster than physical, so it
-//! happens in seconds (`assets/scenes/boiling_pot.ron`).
+//! 250 °C). The water carries dissolved air and gives it up as it warms, so bubbles grow on the
+//! pot's walls first; then the bottom reaches the boiling point and vapour bubbles rise and
+//! burst at the surface. Drop ice into it (right click) and watch it melt. Heat runs 5·10³
+//! times faster than physical, so the pot heats in seconds (`assets/scenes/boiling_pot.ron`).
 //!
 //! Controls: `↑`/`↓` turn the burner up and down by 10 K, `B` switches it off and on, right
 //! click drops a 3 cm ice cube (−15 °C), `V` cycles the view (surface, phase colours,

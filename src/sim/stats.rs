@@ -25,7 +25,8 @@ pub struct FluidStatsRow {
     pub solid: u32,
     /// Gas particles.
     pub gas: u32,
-    /// Gas particles whose bubble burst at the surface (kept, flagged, counted).
+    /// Gas particles whose bubble burst at the surface (kept, flagged, counted; seeded gas
+    /// that burst gave its slot back to the seed pool and is counted in its books).
     pub burst: u32,
     /// Mass of one gas particle, kg.
     pub gas_particle_mass: f32,
@@ -350,6 +351,13 @@ impl FluidStatsRow {
                 .collect(),
             stage_ms,
             stage_names: registry.stage_names(),
+        })
+        .map(|mut row| {
+            // seeded gas that burst gave its slot back: it is burst all the same
+            if let Some(b) = &row.gas_books {
+                row.burst += b.gone;
+            }
+            row
         })
     }
 }

@@ -159,7 +159,8 @@ fn books_error(r: &FluidStatsRow, b: &crate::stats::GasBooks, d0: f64, total: f6
         && b.gone_units.0 + b.gone_units.1 == b.gone as u64 * SEED_UNITS as u64
         && r.gas + b.gone == b.seeds
         && b.seeds - b.gone + b.free_returned == b.seeded
-        && (r.liquid + r.solid + r.gas + r.burst + r.outflow + b.evaporated) as u64 + free
+        && (r.liquid + r.solid + r.gas + (r.burst - b.gone) + r.outflow + b.evaporated) as u64
+            + free
             == r.particles as u64;
     (air.max(vapour).max(in_particles) / total, exact)
 }
