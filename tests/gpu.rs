@@ -210,7 +210,8 @@ fn hot_emitter_against_cold_ice_stays_finite() {
           ])",
     );
     let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
-    sim.advance(200, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    // 80 frames (4,000 s of heat): the 2,000-step run is the hard case `hot-emitter-ice`
+    sim.advance(80, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let n0 = sim.rows[0].particles;
     for r in &sim.rows {
         assert_eq!(r.liquid + r.solid, n0, "step {}", r.step);
@@ -751,8 +752,17 @@ fn gas_injector_releases_its_rate_and_refuses_bad_input() {
         inj.enabled = false;
     }
     sim.advance(6, |_| {}).unwrap_or_else(|e| panic!("{e}"));
-    let after: Vec<u32> = sim.rows.iter().rev().take(4).map(|r| r.gas + r.burst).collect();
-    assert!(after.iter().all(|&n| n == after[0]), "switched off: {after:?}");
+    let after: Vec<u32> = sim
+        .rows
+        .iter()
+        .rev()
+        .take(4)
+        .map(|r| r.gas + r.burst)
+        .collect();
+    assert!(
+        after.iter().all(|&n| n == after[0]),
+        "switched off: {after:?}"
+    );
 
     let err = HeadlessSim::new(&scene(&text(-1.0)), None)
         .and_then(|mut s| s.advance(3, |_| {}))

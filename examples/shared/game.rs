@@ -20,8 +20,8 @@ use bevy::{prelude::*, render::view::Msaa};
 use clap::Parser;
 use phasefluid::{
     headless::{HeadlessRun, headless_plugins, run_headless},
-    inspector::{FluidViewKind, InspectorView, PhaseFluidInspectorPlugin},
     heat::HeatOutput,
+    inspector::{FluidViewKind, InspectorView, PhaseFluidInspectorPlugin},
     prelude::*,
     scene::SceneBody,
 };

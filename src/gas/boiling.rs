@@ -232,17 +232,27 @@ mod tests {
     #[test]
     fn the_boiling_scenes_load() {
         let scenes = [
-            ("boiling_pot", include_str!("../../assets/scenes/boiling_pot.ron")),
-            ("boiling", include_str!("../../assets/scenes/paper/boiling.ron")),
+            (
+                "boiling_pot",
+                include_str!("../../assets/scenes/boiling_pot.ron"),
+            ),
+            (
+                "boiling",
+                include_str!("../../assets/scenes/paper/boiling.ron"),
+            ),
             (
                 "melting_boiling",
                 include_str!("../../assets/scenes/paper/melting_boiling.ron"),
             ),
         ];
         for (name, text) in scenes {
-            let s = crate::scene::FluidScene::from_ron(text, name).unwrap_or_else(|e| panic!("{e}"));
+            let s =
+                crate::scene::FluidScene::from_ron(text, name).unwrap_or_else(|e| panic!("{e}"));
             let d = s.fluid_domain().unwrap_or_else(|e| panic!("{name}: {e}"));
-            let b = d.materials.boiling.unwrap_or_else(|| panic!("{name} does not boil"));
+            let b = d
+                .materials
+                .boiling
+                .unwrap_or_else(|| panic!("{name} does not boil"));
             let water: u32 = s
                 .spawners()
                 .iter()
@@ -255,7 +265,10 @@ mod tests {
                 })
                 .sum();
             let pool = b.pool_size(d.capacity, d.capacity - water.min(d.capacity));
-            assert!(water + pool <= d.capacity && pool > 0, "{name}: {water} + {pool}");
+            assert!(
+                water + pool <= d.capacity && pool > 0,
+                "{name}: {water} + {pool}"
+            );
         }
     }
 

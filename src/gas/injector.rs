@@ -66,9 +66,9 @@ impl GasInjector {
                     "GasInjector.region.half_extents = {half_extents}: must be > 0"
                 ))
             }
-            InjectorRegion::Sphere { radius } if !radius.is_finite() || radius <= 0.0 => Err(
-                format!("GasInjector.region.radius = {radius}: must be > 0"),
-            ),
+            InjectorRegion::Sphere { radius } if !radius.is_finite() || radius <= 0.0 => {
+                Err(format!("GasInjector.region.radius = {radius}: must be > 0"))
+            }
             _ => Ok(()),
         }
     }
@@ -115,7 +115,9 @@ pub(crate) fn sync_injectors(
             }
             Err(msg) => {
                 if inj.is_changed() {
-                    diag.error(format!("{msg}; the injector releases nothing until it is fixed"));
+                    diag.error(format!(
+                        "{msg}; the injector releases nothing until it is fixed"
+                    ));
                 }
                 commands.entity(e).remove::<FluidSpawner>();
             }

@@ -174,16 +174,14 @@ fn publish_gas(
     mut frame: ResMut<GasFrame>,
 ) {
     let release = active.domain.as_ref().and_then(|(d, _)| {
-        d.materials
-            .boiling
-            .map(|b| {
-                boiling::GpuBoiling::new(
-                    &b,
-                    d.gas_particle_mass(),
-                    pool.slots,
-                    settings.thermal_time_scale,
-                )
-            })
+        d.materials.boiling.map(|b| {
+            boiling::GpuBoiling::new(
+                &b,
+                d.gas_particle_mass(),
+                pool.slots,
+                settings.thermal_time_scale,
+            )
+        })
     });
     *frame = GasFrame {
         // `cull_idle_stages = false` runs it regardless, as it does every optional stage

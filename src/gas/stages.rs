@@ -49,13 +49,11 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))
         // after the spawns (Begin 0): new liquid starts saturated at its spawn temperature
         .add_stage(
-            StageDef::new("dissolve", "gas", Place::Begin, 5, record_dissolve)
-                .culled_by(releasing),
+            StageDef::new("dissolve", "gas", Place::Begin, 5, record_dissolve).culled_by(releasing),
         )
         // after the heat stage (End 20): the temperatures it releases by are this frame's
         .add_stage(
-            StageDef::new("release", "gas", Place::End, 25, record_release)
-                .culled_by(releasing),
+            StageDef::new("release", "gas", Place::End, 25, record_release).culled_by(releasing),
         );
 }
 

@@ -72,7 +72,8 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
     let law0 = water * air_solubility(t0 as f64, pressure);
     let mut worst = 0.0f64;
     let mut table = vec![
-        "t (s) | mean T (°C) | released (mg) | law (mg) | pending (mg) | gas particles | burst".into(),
+        "t (s) | mean T (°C) | released (mg) | law (mg) | pending (mg) | gas particles | burst"
+            .into(),
     ];
     for (k, (r, b)) in books.iter().enumerate() {
         let t = r.mean_temp_liquid as f64;
@@ -95,7 +96,8 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
         }
     }
     let case = "henry-release";
-    let src = "issue #16: the released total matches the integral of the implemented law within 1 %";
+    let src =
+        "issue #16: the released total matches the integral of the implemented law within 1 %";
     table.insert(
         0,
         format!(

@@ -14,10 +14,10 @@ mod ice;
 mod plot;
 pub mod report;
 
+pub use boiling::{gas_balance, henry_release};
 pub use experiment::{
     KOSHIZUKA_OKA_1996, KOSHIZUKA_OKA_1996_MPS, MARTIN_MOYCE_1952, dam_break_experiment,
 };
-pub use boiling::{gas_balance, henry_release};
 pub use gas::{bubble_rise, davies_taylor, two_phase_rest};
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
