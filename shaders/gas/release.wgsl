@@ -280,6 +280,20 @@ fn books_begin() {
 var<workgroup> red: array<vec4<f32>, 64>;
 var<workgroup> red_b: array<vec4<f32>, 64>;
 
+// Sum a and b over the workgroup's 64 threads into red[0] and red_b[0].
+fn sum_workgroup(lid: u32, a: vec4<f32>, b: vec4<f32>) {
+    red[lid] = a;
+    red_b[lid] = b;
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red[lid] += red[lid + off];
+            red_b[lid] += red_b[lid + off];
+        }
+        workgroupBarrier();
+    }
+}
+
 // Per workgroup: (dissolved air kg, vapour taken kg, stored heat J, solubility kg at the
 // particles' temperatures) over matter, and (air kg, vapour kg) over gas and burst gas.
 @compute @workgroup_size(64)
@@ -312,16 +326,7 @@ fn books_particles(
             }
         }
     }
-    red[lid] = a;
-    red_b[lid] = b;
-    workgroupBarrier();
-    for (var off = 32u; off > 0u; off = off >> 1u) {
-        if lid < off {
-            red[lid] += red[lid + off];
-            red_b[lid] += red_b[lid + off];
-        }
-        workgroupBarrier();
-    }
+    sum_workgroup(lid, a, b);
     if lid == 0u {
         gas_partials[2u * wg.x] = red[0];
         gas_partials[2u * wg.x + 1u] = red_b[0];
@@ -353,16 +358,7 @@ fn books_finish(@builtin(local_invocation_index) lid: u32) {
         a += gas_partials[2u * k];
         b += gas_partials[2u * k + 1u];
     }
-    red[lid] = a;
-    red_b[lid] = b;
-    workgroupBarrier();
-    for (var off = 32u; off > 0u; off = off >> 1u) {
-        if lid < off {
-            red[lid] += red[lid + off];
-            red_b[lid] += red_b[lid + off];
-        }
-        workgroupBarrier();
-    }
+    sum_workgroup(lid, a, b);
     if lid != 0u {
         return;
     }

@@ -3,9 +3,9 @@
 //! `gas-balance` (every kilogram of air and vapour booked at every step, through release,
 //! seeding, a full seed pool and bursting).
 
-use super::{CaseReport, Metric, Size, Timing, parse, start};
+use super::{CaseReport, Metric, Size, Timing, gas::all_finite, parse, start};
 use crate::gas::boiling::{SEED_UNITS, air_solubility};
-use crate::stats::FluidStatsRow;
+use crate::stats::{FluidStatsRow, GasBooks};
 
 /// A 12 cm cube of cells `n` across, water 11/12 of its depth at `t0` (K), air above, with
 /// dissolved air and boiling on; `heat` is the scene text of its heat emitters.
@@ -26,10 +26,25 @@ fn tank(n: u32, t0: f32, heat: &str, pool: u32) -> String {
     )
 }
 
-/// No stage made a NaN or Inf.
-fn finite(rows: &[FluidStatsRow]) -> bool {
+/// Run the case's scene for `seconds`.
+fn run(
+    text: &str,
+    case: &str,
+    size: Size,
+    seconds: f32,
+) -> Result<crate::headless::HeadlessSim, String> {
+    let scene = parse(text, case)?;
+    let steps = (seconds / scene.solver.frame_dt).round() as u32;
+    let mut sim = start(&scene, size)?;
+    sim.advance(steps, |_| {})?;
+    Ok(sim)
+}
+
+/// The rows that carry the release stage's books, with them.
+fn booked(rows: &[FluidStatsRow]) -> Vec<(&FluidStatsRow, &GasBooks)> {
     rows.iter()
-        .all(|r| r.nonfinite_stage.is_none() && r.max_speed.is_finite())
+        .filter_map(|r| r.gas_books.as_ref().map(|b| (r, b)))
+        .collect()
 }
 
 /// henry-release: the tank heated evenly (a power spread over the water's cells, 80 K per
@@ -54,15 +69,9 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
         "HeatEmitter(region: Box(min: (0.0, 0.0, 0.0), max: ({side}, {depth}, {side})), output: Power({power})),"
     );
     let text = tank(n, t0, &heat, n * n * n);
-    let scene = parse(&text, "henry-release")?;
-    let steps = (seconds / scene.solver.frame_dt).round() as u32;
-    let mut sim = start(&scene, size)?;
-    sim.advance(steps, |_| {})?;
+    let sim = run(&text, "henry-release", size, seconds)?;
     let rows = &sim.rows;
-    let books: Vec<(&FluidStatsRow, &crate::stats::GasBooks)> = rows
-        .iter()
-        .filter_map(|r| r.gas_books.as_ref().map(|b| (r, b)))
-        .collect();
+    let books = booked(rows);
     let (first, b0) = *books.first().ok_or("the release stage did not run")?;
     let (last, bl) = *books.last().ok_or("no statistics")?;
     let m = first.particle_mass as f64;
@@ -132,7 +141,7 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
             Metric::new(
                 case,
                 "nonfinite",
-                if finite(rows) { 0.0 } else { 1.0 },
+                if all_finite(rows) { 0.0 } else { 1.0 },
                 Some(0.0),
                 "no NaN",
             ),
@@ -147,7 +156,7 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
 /// exact (integer) parts closed: released = pending + seeded in units, a seeded particle is
 /// exactly one gas particle's mass, the seeded gas is in gas particles or booked as burst (its
 /// slot returned), every slot holds one phase or is free in the pool.
-fn books_error(r: &FluidStatsRow, b: &crate::stats::GasBooks, d0: f64, total: f64) -> (f64, bool) {
+fn books_error(r: &FluidStatsRow, b: &GasBooks, d0: f64, total: f64) -> (f64, bool) {
     let air = (b.dissolved + b.released_air() - d0).abs();
     let vapour = (b.vapour_taken - b.released_vapour()).abs();
     // what was seeded is in gas particles, or burst (booked in units as it did)
@@ -187,15 +196,9 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
         "HeatEmitter(region: Box(min: (0.0, 0.0, 0.0), max: ({side}, {layer}, {side})), output: Power({power})),"
     );
     let text = tank(n, 369.15, &heat, pool);
-    let scene = parse(&text, "gas-balance")?;
-    let steps = (seconds / scene.solver.frame_dt).round() as u32;
-    let mut sim = start(&scene, size)?;
-    sim.advance(steps, |_| {})?;
+    let sim = run(&text, "gas-balance", size, seconds)?;
     let rows = &sim.rows;
-    let books: Vec<(&FluidStatsRow, &crate::stats::GasBooks)> = rows
-        .iter()
-        .filter_map(|r| r.gas_books.as_ref().map(|b| (r, b)))
-        .collect();
+    let books = booked(rows);
     let (first, b0) = *books.first().ok_or("the release stage did not run")?;
     let (last, bl) = *books.last().ok_or("no statistics")?;
     let d0 = b0.dissolved + b0.released_air();
@@ -242,7 +245,7 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
             Metric::new(
                 case,
                 "nonfinite",
-                if finite(rows) { 0.0 } else { 1.0 },
+                if all_finite(rows) { 0.0 } else { 1.0 },
                 Some(0.0),
                 "no NaN",
             ),

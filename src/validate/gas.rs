@@ -22,7 +22,7 @@ fn gas_balance(rows: &[FluidStatsRow], gas0: u32) -> f64 {
 }
 
 /// No stage made a NaN or Inf, and every speed is finite.
-fn all_finite(rows: &[FluidStatsRow]) -> bool {
+pub(super) fn all_finite(rows: &[FluidStatsRow]) -> bool {
     rows.iter()
         .all(|r| r.nonfinite_stage.is_none() && r.max_speed.is_finite())
 }
