@@ -125,10 +125,11 @@ fn reserve_seed_pool(
             ..default()
         };
     }
-    let Some((domain, origin)) = active.domain.clone() else {
-        return;
-    };
-    let Some(b) = domain.materials.boiling else {
+    let Some((b, origin, size)) = active
+        .domain
+        .as_ref()
+        .and_then(|(d, o)| d.materials.boiling.map(|b| (b, *o, d.size)))
+    else {
         return;
     };
     // liquid that can release gas makes the gas's stages needed
@@ -146,7 +147,7 @@ fn reserve_seed_pool(
         ));
         return;
     }
-    let hi = origin + domain.size;
+    let hi = origin + size;
     let cmd = crate::sim::gpu::buffers::GpuSpawn {
         a: [origin.x, origin.y, origin.z, b.boiling_point],
         b: [hi.x, hi.y, hi.z, 0.0],

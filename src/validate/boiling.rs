@@ -3,7 +3,7 @@
 //! `gas-balance` (every kilogram of air and vapour booked at every step, through release,
 //! seeding, a full seed pool and bursting).
 
-use super::{CaseReport, Metric, Size, Timing, gas::all_finite, parse, start};
+use super::{CaseReport, Metric, Size, Timing, gas::nonfinite_metric, parse, start};
 use crate::gas::boiling::{SEED_UNITS, air_solubility};
 use crate::stats::{FluidStatsRow, GasBooks};
 
@@ -138,13 +138,7 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
                 None,
                 "share of the start's air released (reported)",
             ),
-            Metric::new(
-                case,
-                "nonfinite",
-                if all_finite(rows) { 0.0 } else { 1.0 },
-                Some(0.0),
-                "no NaN",
-            ),
+            nonfinite_metric(case, rows, "no NaN"),
         ],
         table,
         adapter: sim.adapter(),
@@ -242,13 +236,7 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
                 None,
                 "reported: the heat turned into vapour",
             ),
-            Metric::new(
-                case,
-                "nonfinite",
-                if all_finite(rows) { 0.0 } else { 1.0 },
-                Some(0.0),
-                "no NaN",
-            ),
+            nonfinite_metric(case, rows, "no NaN"),
         ],
         table: vec![format!(
             "{n}^3, {} s, total {:.6} kg; boiling from {}; air released {:.4} mg (pending {:.4}), vapour \

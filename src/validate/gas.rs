@@ -22,9 +22,16 @@ fn gas_balance(rows: &[FluidStatsRow], gas0: u32) -> f64 {
 }
 
 /// No stage made a NaN or Inf, and every speed is finite.
-pub(super) fn all_finite(rows: &[FluidStatsRow]) -> bool {
+fn all_finite(rows: &[FluidStatsRow]) -> bool {
     rows.iter()
         .all(|r| r.nonfinite_stage.is_none() && r.max_speed.is_finite())
+}
+
+/// The `nonfinite` metric of a case: 1 if any stage made a NaN or Inf or a speed is not
+/// finite, else 0 (tolerance 0).
+pub(super) fn nonfinite_metric(case: &str, rows: &[FluidStatsRow], source: &str) -> Metric {
+    let bad = if all_finite(rows) { 0.0 } else { 1.0 };
+    Metric::new(case, "nonfinite", bad, Some(0.0), source)
 }
 
 /// two-phase-rest: a closed tank, the lower half water and the upper half gas (1.204 kg/m³
@@ -71,7 +78,6 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
         .map(|r| r.max_speed as f64)
         .fold(0.0, f64::max);
     let v_all = rows.iter().map(|r| r.max_speed as f64).fold(0.0, f64::max);
-    let finite = all_finite(rows);
     let case = "two-phase-rest";
     let src = "issue #16: max|u| <= 0.05 sqrt(gH) after 5 s, no NaN; REFERENCE.md §4 (u = 0)";
     let gas0 = first.gas + first.burst;
@@ -85,13 +91,7 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
                 src,
             ),
             Metric::new(case, "max_speed_over_sqrt_gH", v_all / scale, None, src),
-            Metric::new(
-                case,
-                "nonfinite",
-                if finite { 0.0 } else { 1.0 },
-                Some(0.0),
-                src,
-            ),
+            nonfinite_metric(case, rows, src),
             Metric::new(
                 case,
                 "gas_burst_fraction",
@@ -299,7 +299,6 @@ pub fn bubble_rise(size: Size) -> Result<CaseReport, String> {
         ));
         prev = Some((t, b.centroid[1]));
     }
-    let finite = all_finite(rows);
     let case = "bubble-rise";
     let src = "issue #16: one connected bubble until the surface, burst there";
     Ok(CaseReport {
@@ -318,13 +317,7 @@ pub fn bubble_rise(size: Size) -> Result<CaseReport, String> {
                 Some(0.0),
                 src,
             ),
-            Metric::new(
-                case,
-                "nonfinite",
-                if finite { 0.0 } else { 1.0 },
-                Some(0.0),
-                "no NaN",
-            ),
+            nonfinite_metric(case, rows, "no NaN"),
             Metric::new(
                 case,
                 "gas_balance",
