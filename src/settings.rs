@@ -95,17 +95,37 @@ pub struct PhaseFluidSettings {
     /// particle reaches its own cell's centre from r ≥ √3/2; larger radii smooth the
     /// temperature field and smear phase fronts.
     pub heat_kernel_radius: f32,
-    /// PIC/FLIP blend of the heat update back to particles (1, the default = pure FLIP: add
-    /// the grid's ΔT, no numerical smoothing; 0 = pure PIC: copy the grid's T). Both parts
-    /// conserve heat exactly; a PIC share damps sub-cell deviations but smooths fronts
-    /// (heat-erf: 0.94 % error at 1.0, 1.23 % at 0.95). Pure FLIP never evens out particles
-    /// that share a cell: an ice particle at T_m in a cell of warm water whose mean no longer
-    /// changes gets no heat, and the last fragments of a melting body can stall. The shipped
-    /// game scenes use 0.95 (an 8³ block in 60 °C water melts completely instead of keeping
-    /// 14 % of its particles). Either way each particle is clamped
-    /// to the physical range (the coldest and hottest particle, held region, wall or the
-    /// air), which only acts when a stiff change would overshoot it.
+    /// PIC/FLIP blend of the heat update back to particles (1, the default = FLIP: add the
+    /// grid's ΔT; 0 = PIC: copy the grid's new T). The PIC share is a numerical smoothing
+    /// of the particles' field applied once per step, whatever the step's length, so it
+    /// adds a diffusivity that does not vanish as Δt shrinks (heat-erf: 1.23 % error at
+    /// 0.95 without sub-cell relaxation). Sub-cell deviations are evened out by
+    /// [`heat_subcell_rate`](Self::heat_subcell_rate) instead, at a physical rate; this
+    /// setting is kept for comparison. Either way each particle is clamped to the physical
+    /// range (the coldest and hottest particle, held region, wall or the air), which only
+    /// acts when a stiff change would overshoot it.
     pub heat_flip_alpha: f32,
+    /// Sub-cell heat relaxation, in units of a_liquid / h² (the default π²: the decay rate of
+    /// the slowest temperature mode a cell cannot hold, a wavelength of 2h along one axis).
+    /// The particles whose position lies in one cell form a group; each step every particle
+    /// moves by 1 − exp(−rate · a_liquid Δt / h²) of its difference from the group's linear
+    /// reconstruction (the group's capacity-weighted mean temperature plus the grid's
+    /// gradient times the particle's offset from the group's mean position). This is the heat
+    /// that conduction between particles sharing a cell would exchange. Summed over a group
+    /// the change is zero, so heat is conserved cell by cell, and a linear field is left as
+    /// it is. The liquid's diffusivity is the lowest of the matter phases (ice's is ~8×
+    /// higher), so no deviation relaxes faster than physical. Without it (0) particles in
+    /// one cell never even out: an ice particle at T_m in warm water whose cell mean no
+    /// longer changes gets no heat, and the last fragments of a melting body stall
+    /// (`validate ice-melt`: 34 % of the block left at `--small`).
+    pub heat_subcell_rate: f32,
+    /// Sharpen the grid's temperature before the solve (one Van Cittert step): each
+    /// particle's difference from the splat's interpolant at its position is splatted back
+    /// and added. A smooth field then reaches the grid and returns to the particles without
+    /// the kernel's O(h²) smoothing (cube-cooling at 20 cells: the centre 0.96 % off at
+    /// Fo 0.1 with it, 4.2 % without). The correction sums to zero over the particles, so
+    /// the grid holds the particles' heat either way. One extra pass over the particles.
+    pub heat_sharpen: bool,
     /// Skip the stages that have no work this frame: heat transfer when every temperature
     /// is equal and no emitter acts, the rigid-body stage when there is no ice body.
     /// `false` runs them anyway (for comparison: the result is the same, only slower).
@@ -146,6 +166,8 @@ impl Default for PhaseFluidSettings {
             max_heat_substeps: 8,
             heat_kernel_radius: 1.0,
             heat_flip_alpha: 1.0,
+            heat_subcell_rate: std::f32::consts::PI * std::f32::consts::PI,
+            heat_sharpen: true,
             paused: false,
             cull_idle_stages: true,
             check_finite: false,
@@ -209,6 +231,12 @@ impl PhaseFluidSettings {
             return Err(format!(
                 "heat_flip_alpha = {}: must be in 0..=1",
                 self.heat_flip_alpha
+            ));
+        }
+        if !(0.0..=1000.0).contains(&self.heat_subcell_rate) {
+            return Err(format!(
+                "heat_subcell_rate = {}: must be in 0..=1000 (units of a_liquid/h^2; the default is pi^2 = 9.87, 0 turns it off)",
+                self.heat_subcell_rate
             ));
         }
         if !(0.0..=1.0).contains(&self.density_relaxation) {

@@ -40,7 +40,7 @@ const CASES: [(&str, &str); 4] = [
     (
         "melting",
         "(domain: (size: (0.32, 0.32, 0.32), resolution: (16, 16, 16), capacity: 40000),
-          solver: (frame_dt: 0.0166666667, thermal_time_scale: 20000.0, heat_flip_alpha: 0.95),
+          solver: (frame_dt: 0.0166666667, thermal_time_scale: 20000.0),
           bodies: [
             IceBox(min: (0.1, 0.0, 0.1), max: (0.22, 0.1, 0.22), temperature: 268.15),
             LiquidBox(min: (0.0, 0.0, 0.0), max: (0.1, 0.08, 0.32), temperature: 333.15),

@@ -196,6 +196,16 @@ fn insulated_box_conserves_enthalpy_and_mass() {
     assert_all_pass(&rep);
 }
 
+/// Ice at −5 °C in 60 °C water, closed and insulated (issue #17): the block melts to the
+/// last particle, the water ends at the adiabatic mixing temperature, and enthalpy holds
+/// within 0.5 %. Without sub-cell relaxation 34 % of the block is left at this size.
+#[test]
+fn ice_melts_completely_and_the_heat_adds_up() {
+    let _g = gpu();
+    let rep = validate::ice_melt(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
 /// A 1000 °C emitter against −20 °C ice (REFERENCE.md §5 hard case): no NaN, no particle
 /// lost, and the ice melts (latent heat absorbs the stiff input).
 #[test]
@@ -323,7 +333,7 @@ fn ice_bodies_track_melting_and_freezing() {
     let _g = gpu();
     let melt = scene(
         "(domain: (size: (0.1, 0.1, 0.1), resolution: (8, 8, 8), capacity: 8000),
-          solver: (thermal_time_scale: 20000.0, heat_flip_alpha: 0.95),
+          solver: (thermal_time_scale: 20000.0),
           bodies: [LiquidBox(min: (0.0, 0.045, 0.0), max: (0.1, 0.09, 0.1), temperature: 333.15),
                    IceBox(min: (0.03, 0.0, 0.03), max: (0.07, 0.04, 0.07), temperature: 268.15)])",
     );

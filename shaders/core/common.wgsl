@@ -429,6 +429,9 @@ struct Thermal {
     // reference temperature of the fixed-point splat, emitter count, kernel radius (cells),
     // PIC/FLIP alpha of the heat update
     misc: vec4<f32>,
+    // sub-cell relaxation rate (1/s of heat time: heat_subcell_rate * a_liquid / h^2),
+    // sharpening on (1) or off (0), -, -
+    subcell: vec4<f32>,
 }
 
 @group(3) @binding(4) var<uniform> thermal: Thermal;

@@ -1,11 +1,15 @@
 // Heat transfer (paper eq. 4-6) and latent heat (eq. 7-8), once per frame:
 //  splat    - particle temperatures to cells with W(d, h) = max(0, 1 - d^2/h^2), mass-weighted
+//  residual - (heat_sharpen) each particle's difference from the splat's interpolant at its
+//             position, splatted again: one Van Cittert step, so a smooth field reaches the
+//             grid without the kernel's O(h^2) smoothing; the correction sums to zero
 //  cells    - per-cell temperature, conductivity k and heat capacity rho*c from the mix
 //  assemble - backward Euler for the change dT: (rho c h^2/dt) dT - sum_f k_f (dT_j - dT_i)
 //             = sum_f k_f (T_j - T_i) + Q h^2, harmonic-mean face conductivities, air cells
 //             and emitters Dirichlet, closed walls insulated unless an emitter holds them
-//  update   - mostly FLIP: particles add the interpolated dT (heat_flip_alpha, default 0.95)
-//             and take the rest from the grid's new T, clamped to the physical range;
+//  update   - FLIP: particles add the interpolated dT (heat_flip_alpha, default 1), and
+//             relax by 1 - exp(-rate dt) toward their cell group's linear reconstruction,
+//             the sub-cell conduction (heat_subcell_rate), clamped to the physical range;
 //             then the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
 //             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
 #import phasefluid::common::{
@@ -37,6 +41,20 @@ const HEAT_FRONT: f32 = 3.0;
 // a cell within this of T_m holds only particles at T_m (the splat's resolution is ~1e-3 K)
 const FRONT_EPS: f32 = 0.01;
 
+// The sharpening's accumulator and, after heat_cells, each cell's sharpened temperature (f32
+// bits): one word per cell after the five of the splat.
+fn sharp_slot(c: u32) -> u32 {
+    return 5u * cell_total() + c;
+}
+
+// The sub-cell relaxation's groups: the particles whose position lies in cell c, their
+// capacity-weighted sums [C], [C (T - Tref)], [C dx], [C dy], [C dz] (d: the offset from the
+// cell's centre, in cells), fixed point; five words per cell after the sharpening's.
+fn group_slot(c: u32, k: u32) -> u32 {
+    return 6u * cell_total() + 5u * c + k;
+}
+const D_SCALE: f32 = 65536.0;
+
 // eq. 5 kernel with radius r (in cells, thermal.misc.z); d2 in cells^2
 fn kernel(d2: f32) -> f32 {
     let r = thermal.misc.z;
@@ -54,6 +72,10 @@ fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     if c < cell_total() {
         for (var k = 0u; k < 5u; k++) {
             atomicStore(&face_acc[5u * c + k], 0);
+        }
+        atomicStore(&face_acc[sharp_slot(c)], 0);
+        for (var k = 0u; k < 5u; k++) {
+            atomicStore(&face_acc[group_slot(c, k)], 0);
         }
     }
 }
@@ -100,6 +122,16 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     // Conductivity mixes only particles away from the melting point: one at T_m is
     // isothermal (melting or freezing), so which phase it is does not conduct heat anywhere;
     // a cell of them only is a front (see heat_cells), whose faces take the other side's k.
+    if thermal.subcell.x > 0.0 {
+        // the particle's own cell: its relaxation group
+        let gi = cell_index(clamp(base, vec3<i32>(0), dims() - vec3<i32>(1)));
+        let d = g - (vec3<f32>(base) + vec3<f32>(0.5));
+        atomicAdd(&face_acc[group_slot(gi, 0u)], i32(round(cap * W_SCALE)));
+        atomicAdd(&face_acc[group_slot(gi, 1u)], i32(round(cap * t * T_SCALE)));
+        for (var a = 0u; a < 3u; a++) {
+            atomicAdd(&face_acc[group_slot(gi, 2u + a)], i32(round(cap * d[a] * D_SCALE)));
+        }
+    }
     let sensible = abs(p_temp[i] - thermal.phase.x) > 1e-4;
     let fsolid = select(0.0, 1.0, p_temp[i] < thermal.phase.x);
     let ksw = select(0.0, 1.0, sensible);
@@ -119,6 +151,68 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
         atomicAdd(&face_acc[5u * ci + 2u], i32(round(w * ksw * fsolid * W_SCALE)));
         atomicAdd(&face_acc[5u * ci + 3u], i32(round(w * (1.0 - ksw) * cap * W_SCALE)));
         atomicAdd(&face_acc[5u * ci + 4u], i32(round(w * ksw * W_SCALE)));
+    }
+}
+
+// The splat's temperature of cell ci (before sharpening); `valid` false where nothing reached it.
+struct RawCell {
+    t: f32,
+    valid: bool,
+}
+
+fn raw_cell(ci: u32) -> RawCell {
+    let cap = f32(atomicLoad(&face_acc[5u * ci + 1u])) / W_SCALE;
+    if cap <= 0.0 {
+        return RawCell(0.0, false);
+    }
+    return RawCell(thermal.misc.x + f32(atomicLoad(&face_acc[5u * ci])) / T_SCALE / cap, true);
+}
+
+// Sharpening: the particle's temperature less the splat's interpolant at its position (the
+// transpose weights of the update), splatted with the splat's own weights. Summed over the
+// particles, C_p times this is zero, so the correction moves heat between cells and makes
+// none.
+@compute @workgroup_size(64)
+fn heat_residual(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || removed(i) {
+        return;
+    }
+    let g = to_grid(p_pos[i].xyz);
+    let base = vec3<i32>(floor(g));
+    let ws = particle_weight_sum(g);
+    if ws <= 0.0 {
+        return;
+    }
+    var interp = 0.0;
+    var wsum = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
+        let w = kernel(dot(d, d)) / ws;
+        let raw = raw_cell(cell_index(c));
+        if w > 0.0 && raw.valid {
+            interp += w * raw.t;
+            wsum += w;
+        }
+    }
+    if wsum <= 0.0 {
+        return;
+    }
+    let r = capacity(i) * (p_temp[i] - interp / wsum);
+    for (var k = 0; k < 27; k++) {
+        let c = base + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if !in_grid(c) {
+            continue;
+        }
+        let d = g - (vec3<f32>(c) + vec3<f32>(0.5));
+        let w = kernel(dot(d, d)) / ws;
+        if w > 0.0 {
+            atomicAdd(&face_acc[sharp_slot(cell_index(c))], i32(round(w * r * T_SCALE)));
+        }
     }
 }
 
@@ -154,6 +248,13 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let t = thermal.misc.x + f32(atomicLoad(&face_acc[5u * i])) / T_SCALE / cap;
+    // the sharpened temperature (the raw splat's where sharpening is off): the solve's
+    // temperature of a matter cell, and what the particles relax toward
+    var ts = t;
+    if thermal.subcell.y > 0.5 {
+        ts = t + f32(atomicLoad(&face_acc[sharp_slot(i)])) / T_SCALE / cap;
+    }
+    atomicStore(&face_acc[sharp_slot(i)], bitcast<i32>(ts));
     var fs = 0.5;
     if w_sensible > 0.0 {
         fs = clamp(f32(atomicLoad(&face_acc[5u * i + 2u])) / W_SCALE / w_sensible, 0.0, 1.0);
@@ -162,7 +263,7 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
     // heat capacity per volume from the particles that splat here (exactly what they hold)
     let h = params.origin_h.w;
     let rc = cap * params.material.y * thermal.liquid.z / (h * h * h);
-    var cell = vec4<f32>(t, k, rc, HEAT_MATTER);
+    var cell = vec4<f32>(ts, k, rc, HEAT_MATTER);
     if abs(t - thermal.phase.x) < FRONT_EPS && cap_m >= 0.5 * cap {
         // sharp-front enthalpy method: the cell stays at T_m in the solve (a capacity-only
         // cell would pass sensible heat on into ice at T_m within the step and smear the
@@ -357,6 +458,55 @@ fn cell_temperatures(ci: u32) -> vec2<f32> {
     return vec2<f32>(cell.x, cell.x + cg_x[ci]);
 }
 
+// Old temperature of the cell at c for the gradient, if matter is there.
+struct Sample {
+    t: f32,
+    ok: bool,
+}
+
+fn old_temperature(c: vec3<i32>) -> Sample {
+    if !in_grid(c) {
+        return Sample(0.0, false);
+    }
+    let ci = cell_index(c);
+    if heat_cell[ci].w == HEAT_NONE {
+        return Sample(0.0, false);
+    }
+    return Sample(cell_temperatures(ci).x, true);
+}
+
+// Sub-cell relaxation target of a particle at grid position g in cell `base`: its group's
+// capacity-weighted mean temperature plus the grid's gradient times the particle's offset
+// from the group's mean position. Summed over the group with each particle's capacity, the
+// target less the particle's temperature is zero, so heat is conserved cell by cell; a
+// linear field is its own target, so only what a cell cannot hold relaxes.
+fn subcell_target(base: vec3<i32>, g: vec3<f32>, t0: f32) -> f32 {
+    let gi = cell_index(clamp(base, vec3<i32>(0), dims() - vec3<i32>(1)));
+    let cap = f32(atomicLoad(&face_acc[group_slot(gi, 0u)])) / W_SCALE;
+    if cap <= 0.0 {
+        return t0;
+    }
+    let mean = thermal.misc.x + f32(atomicLoad(&face_acc[group_slot(gi, 1u)])) / T_SCALE / cap;
+    var target_t = mean;
+    let d = g - (vec3<f32>(base) + vec3<f32>(0.5));
+    for (var a = 0u; a < 3u; a++) {
+        let dm = f32(atomicLoad(&face_acc[group_slot(gi, 2u + a)])) / D_SCALE / cap;
+        let lo = old_temperature(base - unit(a));
+        let hi = old_temperature(base + unit(a));
+        let me = old_temperature(base);
+        var grad = 0.0;
+        if lo.ok && hi.ok {
+            grad = 0.5 * (hi.t - lo.t);
+        } else if hi.ok && me.ok {
+            grad = hi.t - me.t;
+        } else if lo.ok && me.ok {
+            grad = me.t - lo.t;
+        }
+        target_t += grad * (d[a] - dm);
+    }
+    return target_t;
+}
+
 @compute @workgroup_size(64)
 fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -405,7 +555,12 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     // FLIP particle far from its cell's mean can overshoot a stiff change (a cold particle
     // in a cell that a 1000 °C emitter heats); the clamp to the physical range only acts then.
     let bounds = physical_bounds();
-    let target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
+    var target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
+    if thermal.subcell.x > 0.0 {
+        // sub-cell conduction: toward the linear reconstruction of the particle's group
+        let f = 1.0 - exp(-thermal.subcell.x * heat_dt());
+        target_t += f * (subcell_target(base, g, t0) - t0);
+    }
     // specific enthalpy relative to solid at the melting point
     var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
     e += select(cl, cs, solid) * (target_t - t0);

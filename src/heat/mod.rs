@@ -62,6 +62,8 @@ pub struct HeatFrame {
     pub iterations: u32,
     /// Heat substeps this frame (the thermal step `thermal.phase[3]` is one substep's).
     pub substeps: u32,
+    /// Record the sharpening pass (`heat_sharpen`).
+    pub sharpen: bool,
 }
 
 /// Where a [`HeatEmitter`] acts.

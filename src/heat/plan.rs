@@ -83,6 +83,7 @@ pub(crate) fn publish_heat(
     frame.heat = settings.heat_transfer
         && (!settings.cull_idle_stages || active.thermal_needed || !frame.emitters.is_empty());
     frame.iterations = settings.heat_iterations;
+    frame.sharpen = settings.heat_sharpen;
 }
 
 /// GPU form of the enabled, valid emitters (invalid ones are reported once and skipped).

@@ -20,6 +20,7 @@ use crate::{
 crate::kernels! {
     HEAT_CLEAR => ("heat_transfer", "heat_clear"),
     HEAT_SPLAT => ("heat_transfer", "heat_splat"),
+    HEAT_RESIDUAL => ("heat_transfer", "heat_residual"),
     HEAT_CELLS => ("heat_transfer", "heat_cells"),
     HEAT_ASSEMBLE => ("heat_transfer", "heat_assemble"),
     CG_FINISH_HEAT => ("control", "cg_finish_heat"),
@@ -45,6 +46,8 @@ pub struct HeatPlan {
     pub iterations: u32,
     /// Repeats (heat substeps).
     pub substeps: u32,
+    /// Record the sharpening pass.
+    pub sharpen: bool,
 }
 
 /// `Render`, after the core's prepare: upload the emitters and plan the stage.
@@ -74,6 +77,7 @@ pub(crate) fn prepare_heat(
             0
         },
         substeps: frame.substeps.max(1),
+        sharpen: frame.sharpen,
     };
 }
 
@@ -92,6 +96,9 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     for _ in 0..plan.substeps {
         ctx.direct(pass, HEAT_CLEAR, groups(cells));
         ctx.direct(pass, HEAT_SPLAT, groups(n));
+        if plan.sharpen {
+            ctx.direct(pass, HEAT_RESIDUAL, groups(n));
+        }
         ctx.direct(pass, HEAT_CELLS, groups(cells));
         record_frame_solve(
             ctx,

@@ -88,6 +88,7 @@ pub(crate) fn configure_domain(
 /// Thermal constants for the GPU.
 pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
     let m = &d.materials;
+    let h = d.cell_size();
     GpuThermal {
         liquid: [
             m.liquid_conductivity,
@@ -112,6 +113,13 @@ pub fn gpu_thermal(d: &FluidDomain, s: &PhaseFluidSettings) -> GpuThermal {
             0.0,
             s.heat_kernel_radius,
             s.heat_flip_alpha,
+        ],
+        subcell: [
+            s.heat_subcell_rate * m.liquid_conductivity
+                / (m.liquid_density * m.liquid_specific_heat * h * h),
+            if s.heat_sharpen { 1.0 } else { 0.0 },
+            0.0,
+            0.0,
         ],
     }
 }

@@ -643,3 +643,119 @@ pub fn enthalpy_insulated(size: Size) -> Result<CaseReport, String> {
         timing: Timing::of(&sim.rows),
     })
 }
+
+/// ice-melt: a cube of ice at −5 °C, half the box wide, in water at 60 °C filling the rest of
+/// a closed, insulated box, no gravity (issue #17: "an 8³ ice block in 60 °C water melts
+/// completely"). The water holds about seven times the heat the ice needs, so the ice must
+/// melt to the last particle; the box then holds water at the adiabatic mixing temperature
+/// T_f = T_m + (ē − L_f)/c_l, ē the particles' mean specific enthalpy at the start. With
+/// particles that never even out inside a cell (FLIP heat, no sub-cell relaxation) the last
+/// ice particles stall at T_m once their cells' means stop changing. 16³ cells of 1 mm, the
+/// block 8³ cells (`--small`: 8³, the block 4³).
+pub fn ice_melt(size: Size) -> Result<CaseReport, String> {
+    let n = match size {
+        Size::Full => 16u32,
+        Size::Small => 8,
+        Size::Sweep(s) => s.cells,
+    };
+    let h = 1e-3f32;
+    let side = n as f32 * h;
+    let (lo, hi) = (0.25 * side, 0.75 * side);
+    let (t_ice, t_water) = (268.15f32, 333.15f32);
+    // the water: five boxes around the block (a slab under it, one beside it on each side
+    // of x, two on z, one above)
+    let boxes = [
+        ([0.0, 0.0, 0.0], [side, lo, side]),
+        ([0.0, hi, 0.0], [side, side, side]),
+        ([0.0, lo, 0.0], [lo, hi, side]),
+        ([hi, lo, 0.0], [side, hi, side]),
+        ([lo, lo, 0.0], [hi, hi, lo]),
+        ([lo, lo, hi], [hi, hi, side]),
+    ];
+    let water: String = boxes
+        .iter()
+        .map(|(a, b)| {
+            format!(
+                "LiquidBox(min: ({}, {}, {}), max: ({}, {}, {}), temperature: {t_water}),",
+                a[0], a[1], a[2], b[0], b[1], b[2]
+            )
+        })
+        .collect();
+    let text = format!(
+        "(domain: (size: ({side}, {side}, {side}), resolution: ({n}, {n}, {n}), capacity: {cap}),
+          solver: (frame_dt: 0.5, gravity: (0.0, 0.0, 0.0), density_correction: false, heat_tolerance: 1e-6),
+          bodies: [IceBox(min: ({lo}, {lo}, {lo}), max: ({hi}, {hi}, {hi}), temperature: {t_ice}), {water}])",
+        cap = n * n * n * 8
+    );
+    let scene = parse(&text, "ice-melt")?;
+    let m = scene.domain.materials;
+    let seconds = match size {
+        Size::Small => 150.0,
+        _ => 300.0,
+    };
+    let steps = (seconds / 0.5f32).round() as u32;
+    let mut sim = start(&scene, size)?;
+    sim.advance(steps, |_| {})?;
+    let first = sim.rows.first().ok_or("ice-melt: no statistics")?;
+    let last = sim.rows.last().ok_or("ice-melt: no statistics")?;
+    let (ni, nw) = (first.solid as f64, first.liquid as f64);
+    let (tm, lf) = (m.melting_point as f64, m.latent_heat_fusion as f64);
+    let (cl, cs) = (m.liquid_specific_heat as f64, m.solid_specific_heat as f64);
+    let e_mean =
+        (nw * (lf + cl * (t_water as f64 - tm)) + ni * cs * (t_ice as f64 - tm)) / (ni + nw);
+    let t_mix = tm + (e_mean - lf) / cl;
+    let left = last.solid as f64 / ni.max(1.0);
+    let melted_at = sim
+        .rows
+        .iter()
+        .find(|r| r.solid == 0)
+        .map(|r| format!("{:.1} s", r.time))
+        .unwrap_or_else(|| "never".into());
+    let t_err = (last.mean_temp_liquid as f64 - t_mix).abs();
+    let drift = ((last.enthalpy - first.enthalpy) as f64 / first.enthalpy as f64).abs();
+    let counts_constant = sim
+        .rows
+        .iter()
+        .all(|r| r.liquid + r.solid == first.particles);
+    // a drift of 0.5 % of the enthalpy (enthalpy-insulated's tolerance) moves the mixing
+    // temperature by 0.005 ē / c_l
+    let t_tol = 0.005 * e_mean / cl;
+    Ok(CaseReport {
+        metrics: vec![
+            Metric::new(
+                "ice-melt",
+                "solid_fraction_left",
+                left,
+                Some(0.0),
+                "issue #17: the block melts completely (the water holds ~7x the heat it needs)",
+            ),
+            Metric::new(
+                "ice-melt",
+                "mixing_temperature_error_k",
+                t_err,
+                Some(t_tol),
+                "conservation of energy: the adiabatic mixing temperature, within 0.5 % of the enthalpy",
+            ),
+            Metric::new(
+                "ice-melt",
+                "enthalpy_drift",
+                drift,
+                Some(0.005),
+                "conservation of energy in an insulated box (enthalpy-insulated's tolerance)",
+            ),
+            count_metric("ice-melt", "ice_plus_water_count_changes", counts_constant),
+        ],
+        table: vec![format!(
+            "{n}^3 cells, block {} cells wide: solid {} -> {} (melted: {melted_at}), t = {:.0} s; mean T liquid {:.3} K, mixing T {t_mix:.3} K; H {:.5e} -> {:.5e} J",
+            n / 2,
+            first.solid,
+            last.solid,
+            last.time,
+            last.mean_temp_liquid,
+            first.enthalpy,
+            last.enthalpy
+        )],
+        adapter: sim.adapter(),
+        timing: Timing::of(&sim.rows),
+    })
+}

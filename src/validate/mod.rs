@@ -20,9 +20,9 @@ pub use experiment::{
 };
 pub use gas::{bubble_rise, davies_taylor, two_phase_rest};
 pub use heat::{
-    cube_cooling, enthalpy_insulated, erf, heat_erf, slab_theta, stefan_freeze, stefan_lambda,
-    stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda, wall_slab_mean,
-    wall_slab_theta,
+    cube_cooling, enthalpy_insulated, erf, heat_erf, ice_melt, slab_theta, stefan_freeze,
+    stefan_lambda, stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda,
+    wall_slab_mean, wall_slab_theta,
 };
 pub use ice::{ice_drop, ice_float};
 
@@ -137,6 +137,21 @@ fn start(scene: &FluidScene, size: Size) -> Result<HeadlessSim, String> {
             settings.cfl = c;
         }
     }
+    // A/B switch for the heat transfer (docs/BENCHMARKS.md): the scheme before sub-cell
+    // relaxation and sharpening, with each case's own heat_flip_alpha
+    if std::env::var_os("PHASEFLUID_HEAT_LEGACY").is_some() {
+        settings.heat_sharpen = false;
+        settings.heat_subcell_rate = 0.0;
+    }
+    if let Some(v) = std::env::var_os("PHASEFLUID_HEAT_SHARPEN") {
+        settings.heat_sharpen = v != "0";
+    }
+    if let Some(v) = std::env::var("PHASEFLUID_HEAT_RATE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        settings.heat_subcell_rate = v;
+    }
     HeadlessSim::new(scene, Some(settings))
 }
 
@@ -243,6 +258,7 @@ pub const CASES: &[Case] = &[
     case("stefan-two-phase", Group::Validation, stefan_two_phase),
     case("stefan-freeze", Group::Validation, stefan_freeze),
     case("enthalpy-insulated", Group::Validation, enthalpy_insulated),
+    case("ice-melt", Group::Validation, ice_melt),
     case("ice-float", Group::Validation, ice_float),
     case("ice-drop", Group::Validation, ice_drop),
     case("two-phase-rest", Group::Validation, two_phase_rest),

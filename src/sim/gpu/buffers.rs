@@ -107,6 +107,9 @@ pub struct GpuThermal {
     pub phase: [f32; 4],
     /// splat reference temperature, emitter count, kernel radius, heat PIC/FLIP α
     pub misc: [f32; 4],
+    /// sub-cell relaxation rate (1/s: `heat_subcell_rate` · a_liquid / h²), sharpening
+    /// (1 on, 0 off), -, -
+    pub subcell: [f32; 4],
 }
 
 /// Mirrors `Emitter` in `shaders/heat/heat_transfer.wgsl`.
