@@ -137,8 +137,10 @@ fn start(scene: &FluidScene, size: Size) -> Result<HeadlessSim, String> {
             settings.cfl = c;
         }
     }
-    // A/B switch for the heat transfer (docs/BENCHMARKS.md): the scheme before sub-cell
-    // relaxation and sharpening, with each case's own heat_flip_alpha
+    // A/B switches for the heat transfer (docs/benchmarks/heat.md), read by `validate` and
+    // `report`: PHASEFLUID_HEAT_LEGACY (set: the scheme before sub-cell relaxation and
+    // sharpening, with each case's own heat_flip_alpha), PHASEFLUID_HEAT_SHARPEN (0 or 1) and
+    // PHASEFLUID_HEAT_RATE (heat_subcell_rate)
     if std::env::var_os("PHASEFLUID_HEAT_LEGACY").is_some() {
         settings.heat_sharpen = false;
         settings.heat_subcell_rate = 0.0;
