@@ -1,4 +1,7 @@
 // Heat transfer (paper eq. 4-6) and latent heat (eq. 7-8), once per frame:
+//  relax    - (heat_subcell_rate) sub-cell conduction, before the splat: each particle moves
+//             1 - exp(-rate dt) of the way to its cell group's linear reconstruction
+//             (group sums in heat_group_splat), conserving heat group by group
 //  splat    - particle temperatures to cells with W(d, h) = max(0, 1 - d^2/h^2), mass-weighted
 //  residual - (heat_sharpen) each particle's difference from the splat's interpolant at its
 //             position, splatted again: one Van Cittert step, so a smooth field reaches the
@@ -7,9 +10,8 @@
 //  assemble - backward Euler for the change dT: (rho c h^2/dt) dT - sum_f k_f (dT_j - dT_i)
 //             = sum_f k_f (T_j - T_i) + Q h^2, harmonic-mean face conductivities, air cells
 //             and emitters Dirichlet, closed walls insulated unless an emitter holds them
-//  update   - FLIP: particles add the interpolated dT (heat_flip_alpha, default 1), and
-//             relax by 1 - exp(-rate dt) toward their cell group's linear reconstruction,
-//             the sub-cell conduction (heat_subcell_rate), clamped to the physical range;
+//  update   - FLIP: particles add the interpolated dT (heat_flip_alpha, default 1), clamped
+//             to the physical range;
 //             then the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
 //             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
 #import phasefluid::common::{
@@ -80,6 +82,129 @@ fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
+// The particle's relaxation group: the cell its position lies in (clamped into the grid),
+// and its offset from that cell's centre, in cells.
+struct Group {
+    cell: u32,
+    d: vec3<f32>,
+}
+
+fn group_of(i: u32) -> Group {
+    let g = to_grid(p_pos[i].xyz);
+    let c = clamp(vec3<i32>(floor(g)), vec3<i32>(0), dims() - vec3<i32>(1));
+    return Group(cell_index(c), g - (vec3<f32>(c) + vec3<f32>(0.5)));
+}
+
+// Sub-cell relaxation, first pass: each group's capacity-weighted sums.
+@compute @workgroup_size(64)
+fn heat_group_splat(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
+        return;
+    }
+    let gr = group_of(i);
+    let cap = capacity(i);
+    atomicAdd(&face_acc[group_slot(gr.cell, 0u)], i32(round(cap * W_SCALE)));
+    atomicAdd(&face_acc[group_slot(gr.cell, 1u)], i32(round(cap * (p_temp[i] - thermal.misc.x) * T_SCALE)));
+    for (var a = 0u; a < 3u; a++) {
+        atomicAdd(&face_acc[group_slot(gr.cell, 2u + a)], i32(round(cap * gr.d[a] * D_SCALE)));
+    }
+}
+
+// A group's capacity, mean temperature and mean offset (in cells from its centre).
+struct GroupMean {
+    cap: f32,
+    t: f32,
+    d: vec3<f32>,
+}
+
+fn group_mean(ci: u32) -> GroupMean {
+    let cap = f32(atomicLoad(&face_acc[group_slot(ci, 0u)])) / W_SCALE;
+    if cap <= 0.0 {
+        return GroupMean(0.0, 0.0, vec3<f32>(0.0));
+    }
+    var d = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        d[a] = f32(atomicLoad(&face_acc[group_slot(ci, 2u + a)])) / D_SCALE / cap;
+    }
+    let t = thermal.misc.x + f32(atomicLoad(&face_acc[group_slot(ci, 1u)])) / T_SCALE / cap;
+    return GroupMean(cap, t, d);
+}
+
+// Split a specific enthalpy e = l + c (T - T_m) into (temperature, latent heat).
+fn split_enthalpy(e: f32) -> vec2<f32> {
+    let tm = thermal.phase.x;
+    let lf = thermal.phase.y;
+    if e < 0.0 {
+        return vec2<f32>(tm + e / thermal.solid.z, 0.0);
+    }
+    if e > lf {
+        return vec2<f32>(tm + (e - lf) / thermal.liquid.z, lf);
+    }
+    return vec2<f32>(tm, e);
+}
+
+// Sub-cell relaxation, second pass (before this substep's splat): every particle moves
+// 1 - exp(-rate dt) of the way to its group's linear reconstruction, the group's mean
+// temperature plus the gradient between the neighbouring groups' means times the particle's
+// offset from its group's mean position. Summed over a group with each particle's capacity
+// the change is zero, so heat is conserved cell by cell, and a linear field is left as it
+// is. The change is in enthalpy; a particle it carries across the melting point
+// changes phase in this substep's update, which reads the same enthalpy.
+@compute @workgroup_size(64)
+fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
+        return;
+    }
+    let gr = group_of(i);
+    let me = group_mean(gr.cell);
+    if me.cap <= 0.0 {
+        return;
+    }
+    let c = cell_coord(gr.cell);
+    var target_t = me.t;
+    for (var a = 0u; a < 3u; a++) {
+        var lo = GroupMean(0.0, 0.0, vec3<f32>(0.0));
+        var hi = lo;
+        if in_grid(c - unit(a)) {
+            lo = group_mean(cell_index(c - unit(a)));
+        }
+        if in_grid(c + unit(a)) {
+            hi = group_mean(cell_index(c + unit(a)));
+        }
+        // slopes between the groups' mean positions (in cells along the axis), limited
+        // (monotonised central): no new extremes at a kink, such as a front at T_m
+        let xm = me.d[a];
+        let dl = max(xm - (-1.0 + lo.d[a]), 0.5);
+        let dr = max((1.0 + hi.d[a]) - xm, 0.5);
+        let sl = (me.t - lo.t) / dl;
+        let sr = (hi.t - me.t) / dr;
+        var grad = 0.0;
+        if lo.cap > 0.0 && hi.cap > 0.0 {
+            if sl * sr > 0.0 {
+                let sc = (hi.t - lo.t) / (dl + dr);
+                grad = sign(sc) * min(abs(sc), 2.0 * min(abs(sl), abs(sr)));
+            }
+        } else if hi.cap > 0.0 {
+            grad = sr;
+        } else if lo.cap > 0.0 {
+            grad = sl;
+        }
+        target_t += grad * (gr.d[a] - xm);
+    }
+    let f = 1.0 - exp(-thermal.subcell.x * heat_dt());
+    let t0 = p_temp[i];
+    let solid = p_phase[i] == PHASE_SOLID;
+    let cs = thermal.solid.z;
+    let cl = thermal.liquid.z;
+    var e = p_vel[i].w + select(cs, cl, t0 > thermal.phase.x) * (t0 - thermal.phase.x);
+    e += select(cl, cs, solid) * f * (target_t - t0);
+    let tl = split_enthalpy(e);
+    p_temp[i] = tl.x;
+    p_vel[i].w = tl.y;
+}
+
 // Heat capacity of a particle relative to a liquid particle's (m c_l).
 fn capacity(i: u32) -> f32 {
     return select(1.0, thermal.solid.z / thermal.liquid.z, p_phase[i] == PHASE_SOLID);
@@ -122,16 +247,6 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     // Conductivity mixes only particles away from the melting point: one at T_m is
     // isothermal (melting or freezing), so which phase it is does not conduct heat anywhere;
     // a cell of them only is a front (see heat_cells), whose faces take the other side's k.
-    if thermal.subcell.x > 0.0 {
-        // the particle's own cell: its relaxation group
-        let gi = cell_index(clamp(base, vec3<i32>(0), dims() - vec3<i32>(1)));
-        let d = g - (vec3<f32>(base) + vec3<f32>(0.5));
-        atomicAdd(&face_acc[group_slot(gi, 0u)], i32(round(cap * W_SCALE)));
-        atomicAdd(&face_acc[group_slot(gi, 1u)], i32(round(cap * t * T_SCALE)));
-        for (var a = 0u; a < 3u; a++) {
-            atomicAdd(&face_acc[group_slot(gi, 2u + a)], i32(round(cap * d[a] * D_SCALE)));
-        }
-    }
     let sensible = abs(p_temp[i] - thermal.phase.x) > 1e-4;
     let fsolid = select(0.0, 1.0, p_temp[i] < thermal.phase.x);
     let ksw = select(0.0, 1.0, sensible);
@@ -458,55 +573,6 @@ fn cell_temperatures(ci: u32) -> vec2<f32> {
     return vec2<f32>(cell.x, cell.x + cg_x[ci]);
 }
 
-// Old temperature of the cell at c for the gradient, if matter is there.
-struct Sample {
-    t: f32,
-    ok: bool,
-}
-
-fn old_temperature(c: vec3<i32>) -> Sample {
-    if !in_grid(c) {
-        return Sample(0.0, false);
-    }
-    let ci = cell_index(c);
-    if heat_cell[ci].w == HEAT_NONE {
-        return Sample(0.0, false);
-    }
-    return Sample(cell_temperatures(ci).x, true);
-}
-
-// Sub-cell relaxation target of a particle at grid position g in cell `base`: its group's
-// capacity-weighted mean temperature plus the grid's gradient times the particle's offset
-// from the group's mean position. Summed over the group with each particle's capacity, the
-// target less the particle's temperature is zero, so heat is conserved cell by cell; a
-// linear field is its own target, so only what a cell cannot hold relaxes.
-fn subcell_target(base: vec3<i32>, g: vec3<f32>, t0: f32) -> f32 {
-    let gi = cell_index(clamp(base, vec3<i32>(0), dims() - vec3<i32>(1)));
-    let cap = f32(atomicLoad(&face_acc[group_slot(gi, 0u)])) / W_SCALE;
-    if cap <= 0.0 {
-        return t0;
-    }
-    let mean = thermal.misc.x + f32(atomicLoad(&face_acc[group_slot(gi, 1u)])) / T_SCALE / cap;
-    var target_t = mean;
-    let d = g - (vec3<f32>(base) + vec3<f32>(0.5));
-    for (var a = 0u; a < 3u; a++) {
-        let dm = f32(atomicLoad(&face_acc[group_slot(gi, 2u + a)])) / D_SCALE / cap;
-        let lo = old_temperature(base - unit(a));
-        let hi = old_temperature(base + unit(a));
-        let me = old_temperature(base);
-        var grad = 0.0;
-        if lo.ok && hi.ok {
-            grad = 0.5 * (hi.t - lo.t);
-        } else if hi.ok && me.ok {
-            grad = hi.t - me.t;
-        } else if lo.ok && me.ok {
-            grad = me.t - lo.t;
-        }
-        target_t += grad * (d[a] - dm);
-    }
-    return target_t;
-}
-
 @compute @workgroup_size(64)
 fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -555,12 +621,8 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     // FLIP particle far from its cell's mean can overshoot a stiff change (a cold particle
     // in a cell that a 1000 °C emitter heats); the clamp to the physical range only acts then.
     let bounds = physical_bounds();
-    var target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
-    if thermal.subcell.x > 0.0 {
-        // sub-cell conduction: toward the linear reconstruction of the particle's group
-        let f = 1.0 - exp(-thermal.subcell.x * heat_dt());
-        target_t += f * (subcell_target(base, g, t0) - t0);
-    }
+    let target_t = mix(pic / wsum, t0 + flip / wsum, thermal.misc.w);
+
     // specific enthalpy relative to solid at the melting point
     var e = p_vel[i].w + select(cs, cl, t0 > tm) * (t0 - tm);
     e += select(cl, cs, solid) * (target_t - t0);

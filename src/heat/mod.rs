@@ -64,6 +64,8 @@ pub struct HeatFrame {
     pub substeps: u32,
     /// Record the sharpening pass (`heat_sharpen`).
     pub sharpen: bool,
+    /// Record the sub-cell relaxation passes (`heat_subcell_rate` > 0).
+    pub relax: bool,
 }
 
 /// Where a [`HeatEmitter`] acts.

@@ -84,6 +84,7 @@ pub(crate) fn publish_heat(
         && (!settings.cull_idle_stages || active.thermal_needed || !frame.emitters.is_empty());
     frame.iterations = settings.heat_iterations;
     frame.sharpen = settings.heat_sharpen;
+    frame.relax = settings.heat_subcell_rate > 0.0;
 }
 
 /// GPU form of the enabled, valid emitters (invalid ones are reported once and skipped).

@@ -19,6 +19,8 @@ use crate::{
 
 crate::kernels! {
     HEAT_CLEAR => ("heat_transfer", "heat_clear"),
+    HEAT_GROUP_SPLAT => ("heat_transfer", "heat_group_splat"),
+    HEAT_RELAX => ("heat_transfer", "heat_relax"),
     HEAT_SPLAT => ("heat_transfer", "heat_splat"),
     HEAT_RESIDUAL => ("heat_transfer", "heat_residual"),
     HEAT_CELLS => ("heat_transfer", "heat_cells"),
@@ -48,6 +50,8 @@ pub struct HeatPlan {
     pub substeps: u32,
     /// Record the sharpening pass.
     pub sharpen: bool,
+    /// Record the sub-cell relaxation passes.
+    pub relax: bool,
 }
 
 /// `Render`, after the core's prepare: upload the emitters and plan the stage.
@@ -78,6 +82,7 @@ pub(crate) fn prepare_heat(
         },
         substeps: frame.substeps.max(1),
         sharpen: frame.sharpen,
+        relax: frame.relax,
     };
 }
 
@@ -95,6 +100,10 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let (n, cells) = (ctx.particles, ctx.bufs.cells);
     for _ in 0..plan.substeps {
         ctx.direct(pass, HEAT_CLEAR, groups(cells));
+        if plan.relax {
+            ctx.direct(pass, HEAT_GROUP_SPLAT, groups(n));
+            ctx.direct(pass, HEAT_RELAX, groups(n));
+        }
         ctx.direct(pass, HEAT_SPLAT, groups(n));
         if plan.sharpen {
             ctx.direct(pass, HEAT_RESIDUAL, groups(n));
