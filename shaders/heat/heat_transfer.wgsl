@@ -163,7 +163,9 @@ fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let c = cell_coord(gr.cell);
-    var target_t = me.t;
+    var grad = vec3<f32>(0.0);
+    var lo_t = me.t;
+    var hi_t = me.t;
     for (var a = 0u; a < 3u; a++) {
         var lo = GroupMean(0.0, 0.0, vec3<f32>(0.0));
         var hi = lo;
@@ -174,25 +176,40 @@ fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
             hi = group_mean(cell_index(c + unit(a)));
         }
         // slopes between the groups' mean positions (in cells along the axis), limited
-        // (monotonised central): no new extremes at a kink, such as a front at T_m
+        // (monotonised central)
         let xm = me.d[a];
         let dl = max(xm - (-1.0 + lo.d[a]), 0.5);
         let dr = max((1.0 + hi.d[a]) - xm, 0.5);
         let sl = (me.t - lo.t) / dl;
         let sr = (hi.t - me.t) / dr;
-        var grad = 0.0;
         if lo.cap > 0.0 && hi.cap > 0.0 {
             if sl * sr > 0.0 {
                 let sc = (hi.t - lo.t) / (dl + dr);
-                grad = sign(sc) * min(abs(sc), 2.0 * min(abs(sl), abs(sr)));
+                grad[a] = sign(sc) * min(abs(sc), 2.0 * min(abs(sl), abs(sr)));
             }
         } else if hi.cap > 0.0 {
-            grad = sr;
+            grad[a] = sr;
         } else if lo.cap > 0.0 {
-            grad = sl;
+            grad[a] = sl;
         }
-        target_t += grad * (gr.d[a] - xm);
+        if lo.cap > 0.0 {
+            lo_t = min(lo_t, lo.t);
+            hi_t = max(hi_t, lo.t);
+        }
+        if hi.cap > 0.0 {
+            lo_t = min(lo_t, hi.t);
+            hi_t = max(hi_t, hi.t);
+        }
     }
+    // one factor for the whole group (so the change still sums to zero): no particle's
+    // target leaves the range of the means it was built from, whatever its offset
+    // (|d - d_mean| <= 1/2 + |d_mean| per axis), so no new extreme appears
+    let reach = dot(abs(grad), vec3<f32>(0.5) + abs(me.d));
+    var phi = 1.0;
+    if reach > 0.0 {
+        phi = clamp(min(hi_t - me.t, me.t - lo_t) / reach, 0.0, 1.0);
+    }
+    let target_t = me.t + phi * dot(grad, gr.d - me.d);
     let f = 1.0 - exp(-thermal.subcell.x * heat_dt());
     let t0 = p_temp[i];
     let solid = p_phase[i] == PHASE_SOLID;
