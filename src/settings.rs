@@ -110,9 +110,9 @@ pub struct PhaseFluidSettings {
     /// The particles whose position lies in one cell form a group; at the start of each heat
     /// substep every particle moves by 1 − exp(−rate · a_liquid Δt / h²) of its difference
     /// from the group's linear reconstruction (the group's capacity-weighted mean
-    /// temperature plus the slope between the neighbouring groups' means, limited so that no
-    /// new extreme appears at a kink such as a front, times the particle's offset from the
-    /// group's mean position). This is the heat
+    /// temperature plus the slope between the neighbouring groups' means times the
+    /// particle's offset from the group's mean position; the slope is limited, by one factor
+    /// per group, so that no target leaves the range of the means it was built from). This is the heat
     /// that conduction between particles sharing a cell would exchange. Summed over a group
     /// the change is zero, so heat is conserved cell by cell, and a linear field is left as
     /// it is. The liquid's diffusivity is the lowest of the matter phases (ice's is ~8×
