@@ -427,6 +427,9 @@ pub fn stefan_melt_st1(size: Size) -> Result<CaseReport, String> {
 /// distance, so the slab is 256 cells of 0.25 mm (the melt case's cell size) with the far
 /// wall held at −10 °C, over 600 s.
 pub fn stefan_two_phase(size: Size) -> Result<CaseReport, String> {
+    // `--small` keeps the case's own 0.25 mm cells (at 0.5 mm the front is 5.3 % off with
+    // sub-cell relaxation, 1.2 % without: docs/benchmarks/heat-scheme.md) over half the time
+    let small = matches!(size, Size::Small);
     stefan_case(
         &StefanSpec {
             name: "stefan-two-phase",
@@ -436,11 +439,11 @@ pub fn stefan_two_phase(size: Size) -> Result<CaseReport, String> {
             ice: true,
             t_init: 263.15,
             far_wall_held: true,
-            seconds: 600.0,
+            seconds: if small { 300.0 } else { 600.0 },
             tolerance: 0.05,
             source: "issue #3: within 5 % of the two-phase Neumann solution (once the front spans 8 cells); REFERENCE.md §2",
         },
-        size,
+        if small { Size::Full } else { size },
     )
 }
 
