@@ -124,7 +124,7 @@ pub struct PhaseFluidSettings {
     /// Sharpen the grid's temperature before the solve (one Van Cittert step): each
     /// particle's difference from the splat's interpolant at its position is splatted back
     /// and added. A smooth field then reaches the grid and returns to the particles without
-    /// the kernel's O(h²) smoothing (cube-cooling at 20 cells: the centre 0.96 % off at
+    /// the kernel's O(h²) smoothing (cube-cooling at 20 cells: the centre 1.12 % off at
     /// Fo 0.1 with it, 4.2 % without). The correction sums to zero over the particles, so
     /// the grid holds the particles' heat either way. One extra pass over the particles.
     pub heat_sharpen: bool,
