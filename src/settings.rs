@@ -98,7 +98,7 @@ pub struct PhaseFluidSettings {
     /// PIC/FLIP blend of the heat update back to particles (1, the default = FLIP: add the
     /// grid's ΔT; 0 = PIC: copy the grid's new T). The PIC share is a numerical smoothing
     /// of the particles' field applied once per step, whatever the step's length, so it
-    /// adds a diffusivity that does not vanish as Δt shrinks (heat-erf: 1.23 % error at
+    /// adds a diffusivity that does not vanish as Δt shrinks (heat-erf against erf, issue #17: 1.23 % error at
     /// 0.95 without sub-cell relaxation). Sub-cell deviations are evened out by
     /// [`heat_subcell_rate`](Self::heat_subcell_rate) instead, at a physical rate; this
     /// setting is kept for comparison. Either way each particle is clamped to the physical
