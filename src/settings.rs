@@ -71,6 +71,18 @@ pub struct PhaseFluidSettings {
     pub density_tolerance: f32,
     /// Fraction of the density correction applied each frame (0..=1).
     pub density_relaxation: f32,
+    /// Volume source in the pressure solve (off by default: experimental). Where the
+    /// liquid's particle density averaged over a 3×3×3 block of cells, ρ̄/ρ₀, exceeds 1.02,
+    /// the cell is given the divergence `volume_source · min(ρ̄/ρ₀ − 1.02, 0.1) / Δt`, so the
+    /// velocity spreads compressed liquid back out within a few substeps, before FLIP's
+    /// drift piles it up (the position correction moves particles only once a frame). The
+    /// block mean and the 2 % dead band leave out the particles' sampling noise, which is
+    /// not compression. 0..=4; 2 cuts the worst volume loss of the peer dam break about
+    /// threefold with no gain of energy (docs/benchmarks/volume-experiments.md).
+    /// **Not safe in a nearly closed box:** the expansion all drains into the few air cells
+    /// there are, and the `diffusivity-contrast` hard case (a box filled to its lid) blows
+    /// up with it. A closed box with no air at all gets no source.
+    pub volume_source: f32,
     /// Layers of face velocities extrapolated beyond the liquid (1..=3).
     pub extrapolation_layers: u32,
     /// Heat-transfer time acceleration: heat diffuses `thermal_time_scale` times faster than
@@ -161,6 +173,7 @@ impl Default for PhaseFluidSettings {
             density_iterations: 10,
             density_tolerance: 1e-2,
             density_relaxation: 0.5,
+            volume_source: 0.0,
             extrapolation_layers: 3,
             thermal_time_scale: 1.0,
             heat_iterations: 20,
@@ -245,6 +258,12 @@ impl PhaseFluidSettings {
             return Err(format!(
                 "density_relaxation = {}: must be in 0..=1",
                 self.density_relaxation
+            ));
+        }
+        if !(0.0..=4.0).contains(&self.volume_source) {
+            return Err(format!(
+                "volume_source = {}: must be in 0..=4 (2 on an open tank; the default 0 turns it off)",
+                self.volume_source
             ));
         }
         if !(1..=1000).contains(&self.pressure_iterations) {

@@ -102,6 +102,56 @@ fn dam_break_flows_conserves_particles_and_stays_inside() {
     }
 }
 
+/// Largest relative departure of the 3-cell-scale volume from M/rho0 over a run, and the
+/// largest total mechanical energy over the first frame's.
+fn volume_and_energy(rows: &[phasefluid::stats::FluidStatsRow]) -> (f64, f64) {
+    let e0 = (rows[0].kinetic_energy + rows[0].potential_energy) as f64;
+    let mut drift: f64 = 0.0;
+    let mut energy: f64 = 0.0;
+    for r in rows {
+        let m = r.liquid_mass() as f64 / 1000.0;
+        drift = drift.max((r.volume_3h as f64 / m - 1.0).abs());
+        energy = energy.max((r.kinetic_energy + r.potential_energy) as f64 / e0);
+    }
+    (drift, energy)
+}
+
+/// The volume source holds a breaking dam's volume (issue #15 item 4: within 0.5 % through
+/// the run, at the 3-cell scale) where the position correction alone loses several times
+/// that, and it adds no energy: the total mechanical energy never rises above its start
+/// (no work is done on a closed tank). The column of the peer benchmark at a/6 (3,456
+/// particles) over 0.28 s, the front's impact on the far wall included.
+#[test]
+fn dam_break_keeps_its_volume_without_gaining_energy() {
+    let _g = gpu();
+    let text = |source: f32| {
+        format!(
+            "(domain: (size: (0.584, 0.584, 0.146), resolution: (24, 24, 6), capacity: 5000,
+                       materials: (liquid_density: 1000.0)),
+              solver: (frame_dt: 0.0166666667, max_substeps: 4, volume_source: {source}),
+              bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])"
+        )
+    };
+    let run = |source: f32| {
+        let mut sim =
+            HeadlessSim::new(&scene(&text(source)), None).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(17, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            sim.rows.iter().all(|r| r.liquid == 3456),
+            "particles conserved"
+        );
+        volume_and_energy(&sim.rows)
+    };
+    let (drift, energy) = run(2.0);
+    let (drift_off, _) = run(0.0);
+    assert!(drift <= 0.005, "volume drift {drift} with the source");
+    assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
+    assert!(
+        drift_off > 2.0 * drift && drift_off > 0.005,
+        "without the source the drift is {drift_off}: the case must tell them apart"
+    );
+}
+
 /// A spawn beyond capacity is clamped to the capacity and reported, naming the fix.
 #[test]
 fn spawn_beyond_capacity_clamps_and_reports() {

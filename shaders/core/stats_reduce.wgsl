@@ -3,7 +3,7 @@
 // so the CPU may receive it frames later without confusion. Also the particle dump.
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
-    cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
+    cell_total, cell_coord, block_density, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
     C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio,
 }
 
@@ -95,14 +95,16 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
     }
 }
 
-// partials[offset + wg] = (fill volume in cells, 0)
+// partials[offset + wg] = (fill volume in cells, the same at the 3-cell scale: density less
+// the over-density of the 3x3x3 block mean, so sampling noise of the particles within a few
+// cells does not read as lost volume)
 @compute @workgroup_size(64)
 fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     let i = id.x;
     var v = vec2<f32>(0.0);
     if i < cell_total() {
         let w = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
-        v = vec2<f32>(min(w, 1.0), 0.0);
+        v = vec2<f32>(min(w, 1.0), w - max(block_density(cell_coord(i), false) - 1.0, 0.0));
         if atomicLoad(&cell_count[i]) > 0u {
             atomicAdd(&counters[C_OCCUPIED], 1u);
         }
@@ -131,8 +133,10 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
         a = vec4<f32>(a.x + p.x, max(a.y, p.y), a.z + p.z, a.w + p.w);
         b += partials[2u * i + 1u];
     }
+    var block = 0.0;
     for (var i = lid; i < cg; i += 64u) {
         b.w += partials[2u * pg + i].x;
+        block += partials[2u * pg + i].y;
     }
     red2[lid] = a;
     workgroupBarrier();
@@ -154,10 +158,20 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
         }
         workgroupBarrier();
     }
+    let sums = red2[0];
+    workgroupBarrier();
+    red2[lid] = vec4<f32>(block, 0.0, 0.0, 0.0);
+    workgroupBarrier();
+    for (var off = 32u; off > 0u; off = off >> 1u) {
+        if lid < off {
+            red2[lid] += red2[lid + off];
+        }
+        workgroupBarrier();
+    }
     if lid != 0u {
         return;
     }
-    let sums = red2[0];
+    let block_volume = red2[0].x;
     let h = params.origin_h.w;
     let n_liquid = atomicLoad(&counters[C_LIQUID]);
     let n_solid = atomicLoad(&counters[C_SOLID]);
@@ -201,6 +215,7 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[36] = atomicLoad(&counters[C_STAGES_RUN]);
     stats_out[37] = atomicLoad(&counters[C_BURST]);
     stats_out[38] = bitcast<u32>(params.material.y * gas_ratio());
+    stats_out[71] = bitcast<u32>(block_volume * h * h * h);
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

@@ -90,11 +90,65 @@ fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         if op.x > 0.0 {
             a = op;
-            b = -divergence(c);
+            b = volume_source(c) - divergence(c);
         }
     }
     cg_a[i] = a;
     cg_b[i] = b;
+}
+
+// The largest block over-density of a lattice jittered by a quarter of its spacing (the
+// `tank-jittered` start) is 2.2 %; its standard deviation is 0.6 %.
+const DEADBAND: f32 = 0.02;
+
+// Volume source (`volume_source` setting): a cell whose 3x3x3 block is over-dense on
+// average by more than DEADBAND is given the divergence that takes the excess away, times
+// the gain, over this substep, so the velocity spreads compressed liquid out before FLIP's
+// drift piles more on (the position correction moves particles only once a frame). The
+// block mean and the dead band leave out the particles' sampling noise, which is not
+// compression: driven by it, the source keeps a tank at rest stirring, and turns the noise
+// into kinetic energy. Cells that dynamic ice reaches get none, as in the correction: the
+// ice's own volume is in their density. Only liquid cells of a domain with free air get it.
+fn volume_source(c: vec3<i32>) -> f32 {
+    let k = params.tolerances.w;
+    // a closed domain with no free air (its reference cell pinned) has nowhere to expand
+    // into: the net source would all drain through the pinned cell
+    if k <= 0.0 || state_u.dt <= 0.0 || pin_cell() != 0xffffffffu {
+        return 0.0;
+    }
+    if cell_flag[cell_index(c)] != CELL_LIQUID {
+        return 0.0;
+    }
+    let rho = liquid_block_density(c) - DEADBAND;
+    if rho <= 1.0 {
+        return 0.0;
+    }
+    for (var ax = 0u; ax < 3u; ax++) {
+        if face_beta[face_index(ax, c)] < 1.0 || face_beta[face_index(ax, c + unit(ax))] < 1.0 {
+            return 0.0;
+        }
+    }
+    // at most a tenth of a cell's volume per substep and unit gain, so no substep's source
+    // can outrun the CFL limit
+    return k * min(rho - 1.0, 0.1) * params.origin_h.w / state_u.dt;
+}
+
+// Mean particle density (relative to rest) of the liquid cells of the 3x3x3 block around c
+// (c itself is one). Gas is not compressed liquid, and a solid's cells hold its own
+// particles' weight, not the liquid's.
+fn liquid_block_density(c: vec3<i32>) -> f32 {
+    var sum = 0.0;
+    var n = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let o = c + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if flag_at(o) == CELL_LIQUID {
+            sum += f32(atomicLoad(&cell_weight[cell_index(o)]));
+            n += 1.0;
+        } else if flag_at(o) == CELL_AIR {
+            n += 1.0;
+        }
+    }
+    return sum / n / FIXED_SCALE / params.material.z;
 }
 
 // The 7-point Laplacian (diag, +x, +y, +z; air neighbours Dirichlet at the ghost-fluid

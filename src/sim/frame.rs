@@ -233,7 +233,7 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             s.pressure_tolerance,
             s.density_tolerance,
             s.heat_tolerance,
-            0.0,
+            s.volume_source,
         ],
     }
 }

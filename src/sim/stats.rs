@@ -36,6 +36,13 @@ pub struct FluidStatsRow {
     pub rejected: u32,
     /// Liquid volume, m³: Σ over cells of min(ρ/ρ₀, 1)·h³.
     pub volume: f32,
+    /// Liquid volume at the 3-cell scale, m³: Σ over cells of (ρ/ρ₀ − max(ρ̄/ρ₀ − 1, 0))·h³,
+    /// where ρ̄ is the mean over the 3×3×3 block of cells. It is the particles' mass over ρ₀
+    /// less the over-density that extends over a few cells (compression), and does not count
+    /// the particles' sampling noise within a cell or two, which `volume` reads as loss: a
+    /// lattice jittered by ±0.1 of its spacing reads 0.55 % less `volume`
+    /// (docs/benchmarks/volume-experiments.md).
+    pub volume_3h: f32,
     /// Cells holding at least one particle.
     pub occupied_cells: u32,
     /// Kinetic energy, J.
@@ -280,6 +287,7 @@ impl FluidStatsRow {
             kinetic_energy: f(10),
             max_speed: f(11),
             volume: f(12),
+            volume_3h: f(71),
             occupied_cells: w(13),
             pressure_iterations: w(14),
             pressure_residual: f(15),

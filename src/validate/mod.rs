@@ -63,6 +63,25 @@ impl Metric {
 
 /// Conservation of particles (or of ice + water, particle for particle): 0 when the counts
 /// never changed, 1 otherwise; the tolerance is 0.
+/// The largest relative departure of a volume statistic from the liquid's mass over its rest
+/// density, over every frame of a run.
+pub(crate) fn worst_volume_drift(
+    rows: &[crate::stats::FluidStatsRow],
+    rho0: f32,
+    volume: impl Fn(&crate::stats::FluidStatsRow) -> f32,
+) -> f64 {
+    rows.iter()
+        .map(|r| {
+            let m = r.liquid_mass() as f64 / rho0 as f64;
+            if m > 0.0 {
+                (volume(r) as f64 / m - 1.0).abs()
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
 fn count_metric(case: &str, metric: &str, constant: bool) -> Metric {
     let source = if metric == "particle_count_changes" {
         "conservation: particles are never created or lost"
@@ -517,6 +536,7 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
     };
     let g = scene.solver.gravity.length() as f64;
     let steps = (seconds / scene.solver.frame_dt).round() as u32;
+    let rho0 = scene.fluid_domain()?.materials.liquid_density;
     let mut sim = start(&scene, size)?;
     sim.advance(steps, |_| {})?;
     let rows = &sim.rows;
@@ -548,9 +568,16 @@ pub fn dam_break(size: Size) -> Result<CaseReport, String> {
             Metric::new(
                 case,
                 "volume_drift",
-                ((last.volume - first.volume) as f64 / first.volume as f64).abs(),
+                worst_volume_drift(rows, rho0, |r| r.volume_3h),
+                Some(0.005),
+                "issue #15/#17: volume at the 3-cell scale within 0.5 % of M/rho0 through the whole run",
+            ),
+            Metric::new(
+                case,
+                "volume_drift_cell_scale",
+                worst_volume_drift(rows, rho0, |r| r.volume),
                 None,
-                "reported; FLIP volume loss",
+                "reported: sum of min(rho/rho0, 1) h^3, which also counts the particles' sampling noise",
             ),
             count_metric(case, "particle_count_changes", counts_constant),
         ],
