@@ -523,26 +523,6 @@ fn in_grid(c: vec3<i32>) -> bool {
     return all(c >= vec3<i32>(0)) && all(c < n);
 }
 
-// Mean particle density (relative to rest) over the 3x3x3 block of in-grid cells around c,
-// of the liquid and ice, and of the gas too where `with_gas`. Over-density at this scale is
-// compression; within a cell or two it is mostly the particles' sampling noise.
-fn block_density(c: vec3<i32>, with_gas: bool) -> f32 {
-    var sum = 0.0;
-    var n = 0.0;
-    for (var k = 0; k < 27; k++) {
-        let o = c + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
-        if in_grid(o) {
-            let j = cell_index(o);
-            sum += f32(atomicLoad(&cell_weight[j]));
-            if with_gas {
-                sum += f32(atomicLoad(&cell_weight[cell_total() + j]));
-            }
-            n += 1.0;
-        }
-    }
-    return sum / n / FIXED_SCALE / params.material.z;
-}
-
 // Sample counts of the face grid of `axis` (0 = u, 1 = v, 2 = w).
 fn face_dims(axis: u32) -> vec3<i32> {
     var d = dims();

@@ -3,7 +3,7 @@
 // so the CPU may receive it frames later without confusion. Also the particle dump.
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
-    cell_total, cell_coord, block_density, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
+    cell_total, cell_coord, cell_index, in_grid, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
     C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio,
 }
 
@@ -95,6 +95,22 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
     }
 }
 
+// Mean density of the liquid and ice (relative to rest) over the 3x3x3 block of in-grid
+// cells around c. Over-density at this scale is compression; within a cell or two it is
+// mostly the particles' sampling noise.
+fn block_density(c: vec3<i32>) -> f32 {
+    var sum = 0.0;
+    var n = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let o = c + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+        if in_grid(o) {
+            sum += f32(atomicLoad(&cell_weight[cell_index(o)]));
+            n += 1.0;
+        }
+    }
+    return sum / n / FIXED_SCALE / params.material.z;
+}
+
 // partials[offset + wg] = (fill volume in cells, the same at the 3-cell scale: density less
 // the over-density of the 3x3x3 block mean, so sampling noise of the particles within a few
 // cells does not read as lost volume)
@@ -104,7 +120,7 @@ fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invo
     var v = vec2<f32>(0.0);
     if i < cell_total() {
         let w = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
-        v = vec2<f32>(min(w, 1.0), w - max(block_density(cell_coord(i), false) - 1.0, 0.0));
+        v = vec2<f32>(min(w, 1.0), w - max(block_density(cell_coord(i)) - 1.0, 0.0));
         if atomicLoad(&cell_count[i]) > 0u {
             atomicAdd(&counters[C_OCCUPIED], 1u);
         }
