@@ -109,6 +109,37 @@ fn webgpu_default_limits_run_every_case_bit_for_bit() {
     }
 }
 
+/// A boiling tank (12³, water at 99 °C over a 2·10⁸ W/m³ bottom layer, a small seed pool):
+/// its seeding gathers released gas at nucleation sites and hands out pool slots, work that
+/// many threads race for. It repeats bit for bit, and within WebGPU's default limits, once
+/// gas has been seeded (issue #16: boiling_pot differed from run to run before the seeding
+/// was made deterministic).
+#[test]
+fn boiling_repeats_bit_for_bit_within_default_limits() {
+    let _g = gpu();
+    let text = "(domain: (size: (0.12, 0.12, 0.12), resolution: (12, 12, 12), capacity: 16000,
+                  materials: (boiling: Some((seed_pool: 1500)))),
+                 solver: (frame_dt: 0.016666668),
+                 bodies: [
+                   LiquidBox(min: (0.0, 0.0, 0.0), max: (0.12, 0.11, 0.12), temperature: 372.15),
+                   HeatEmitter(region: Box(min: (0.0, 0.0, 0.0), max: (0.12, 0.02, 0.12)),
+                               output: Power(57600.0)),
+                 ])";
+    let (constrained, a) = run(text, Some(wgpu::Limits::default()));
+    let d = constrained.diagnostics();
+    assert!(d.errors.is_empty(), "{:?}", d.errors);
+    let books = constrained
+        .rows
+        .last()
+        .and_then(|r| r.gas_books.clone())
+        .expect("the release stage ran");
+    assert!(books.seeds > 0, "no gas was seeded: {books:?}");
+    let (_, b) = run(text, None);
+    assert_eq!(a.len(), b.len());
+    let differ = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+    assert_eq!(differ, 0, "{differ} particles differ between two runs");
+}
+
 /// A scene that needs a feature the app left out: the component is named with the plugin
 /// to add (the headless runner stops at the first error; a game logs it and goes on), and
 /// without those components the remaining features run on their own.

@@ -121,8 +121,8 @@ const C_PEND_AIR: u32 = 39u;
 const C_PEND_VAP: u32 = 41u;
 const C_EVAPORATED: u32 = 43u;
 const C_BOILING: u32 = 44u;
-// Seeded gas that burst gives its slot back to the pool (a stack in seed_free, C_FREE_TOP
-// entries): the burst gas is then booked here, cumulative: particles, air and vapour (units,
+// Seeded gas that burst gives its slot back to the pool (C_FREE_TOP: the free slots below the
+// pool's high-water mark C_SEEDED): the burst gas is then booked here, cumulative: particles, air and vapour (units,
 // lo/hi pairs); and seeding events in all.
 const C_FREE_TOP: u32 = 45u;
 const C_GONE: u32 = 46u;

@@ -21,7 +21,6 @@
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
 // 1: this gas cell is connected to free air (this frame's fill)
 @group(3) @binding(8) var<storage, read_write> gas_open: array<u32>;
-@group(3) @binding(11) var<storage, read_write> seed_free: array<u32>;
 
 // The fill's indirect slot (ARGS_BURST in src/sim/gpu/buffers.rs).
 const ARGS_BURST: u32 = 48u;
@@ -141,7 +140,7 @@ fn burst_remove(@builtin(global_invocation_id) id: vec3<u32>) {
     atomicAdd(&counters[C_GONE], 1u);
     p_phase[i] = PHASE_FREE;
     p_gas[i] = vec4<f32>(0.0);
-    seed_free[atomicAdd(&counters[C_FREE_TOP], 1u)] = i;
+    atomicAdd(&counters[C_FREE_TOP], 1u);
 }
 
 // Units of a gas particle's mass (SEED_UNITS in gas/release.wgsl).

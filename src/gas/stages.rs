@@ -27,6 +27,7 @@ crate::kernels! {
     DISSOLVE => ("release", "dissolve"),
     BOOKS_BEGIN => ("release", "books_begin"),
     RELEASE => ("release", "release"),
+    SEED_GATHER => ("release", "seed_gather"),
     SEED => ("release", "seed"),
     BOOKS_PARTICLES => ("release", "books_particles"),
     BOOKS_CELLS => ("release", "books_cells"),
@@ -77,7 +78,9 @@ fn record_release(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     let (n, cells) = (groups(ctx.particles), groups(ctx.bufs.cells));
     ctx.direct(pass, BOOKS_BEGIN, 1);
     ctx.direct(pass, RELEASE, n);
-    ctx.direct(pass, SEED, cells);
+    ctx.direct(pass, SEED_GATHER, cells);
+    // one workgroup: the seeds in cell order take the free slots in index order
+    ctx.direct(pass, SEED, 1);
     ctx.direct(pass, BOOKS_PARTICLES, n);
     ctx.direct(pass, BOOKS_CELLS, cells);
     ctx.direct(pass, BOOKS_FINISH, 1);

@@ -349,7 +349,7 @@ impl FluidBuffers {
             ("gas_open", 4 * cells),
             // released air, then vapour, per cell, in units of a gas particle / 65536
             ("cell_release", 8 * cells),
-            // the seed pool's free slots (gas that burst gives its slot back), a stack
+            // the seed pool's free slots in index order (the seeding's scratch)
             ("seed_free", 4 * cap),
             // the gas books' reduction partials, two per particle workgroup
             ("gas_partials", 32 * groups_p),
