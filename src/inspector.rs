@@ -272,6 +272,13 @@ fn inspector(
                 ui.label(format!("{:.3e}", row.gas_mass()));
                 ui.label("–");
                 ui.end_row();
+                if row.bubbles > 0 {
+                    ui.label("large bubbles (cells)");
+                    ui.label(row.bubbles.to_string());
+                    ui.label(row.bubble_cells.to_string());
+                    ui.label("–");
+                    ui.end_row();
+                }
                 if row.burst > 0 {
                     ui.label("burst at the surface");
                     ui.label(row.burst.to_string());

@@ -721,6 +721,11 @@ fn gas_bursts_at_free_air_and_bubbles_rise() {
     }
     let first = &sim.rows[0];
     assert_eq!(first.gas, 0, "the open layer bursts in its first frame");
+    assert_eq!(
+        (first.bubbles, first.bubble_cells),
+        (0, 0),
+        "no bubble stays"
+    );
     assert!((first.burst_mass() - gas0 as f32 * first.gas_particle_mass).abs() < 1e-9);
     let expected = 1.204 / 998.2 * first.particle_mass;
     assert!((first.gas_particle_mass / expected - 1.0).abs() < 1e-5);
@@ -737,6 +742,8 @@ fn gas_bursts_at_free_air_and_bubbles_rise() {
     sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let n_gas = sim.rows[0].gas;
     assert!(n_gas > 0);
+    assert_eq!(sim.rows[0].bubbles, 1, "one submerged bubble");
+    assert!(sim.rows[0].bubble_cells > 0);
     for r in &sim.rows {
         assert_eq!(
             r.gas, n_gas,
@@ -758,6 +765,33 @@ fn gas_bursts_at_free_air_and_bubbles_rise() {
         mean > 0.06 + 0.04,
         "gas centroid at y = {mean} m after 0.2 s, started at 0.06 m"
     );
+}
+
+/// The statistics' bubble count is the number of closed gas regions: under water, an L of
+/// two joined gas boxes and a third box apart are two bubbles, of the cells they fill (2³ +
+/// 3·1·1 + 2³ = 19 cells of gas only), and a layer open to the air above is none.
+#[test]
+fn bubbles_are_counted_by_connected_region() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.16, 0.24, 0.16), resolution: (8, 12, 8), capacity: 20000),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.2, 0.16)),
+            GasBox(min: (0.02, 0.04, 0.02), max: (0.06, 0.08, 0.06)),
+            GasBox(min: (0.06, 0.04, 0.02), max: (0.12, 0.06, 0.04)),
+            GasBox(min: (0.02, 0.04, 0.10), max: (0.06, 0.08, 0.14)),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(1, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let r = &sim.rows[0];
+    assert_eq!(r.gas, 19 * 8, "every gas particle spawned");
+    assert_eq!(
+        r.bubbles, 2,
+        "{} bubbles in {} cells",
+        r.bubbles, r.bubble_cells
+    );
+    assert_eq!(r.bubble_cells, 19);
 }
 
 /// Dissolved air (issue #16, eq. 10-12 with REFERENCE.md §3's T⊖ = 298.15 K): water heated

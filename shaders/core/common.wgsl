@@ -129,6 +129,10 @@ const C_GONE: u32 = 46u;
 const C_GONE_AIR: u32 = 47u;
 const C_GONE_VAP: u32 = 49u;
 const C_SEEDS: u32 = 51u;
+// Large bubbles after the burst (gas/bubbles.wgsl bubble_*): closed components of gas cells,
+// and the gas cells in them; the statistics read them and zero them.
+const C_BUBBLES: u32 = 52u;
+const C_BUBBLE_CELLS: u32 = 53u;
 
 // Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
 fn add64(c: u32, x: u32) {

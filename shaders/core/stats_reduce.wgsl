@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, cell_coord, cell_index, in_grid, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -232,6 +232,9 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[37] = atomicLoad(&counters[C_BURST]);
     stats_out[38] = bitcast<u32>(params.material.y * gas_ratio());
     stats_out[71] = bitcast<u32>(block_volume * h * h * h);
+    // the burst stage's bubble count (0 where it did not run this frame)
+    stats_out[72] = atomicExchange(&counters[C_BUBBLES], 0u);
+    stats_out[73] = atomicExchange(&counters[C_BUBBLE_CELLS], 0u);
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

@@ -15,11 +15,12 @@
     params, counters, p_pos, p_phase, cell_flag, cell_index, cell_total, particle_count, dims,
     flag_at, to_grid, wall_open, unit, CELL_AIR, CELL_GAS, PHASE_GAS, PHASE_BURST, C_BURST_CHANGED,
     C_STAGES_RUN, PHASE_LIQUID, cell_weight, stencil, corner, clamp_to_walls, cell_size, gas_on,
-    p_gas, add64, C_GONE, C_GONE_AIR, C_GONE_VAP, C_FREE_TOP, PHASE_FREE,
+    p_gas, add64, C_GONE, C_GONE_AIR, C_GONE_VAP, C_FREE_TOP, PHASE_FREE, C_BUBBLES, C_BUBBLE_CELLS,
 }
 
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
-// 1: this gas cell is connected to free air (this frame's fill)
+// 1: this gas cell is connected to free air (this frame's fill); after the burst, the bubble
+// labels (bubble_*)
 @group(3) @binding(8) var<storage, read_write> gas_open: array<u32>;
 
 // The fill's indirect slot (ARGS_BURST in src/sim/gpu/buffers.rs).
@@ -194,4 +195,77 @@ fn separate(@builtin(global_invocation_id) id: vec3<u32>) {
     let step = SEPARATE_STEP * min(1.0, (other - own) / max(other + own, 1e-6));
     let gc = clamp_to_walls(g + step * normalize(grad));
     p_pos[i] = vec4<f32>(params.origin_h.xyz + gc * cell_size(), p_pos[i].w);
+}
+
+// The large bubbles that stay (the statistics' bubble count): after the burst, the closed gas
+// cells are labelled by connected component (6-neighbours), each with the smallest index + 1
+// of its cells, by the same line sweeps as the fill. A label only ever decreases, each sweep
+// thread owns its grid line, so the labels converge to the same values whatever the order;
+// burst_check stops the rounds when one changed nothing. A component that needs more rounds
+// than are recorded (BURST_ROUNDS) is counted more than once.
+@compute @workgroup_size(64)
+fn bubble_init(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() {
+        return;
+    }
+    let closed = cell_flag[c] == CELL_GAS && gas_open[c] == 0u;
+    gas_open[c] = select(0u, c + 1u, closed);
+    if c == 0u {
+        atomicStore(&counters[C_BURST_CHANGED], 0u);
+        args[ARGS_BURST] = groups(max_lines());
+    }
+}
+
+@compute @workgroup_size(64)
+fn bubble_sweep(@builtin(global_invocation_id) id: vec3<u32>) {
+    let n = dims();
+    let a = AXIS;
+    let b = (a + 1u) % 3u;
+    let c2 = (a + 2u) % 3u;
+    let lines = u32(n[b] * n[c2]);
+    if id.x >= lines {
+        return;
+    }
+    var c = vec3<i32>(0);
+    c[b] = i32(id.x % u32(n[b]));
+    c[c2] = i32(id.x / u32(n[b]));
+    var changed = 0u;
+    for (var dir = 0; dir < 2; dir++) {
+        let step = select(-1, 1, dir == 0);
+        var k = select(n[a] - 1, 0, dir == 0);
+        // the smallest label of the run of bubble cells so far along the line (0: none)
+        var run = 0u;
+        for (var s = 0; s < n[a]; s++) {
+            var x = c;
+            x[a] = k;
+            let i = cell_index(x);
+            let l = gas_open[i];
+            if l == 0u {
+                run = 0u;
+            } else if run != 0u && run < l {
+                gas_open[i] = run;
+                changed += 1u;
+            } else {
+                run = l;
+            }
+            k += step;
+        }
+    }
+    if changed > 0u {
+        atomicAdd(&counters[C_BURST_CHANGED], changed);
+    }
+}
+
+// A bubble is counted at the cell whose index gives its label.
+@compute @workgroup_size(64)
+fn bubble_count(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() || gas_open[c] == 0u {
+        return;
+    }
+    atomicAdd(&counters[C_BUBBLE_CELLS], 1u);
+    if gas_open[c] == c + 1u {
+        atomicAdd(&counters[C_BUBBLES], 1u);
+    }
 }

@@ -24,6 +24,11 @@ crate::kernels! {
     BURST_SWEEP_Z => ("bubbles", "burst_sweep", 3),
     BURST_CHECK => ("bubbles", "burst_check", 1),
     BURST_REMOVE => ("bubbles", "burst_remove", 1),
+    BUBBLE_INIT => ("bubbles", "bubble_init", 1),
+    BUBBLE_SWEEP_X => ("bubbles", "bubble_sweep", 1),
+    BUBBLE_SWEEP_Y => ("bubbles", "bubble_sweep", 2),
+    BUBBLE_SWEEP_Z => ("bubbles", "bubble_sweep", 3),
+    BUBBLE_COUNT => ("bubbles", "bubble_count", 1),
     DISSOLVE => ("release", "dissolve"),
     BOOKS_BEGIN => ("release", "books_begin"),
     RELEASE => ("release", "release"),
@@ -97,6 +102,16 @@ fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
         ctx.direct(pass, BURST_CHECK, 1);
     }
     ctx.direct(pass, BURST_REMOVE, groups(ctx.particles));
+    // the bubbles that stay, labelled by component for the statistics (the fill's marks and
+    // indirect slot are reused)
+    ctx.direct(pass, BUBBLE_INIT, groups(ctx.bufs.cells));
+    for _ in 0..BURST_ROUNDS {
+        for sweep in [BUBBLE_SWEEP_X, BUBBLE_SWEEP_Y, BUBBLE_SWEEP_Z] {
+            ctx.indirect(pass, sweep, ARGS_BURST);
+        }
+        ctx.direct(pass, BURST_CHECK, 1);
+    }
+    ctx.direct(pass, BUBBLE_COUNT, groups(ctx.bufs.cells));
 }
 
 #[cfg(test)]

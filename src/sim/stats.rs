@@ -43,6 +43,13 @@ pub struct FluidStatsRow {
     /// lattice jittered by ±0.1 of its spacing reads 0.55 % less `volume`
     /// (docs/benchmarks/volume-experiments.md).
     pub volume_3h: f32,
+    /// Large bubbles this frame, after the burst: connected components (6-neighbours) of
+    /// cells holding gas and nothing else that are closed off from free air (paper §5.1's
+    /// grid bubbles; 0 where the gas stage did not run). Gas particles in cells shared with
+    /// liquid are not counted here.
+    pub bubbles: u32,
+    /// The cells of those bubbles (their volume over h³).
+    pub bubble_cells: u32,
     /// Cells holding at least one particle.
     pub occupied_cells: u32,
     /// Kinetic energy, J.
@@ -288,6 +295,8 @@ impl FluidStatsRow {
             max_speed: f(11),
             volume: f(12),
             volume_3h: f(71),
+            bubbles: w(72),
+            bubble_cells: w(73),
             occupied_cells: w(13),
             pressure_iterations: w(14),
             pressure_residual: f(15),
