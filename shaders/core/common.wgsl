@@ -133,6 +133,13 @@ const C_SEEDS: u32 = 51u;
 // and the gas cells in them; the statistics read them and zero them.
 const C_BUBBLES: u32 = 52u;
 const C_BUBBLE_CELLS: u32 = 53u;
+// The reaction of the penetration prevention on each dynamic body (advect_particles
+// keep_out_of_ice): per body slot b, at C_ICE_PUSH + 6 b, the velocity the liquid it touched
+// gained, summed over those particles (linear, then its moment about the body's centre), in
+// fixed point (ICE_PUSH_SCALE per m/s and particle mass); the next substep's measure
+// (rigid_bodies.wgsl) takes it from the body and zeroes it.
+const C_ICE_PUSH: u32 = 64u;
+const ICE_PUSH_SCALE: f32 = 4096.0;
 
 // Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
 fn add64(c: u32, x: u32) {

@@ -12,6 +12,18 @@
 #import phasefluid::common::{
     params, state, counters, bodies, p_pos, p_vel, p_phase, particle_count, cell_size, dims,
     wall_open, body_of, body_slots, tile_dims, BODY_DYNAMIC, PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN,
+    C_ICE_PUSH, ICE_PUSH_SCALE,
+}
+
+// The liquid's push on body b since the last measure (advect_particles keep_out_of_ice), in
+// particle masses times m/s (linear, then its moment); zeroed as it is read.
+fn take_push(b: u32) -> array<vec3<f32>, 2> {
+    var w = array<vec3<f32>, 2>(vec3<f32>(0.0), vec3<f32>(0.0));
+    for (var k = 0u; k < 6u; k++) {
+        let v = f32(bitcast<i32>(atomicExchange(&counters[C_ICE_PUSH + 6u * b + k], 0u))) / ICE_PUSH_SCALE;
+        w[k / 3u][k % 3u] = v;
+    }
+    return w;
 }
 
 const THREADS: u32 = 128u;
@@ -54,6 +66,17 @@ fn inverse_sym(a: vec3<f32>, b: vec3<f32>) -> array<vec3<f32>, 2> {
         return array<vec3<f32>, 2>(vec3<f32>(0.0), vec3<f32>(0.0));
     }
     return array<vec3<f32>, 2>(vec3<f32>(c0.x, c1.y, c2.z) / det, vec3<f32>(c0.y, c0.z, c1.z) / det);
+}
+
+// The inverse inertia (inverse_sym's diagonal and off-diagonal parts) times w.
+fn inv_inertia_of(inv: array<vec3<f32>, 2>, w: vec3<f32>) -> vec3<f32> {
+    let a = inv[0];
+    let o = inv[1];
+    return vec3<f32>(
+        a.x * w.x + o.x * w.y + o.y * w.z,
+        o.x * w.x + a.y * w.y + o.z * w.z,
+        o.y * w.x + o.z * w.y + a.z * w.z,
+    );
 }
 
 fn pack10(v: vec3<u32>) -> u32 {
@@ -122,6 +145,8 @@ fn measure(@builtin(local_invocation_index) lid: u32) {
             let t = red[0];
             let cnt = t[0];
             var body = bodies[b];
+            // (taken every substep, so a static or melted body's is dropped)
+            let push = take_push(b);
             body.omega.w = cnt;
             body.tiles = vec4<u32>(groups, 0u, 0u, 0u);
             if cnt < 0.5 {
@@ -153,8 +178,10 @@ fn measure(@builtin(local_invocation_index) lid: u32) {
                 body.lo = vec4<f32>(vec3<f32>(t[10], t[11], t[12]) - d, 0.0);
                 body.hi = vec4<f32>(vec3<f32>(t[13], t[14], t[15]) - d, 0.0);
                 if body.vel.w == BODY_DYNAMIC {
-                    // gravity, then the pressure solve's push (coupling.wgsl)
-                    body.vel = vec4<f32>(body.vel.xyz + params.gravity_dt.xyz * dt, body.vel.w);
+                    // gravity, the reaction of the liquid the body pushed out of its way last
+                    // substep, then the pressure solve's push (coupling.wgsl)
+                    body.vel = vec4<f32>(body.vel.xyz + params.gravity_dt.xyz * dt - push[0] / cnt, body.vel.w);
+                    body.omega = vec4<f32>(body.omega.xyz - inv_inertia_of(inv, push[1] * m_p), body.omega.w);
                     // tiles that hold a face the body's ice reaches: its box and 2 cells more
                     let g_lo = (com + body.lo.xyz - params.origin_h.xyz) / h - vec3<f32>(2.0);
                     let g_hi = (com + body.hi.xyz - params.origin_h.xyz) / h + vec3<f32>(2.0);

@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, p_pos, p_vel, p_phase, sorted_particle, cell_start, cell_total, interp_face,
     to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, PHASE_SOLID, C_MAX_SPEED,
-    face_beta, face_index, unit, in_grid, nearest_ice,
+    face_beta, face_index, unit, in_grid, nearest_ice, bodies, body_of, C_ICE_PUSH, ICE_PUSH_SCALE,
 }
 
 @compute @workgroup_size(64)
@@ -100,7 +100,22 @@ fn keep_out_of_ice(i: u32, x: vec3<f32>, v: vec3<f32>) -> array<vec3<f32>, 2> {
     let n = (x - xj) / sqrt(best);
     let vn = dot(v - p_vel[found].xyz, n);
     let x_out = clamp_to_walls_world(xj + contact * n);
-    return array<vec3<f32>, 2>(x_out, v - min(vn, 0.0) * n);
+    // what the liquid gains, the body loses (Newton's third law): without it a moving body
+    // pushed the liquid ahead of it for free, and a dropped cube sank through the water
+    // (issue #17 item 8). Summed in fixed point, so the order does not matter.
+    let dv = -min(vn, 0.0) * n;
+    let b = body_of(found);
+    if b >= 0 && vn < 0.0 {
+        let lin = vec3<i32>(round(clamp(dv, vec3<f32>(-64.0), vec3<f32>(64.0)) * ICE_PUSH_SCALE));
+        let r = xj - bodies[u32(b)].com.xyz;
+        let ang = vec3<i32>(round(clamp(cross(r, dv), vec3<f32>(-64.0), vec3<f32>(64.0)) * ICE_PUSH_SCALE));
+        let o = C_ICE_PUSH + 6u * u32(b);
+        for (var k = 0u; k < 3u; k++) {
+            atomicAdd(&counters[o + k], bitcast<u32>(lin[k]));
+            atomicAdd(&counters[o + 3u + k], bitcast<u32>(ang[k]));
+        }
+    }
+    return array<vec3<f32>, 2>(x_out, v + dv);
 }
 
 fn clamp_to_walls_world(x: vec3<f32>) -> vec3<f32> {

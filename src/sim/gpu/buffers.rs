@@ -248,7 +248,7 @@ pub struct FluidBuffers {
 
 /// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
 /// `counters_u` holds as many, as `COUNTER_VEC4S` vec4s).
-pub const COUNTER_WORDS: u64 = 64;
+pub const COUNTER_WORDS: u64 = 64 + 6 * MAX_BODIES as u64;
 
 /// A storage buffer that some kernels read through a uniform view.
 fn viewed(device: &RenderDevice, label: &str, size: u64) -> Buffer {
