@@ -64,20 +64,29 @@ fn is_open(c: vec3<i32>) -> bool {
     return f == CELL_GAS && gas_open[cell_index(c)] != 0u;
 }
 
+// Grid lines along this sweep's axis, and the first cell (coordinate 0 on the axis) of line l.
+fn line_count() -> u32 {
+    let n = dims();
+    return u32(n[(AXIS + 1u) % 3u] * n[(AXIS + 2u) % 3u]);
+}
+
+fn line_origin(l: u32) -> vec3<i32> {
+    let n = dims();
+    let b = (AXIS + 1u) % 3u;
+    var c = vec3<i32>(0);
+    c[b] = i32(l % u32(n[b]));
+    c[(AXIS + 2u) % 3u] = i32(l / u32(n[b]));
+    return c;
+}
+
 @compute @workgroup_size(64)
 fn burst_sweep(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = dims();
     let a = AXIS;
-    let b = (a + 1u) % 3u;
-    let c2 = (a + 2u) % 3u;
-    let lines = u32(n[b] * n[c2]);
-    if id.x >= lines {
+    if id.x >= line_count() {
         return;
     }
-    var c = vec3<i32>(0);
-    c[b] = i32(id.x % u32(n[b]));
-    c[c2] = i32(id.x / u32(n[b]));
-    let e = unit(a);
+    let c = line_origin(id.x);
     var opened = 0u;
     for (var dir = 0; dir < 2; dir++) {
         let step = select(-1, 1, dir == 0);
@@ -221,15 +230,10 @@ fn bubble_init(@builtin(global_invocation_id) id: vec3<u32>) {
 fn bubble_sweep(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = dims();
     let a = AXIS;
-    let b = (a + 1u) % 3u;
-    let c2 = (a + 2u) % 3u;
-    let lines = u32(n[b] * n[c2]);
-    if id.x >= lines {
+    if id.x >= line_count() {
         return;
     }
-    var c = vec3<i32>(0);
-    c[b] = i32(id.x % u32(n[b]));
-    c[c2] = i32(id.x / u32(n[b]));
+    let c = line_origin(id.x);
     var changed = 0u;
     for (var dir = 0; dir < 2; dir++) {
         let step = select(-1, 1, dir == 0);
