@@ -21,6 +21,7 @@ fn main() -> bevy::app::AppExit {
         path: "assets/scenes/boiling_pot.ron",
         pour: None,
         ice_drop: Some(0.03),
+        timed_drop: None,
         cold: 293.15,
         hot: 373.15,
     })

@@ -17,6 +17,7 @@ fn main() -> bevy::app::AppExit {
         path: "assets/scenes/dam_break.ron",
         pour: None,
         ice_drop: None,
+        timed_drop: None,
         cold: 283.15,
         hot: 303.15,
     })

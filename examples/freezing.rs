@@ -18,6 +18,7 @@ fn main() -> bevy::app::AppExit {
         path: "assets/scenes/freezing.ron",
         pour: Some(274.15),
         ice_drop: None,
+        timed_drop: None,
         cold: 243.15,
         hot: 283.15,
     })

@@ -20,6 +20,7 @@ fn main() -> bevy::app::AppExit {
         path: "assets/scenes/ice_sculpture.ron",
         pour: Some(333.15),
         ice_drop: Some(0.05),
+        timed_drop: None,
         cold: 263.15,
         hot: 333.15,
     })

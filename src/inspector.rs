@@ -300,9 +300,10 @@ fn inspector(
                     pa * 1e6
                 ));
                 ui.label(format!(
-                    "vapour: {:.3} g made ({:.3} g waiting); {}",
+                    "vapour: {:.3} g made ({:.3} g waiting, {:.3} g condensed back); {}",
                     b.released_vapour() * 1e3,
                     pv * 1e3,
+                    b.condensed() * 1e3,
                     if b.boiling > 0 {
                         format!("boiling ({} particles)", b.boiling)
                     } else {

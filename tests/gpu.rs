@@ -812,6 +812,18 @@ fn dissolved_air_follows_henry_and_the_books_close() {
     }
 }
 
+/// Condensation (issue #16 item 4): vapour from a superheated layer condenses in water 20 K
+/// below the boiling point; the energy sum (enthalpy, stored heat, the vapour's latent heat)
+/// holds within 5 % of the latent heat carried, most of the vapour condenses, no particle is
+/// left above T_b, and the books close (validate::condensation).
+#[test]
+fn vapour_condenses_in_cold_water_and_gives_its_heat_back() {
+    let _g = gpu();
+    let rep = validate::condensation(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    println!("{}", rep.table.join("\n"));
+    assert_all_pass(&rep);
+}
+
 /// `GasInjector` (issue #16 item 5): a scene injector releases its rate of gas (3e-4 m³/s in
 /// particles of (h/2)³ = 1e-6 m³ at 60 frames per second: 5 a frame), none is lost, switching
 /// it off stops it, and a negative rate is refused with an error naming the field.

@@ -57,6 +57,9 @@ pub struct Example {
     pub pour: Option<f32>,
     /// Side of a dropped ice cube, m (`None`: no ice drops).
     pub ice_drop: Option<f32>,
+    /// Drop one ice cube of this side (m) over the middle once the simulation reaches this
+    /// time (s), with a window or without (`None`: only the player and the autopilot drop).
+    pub timed_drop: Option<(f32, f32)>,
     /// Temperature-view range, K.
     pub cold: f32,
     /// See `cold`.
@@ -89,7 +92,7 @@ pub fn run(example: Example) -> AppExit {
     .insert_resource(example)
     .insert_resource(args.clone())
     .add_systems(Startup, setup)
-    .add_systems(Update, (keys, pour, drop_ice, autopilot));
+    .add_systems(Update, (keys, pour, drop_ice, autopilot, timed_drop));
     if !args.headless {
         return app.run();
     }
@@ -362,8 +365,34 @@ fn autopilot(
             }
         }
     }
-    if let (Some(side), 60) = (ex.ice_drop, *frame) {
+    if let (Some(side), 60, None) = (ex.ice_drop, *frame, ex.timed_drop) {
         let at = mid + Vec3::new(0.25 * scene.domain.size.x, pour_height(scene), 0.0);
         spawn_ice(&mut commands, side, clamp_inside(scene, at));
+    }
+}
+
+/// The example's timed drop (`Example::timed_drop`): one cube over the middle, once the
+/// simulated time passes the drop time (again after a restart, when the time is back at 0).
+fn timed_drop(
+    mut commands: Commands,
+    info: Option<Res<SceneInfo>>,
+    ex: Res<Example>,
+    stats: Res<FluidStats>,
+    mut dropped: Local<bool>,
+) {
+    let (Some(info), Some((at, side))) = (info, ex.timed_drop) else {
+        return;
+    };
+    let Some(t) = stats.latest.as_ref().map(|r| r.time) else {
+        return;
+    };
+    if t < at {
+        *dropped = false;
+    } else if !*dropped {
+        *dropped = true;
+        let scene = &info.0;
+        let mid = scene.domain.min + scene.domain.size * Vec3::new(0.5, 0.0, 0.5);
+        let y = scene.domain.size.y - 0.6 * side;
+        spawn_ice(&mut commands, side, clamp_inside(scene, mid + Vec3::Y * y));
     }
 }

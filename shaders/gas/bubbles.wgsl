@@ -139,22 +139,19 @@ fn burst_remove(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let books = p_gas[i];
-    if books.w != 2.0 {
+    if books.w < 2.0 {
         p_phase[i] = PHASE_BURST;
         return;
     }
-    // seeded gas (gas/release.wgsl) is booked and gives its slot back to the seed pool
-    let ua = u32(books.z);
-    add64(C_GONE_AIR, ua);
-    add64(C_GONE_VAP, SEED_UNITS - ua);
+    // seeded gas (gas/release.wgsl; its books as phasefluid::boiling lays them out: air
+    // units in z, 2 + vapour units in w) is booked and gives its slot back to the seed pool
+    add64(C_GONE_AIR, u32(books.z));
+    add64(C_GONE_VAP, u32(books.w - 2.0));
     atomicAdd(&counters[C_GONE], 1u);
     p_phase[i] = PHASE_FREE;
     p_gas[i] = vec4<f32>(0.0);
     atomicAdd(&counters[C_FREE_TOP], 1u);
 }
-
-// Units of a gas particle's mass (SEED_UNITS in gas/release.wgsl).
-const SEED_UNITS: u32 = 65536u;
 
 // Largest move of one separation pass, in cells.
 const SEPARATE_STEP: f32 = 0.25;

@@ -10,41 +10,25 @@
 // - `seed_gather`, `seed`: a cell holding a gas particle's worth that has a nucleation site (a
 //   preset site on a closed wall, or gas already there) turns it into gas particles in free
 //   slots of the seed pool (deterministically: see seed_gather).
-// - `books_*`: the books' sums for the statistics (stats_out words 39-70).
+// - condensation runs between the two (gas/condense.wgsl).
+// - `books_*`: the books' sums for the statistics (stats_out words 39-70 and 74-78).
 #import phasefluid::common::{
     params, thermal, state_u, counters, p_pos, p_vel, p_temp, p_phase, p_gas, cell_count, cell_total,
-    particle_count, to_grid, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
+    particle_count, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
     PHASE_GAS, PHASE_BURST, PHASE_OUTFLOW, PHASE_EVAPORATED, PHASE_FREE, C_SEEDED, C_REL_AIR, C_REL_VAP,
     C_SEED_AIR, C_SEED_VAP, C_PEND_AIR, C_PEND_VAP, C_EVAPORATED, C_BOILING, gas_on, heat_cell,
-    add64, C_FREE_TOP, C_GONE, C_GONE_AIR, C_GONE_VAP, C_SEEDS,
+    add64, C_FREE_TOP, C_GONE, C_GONE_AIR, C_GONE_VAP, C_SEEDS, C_COND_VAP,
+}
+#import phasefluid::boiling::{
+    boiling, cell_release, SEED_UNITS, BOIL_DISSOLVED, BOIL_VAPOUR, flag, cell_of, units, is_seeded,
+    seeded_books,
 }
 
-// Mirrors `GpuBoiling` in src/gas/boiling.rs.
-struct Boiling {
-    // O2, N2: Henry's constant at 298.15 K (mol/(m^3 Pa)), van 't Hoff C (K), mole fraction,
-    // molar mass (kg/mol)
-    o2: vec4<f32>,
-    n2: vec4<f32>,
-    // boiling point (K), latent heat of vaporisation (J/kg), vapour threshold (J/kg),
-    // ambient pressure (Pa)
-    vapour: vec4<f32>,
-    // one release unit (kg), nucleation-site share, -, -
-    misc: vec4<f32>,
-    // seed pool: first slot, length; flags (BOIL_*); site seed
-    pool: vec4<u32>,
-}
-
-@group(3) @binding(6) var<uniform> boiling: Boiling;
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
-// released air at [c], vapour at [cells + c], in units
-@group(3) @binding(9) var<storage, read_write> cell_release: array<atomic<u32>>;
 @group(3) @binding(10) var<storage, read_write> gas_partials: array<vec4<f32>>;
 // the seed pool's free slots in index order (scratch of `seed`)
 @group(3) @binding(11) var<storage, read_write> seed_free: array<u32>;
 
-const SEED_UNITS: u32 = 65536u;
-const BOIL_DISSOLVED: u32 = 1u;
-const BOIL_VAPOUR: u32 = 2u;
 // gas particles one cell seeds per frame at most
 const MAX_SEEDS: u32 = 4u;
 const T_STANDARD: f32 = 298.15;
@@ -63,26 +47,12 @@ fn henry(g: vec4<f32>, inv: f32) -> f32 {
 fn saturation(t: f32) -> f32 {
     let p_air = max(boiling.vapour.w - vapour_pressure(t), 0.0);
     let inv = 1.0 / max(t, 1.0) - 1.0 / T_STANDARD;
-    return (henry(boiling.o2, inv) + henry(boiling.n2, inv)) * p_air;
+    return (henry(boiling.oxygen, inv) + henry(boiling.nitrogen, inv)) * p_air;
 }
 
 // Air a liquid particle holding `mass` kg of water dissolves at saturation, kg.
 fn capacity_kg(t: f32, mass: f32) -> f32 {
     return mass / params.material.x * saturation(t);
-}
-
-fn flag(b: u32) -> bool {
-    return (boiling.pool.z & b) != 0u;
-}
-
-fn cell_of(x: vec3<f32>) -> u32 {
-    let c = clamp(vec3<i32>(floor(to_grid(x))), vec3<i32>(0), dims() - vec3<i32>(1));
-    return cell_index(c);
-}
-
-// Whole units of `kg` (at most 2^31, so they fit the u32 books).
-fn units(kg: f32) -> u32 {
-    return u32(clamp(floor(kg / boiling.misc.x), 0.0, 2147483648.0));
 }
 
 // At the start of a frame, after the spawns: a new liquid particle holds its air at
@@ -294,8 +264,8 @@ fn seed_one(c: u32, k: u32, i: u32, av: vec2<u32>) -> vec2<u32> {
         f32(hash(c * 11u + k * 3571u + state_u.step * 32452843u) >> 8u),
     ) / 16777216.0;
     p_pos[i] = vec4<f32>(lo + (0.1 + 0.8 * r) * h, 0.0);
-    // (air kg, vapour kg, air units, seeded): the units go back to the books on bursting
-    p_gas[i] = vec4<f32>(f32(ua) * boiling.misc.x, f32(uv) * boiling.misc.x, f32(ua), 2.0);
+    // the units go back to the books when it bursts or condenses (phasefluid::boiling)
+    p_gas[i] = seeded_books(ua, uv);
     p_vel[i] = vec4<f32>(0.0);
     p_phase[i] = PHASE_GAS;
     return vec2<u32>(a - ua, v - uv);
@@ -395,7 +365,7 @@ fn books_particles(
     if i < particle_count() {
         let ph = p_phase[i];
         let g = p_gas[i];
-        if g.w == 2.0 {
+        if is_seeded(g) {
             // seeded gas: in a bubble, or gone (burst, or out through an open wall)
             if ph == PHASE_GAS {
                 b = vec4<f32>(g.x, g.y, 0.0, 0.0);
@@ -467,5 +437,9 @@ fn books_finish(@builtin(local_invocation_index) lid: u32) {
     // the recycled slots and the gas that burst from them
     for (var k = 0u; k < 7u; k++) {
         stats_out[64u + k] = atomicLoad(&counters[C_FREE_TOP + k]);
+    }
+    // the condensation's books (gas/condense.wgsl)
+    for (var k = 0u; k < 5u; k++) {
+        stats_out[74u + k] = atomicLoad(&counters[C_COND_VAP + k]);
     }
 }

@@ -18,6 +18,7 @@
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
     counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed,
+    gas_ratio,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -222,8 +223,15 @@ fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
     p_vel[i].w = tl.y;
 }
 
-// Heat capacity of a particle relative to a liquid particle's (m c_l).
+// Heat capacity of a particle relative to a liquid particle's (m c_l). A gas particle holds
+// its own mass (the liquid's times gas_ratio), counted at c_l: so a bubble takes the heat its
+// gas can hold, about a thousandth of the water it displaces, and follows the water around
+// it. (At a liquid particle's capacity, the gas's share of every cell's heat change was lost,
+// since gas takes no update: a boiling pot made or lost that much energy.)
 fn capacity(i: u32) -> f32 {
+    if p_phase[i] == PHASE_GAS {
+        return gas_ratio();
+    }
     return select(1.0, thermal.solid.z / thermal.liquid.z, p_phase[i] == PHASE_SOLID);
 }
 
@@ -593,8 +601,8 @@ fn cell_temperatures(ci: u32) -> vec2<f32> {
 @compute @workgroup_size(64)
 fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    // gas splats as liquid would (so a bubble is thermally water) but never melts or
-    // freezes: the gas's release stage gives it its cell's temperature
+    // gas splats with its own small capacity (see `capacity`) and takes no update (it must
+    // not melt or freeze): the gas's release stage gives it its cell's temperature
     if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
         return;
     }

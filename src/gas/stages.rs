@@ -1,8 +1,8 @@
 //! The `burst` stage, once per frame after the position correction: phase separation (each
 //! particle back to its own side of the liquid–gas interface), the flood fill that finds the
 //! bubbles open to free air, and the removal of their gas (`shaders/gas/bubbles.wgsl`); and
-//! the `release` stage, after the heat stage: dissolved gas, boiling and the seeding of gas
-//! particles (`shaders/gas/release.wgsl`).
+//! the `release` stage, after the heat stage: dissolved gas, boiling, condensation and the
+//! seeding of gas particles (`shaders/gas/release.wgsl`, `shaders/gas/condense.wgsl`).
 
 use bevy::{prelude::*, render::render_resource::ComputePass};
 
@@ -32,6 +32,10 @@ crate::kernels! {
     DISSOLVE => ("release", "dissolve"),
     BOOKS_BEGIN => ("release", "books_begin"),
     RELEASE => ("release", "release"),
+    CONDENSE_CLEAR => ("condense", "condense_clear"),
+    CONDENSE_SUM => ("condense", "condense_sum"),
+    CONDENSE_TAKE => ("condense", "condense_take"),
+    CONDENSE_HEAT => ("condense", "condense_heat"),
     SEED_GATHER => ("release", "seed_gather"),
     SEED => ("release", "seed"),
     BOOKS_PARTICLES => ("release", "books_particles"),
@@ -50,7 +54,10 @@ pub const BURST_ROUNDS: u32 = 6;
 pub(crate) fn register(r: &mut FluidRegistry) {
     r.features.push("gas");
     r.add_shader("bubbles", include_str!("../../shaders/gas/bubbles.wgsl"))
+        // the import module first (the registry's rule for `#define_import_path`)
+        .add_shader("boiling", include_str!("../../shaders/gas/boiling.wgsl"))
         .add_shader("release", include_str!("../../shaders/gas/release.wgsl"))
+        .add_shader("condense", include_str!("../../shaders/gas/condense.wgsl"))
         .add_kernels(KERNELS)
         .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))
         // after the spawns (Begin 0): new liquid starts saturated at its spawn temperature
@@ -83,6 +90,11 @@ fn record_release(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     let (n, cells) = (groups(ctx.particles), groups(ctx.bufs.cells));
     ctx.direct(pass, BOOKS_BEGIN, 1);
     ctx.direct(pass, RELEASE, n);
+    // vapour in subcooled liquid condenses before the seeding (its air may seed again)
+    ctx.direct(pass, CONDENSE_CLEAR, cells);
+    ctx.direct(pass, CONDENSE_SUM, n);
+    ctx.direct(pass, CONDENSE_TAKE, n);
+    ctx.direct(pass, CONDENSE_HEAT, n);
     ctx.direct(pass, SEED_GATHER, cells);
     // one workgroup: the seeds in cell order take the free slots in index order
     ctx.direct(pass, SEED, 1);

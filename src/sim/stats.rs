@@ -157,6 +157,12 @@ pub struct GasBooks {
     pub gone_units: (u64, u64),
     /// Gas particles seeded so far (into new slots and returned ones).
     pub seeds: u32,
+    /// Vapour condensed back into the liquid so far, in units.
+    pub condensed_units: u64,
+    /// Air given back to the cells by gas particles whose vapour all condensed, in units.
+    pub returned_air_units: u64,
+    /// Seeded gas particles whose vapour all condensed (their slots went back to the pool).
+    pub collapsed: u32,
 }
 
 impl GasBooks {
@@ -168,6 +174,11 @@ impl GasBooks {
     /// Vapour made so far, kg.
     pub fn released_vapour(&self) -> f64 {
         self.released_units.1 as f64 * self.unit_kg
+    }
+
+    /// Vapour condensed back into the liquid so far, kg.
+    pub fn condensed(&self) -> f64 {
+        self.condensed_units as f64 * self.unit_kg
     }
 
     /// Released air and vapour still in the cells, kg.
@@ -348,6 +359,9 @@ impl FluidStatsRow {
                     gone: w(65),
                     gone_units: (u64_at(66), u64_at(68)),
                     seeds: w(70),
+                    condensed_units: u64_at(74),
+                    returned_air_units: u64_at(76),
+                    collapsed: w(78),
                 }
             }),
             bodies: (0..w(28).min(super::gpu::buffers::MAX_BODIES as u32))

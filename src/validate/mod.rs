@@ -14,7 +14,7 @@ mod ice;
 mod plot;
 pub mod report;
 
-pub use boiling::{gas_balance, henry_release};
+pub use boiling::{condensation, gas_balance, henry_release, ice_in_boiling};
 pub use experiment::{
     KOSHIZUKA_OKA_1996, KOSHIZUKA_OKA_1996_MPS, MARTIN_MOYCE_1952, dam_break_experiment,
 };
@@ -286,6 +286,8 @@ pub const CASES: &[Case] = &[
     case("bubble-rise", Group::Validation, bubble_rise),
     case("henry-release", Group::Validation, henry_release),
     case("gas-balance", Group::Validation, gas_balance),
+    case("condensation", Group::Validation, condensation),
+    case("ice-in-boiling", Group::Validation, ice_in_boiling),
     case("dam-break-cfl1", Group::Hard, |s| {
         hard::dam_break_cfl(s, 1.0)
     }),

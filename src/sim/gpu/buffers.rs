@@ -347,8 +347,9 @@ impl FluidBuffers {
             ("mg_r", 4 * coarse),
             // the gas's: the bursting flood fill's marks
             ("gas_open", 4 * cells),
-            // released air, then vapour, per cell, in units of a gas particle / 65536
-            ("cell_release", 8 * cells),
+            // released air, then vapour, per cell, in units of a gas particle / 65536; then
+            // the condensation's sink, vapour and condensed units (phasefluid::boiling)
+            ("cell_release", 20 * cells),
             // the seed pool's free slots in index order (the seeding's scratch)
             ("seed_free", 4 * cap),
             // the gas books' reduction partials, two per particle workgroup
