@@ -1,12 +1,12 @@
 //! Ice in boiling water (paper Fig. 9): a pot boils on a burner (its bottom wall held at
-//! 250 °C); at 1 s a 6 cm block of ice at −15 °C drops in. The ice melts and cools the water,
+//! 250 °C); at 1.5 s a 6 cm block of ice at −15 °C drops in. The ice melts and cools the water,
 //! the vapour bubbles condense before they reach the surface and the boil stops; the burner
 //! heats the water back to the boiling point and the pot boils again. The water holds no
 //! dissolved air here, so every bubble is vapour. Heat runs 5·10³ times faster than physical
 //! (`assets/scenes/ice_in_boiling_water.ron`).
 //!
 //! Controls: as `boiling_pot` (`↑`/`↓` the burner, `B` off and on, right click drops another
-//! 4 cm cube, `V` the view, `Space` pauses, `R` restarts and drops the block again at 1 s). The
+//! 4 cm cube, `V` the view, `Space` pauses, `R` restarts and drops the block again at 1.5 s). The
 //! inspector shows the vapour made and condensed back, and whether the pot boils.
 //!
 //! `cargo run --release --features viewer --example ice_in_boiling_water`, or without a
@@ -21,7 +21,7 @@ fn main() -> bevy::app::AppExit {
         path: "assets/scenes/ice_in_boiling_water.ron",
         pour: None,
         ice_drop: Some(0.04),
-        timed_drop: Some((1.0, 0.06)),
+        timed_drop: Some((1.5, 0.06)),
         cold: 273.15,
         hot: 373.15,
     })

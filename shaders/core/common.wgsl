@@ -133,12 +133,14 @@ const C_SEEDS: u32 = 51u;
 // and the gas cells in them; the statistics read them and zero them.
 const C_BUBBLES: u32 = 52u;
 const C_BUBBLE_CELLS: u32 = 53u;
-// Condensation (gas/condense.wgsl), cumulative: vapour condensed back into the liquid, and
-// air given back to the cells by gas particles whose vapour had all condensed (units, lo/hi
-// pairs); those particles (their slots went back to the pool, as burst ones do).
+// Condensation (gas/condense.wgsl), cumulative: vapour of gas particles condensed back into
+// the liquid, and air given back to the cells by gas particles whose vapour had all condensed
+// (units, lo/hi pairs); those particles (their slots went back to the pool, as burst ones
+// do); vapour waiting in the cells (not yet seeded) that condensed (units, lo/hi).
 const C_COND_VAP: u32 = 54u;
 const C_RET_AIR: u32 = 56u;
 const C_COLLAPSED: u32 = 58u;
+const C_COND_PEND: u32 = 59u;
 // The reaction of the penetration prevention on each dynamic body (advect_particles
 // keep_out_of_ice): per body slot b, at C_ICE_PUSH + 6 b, the velocity the liquid it touched
 // gained, summed over those particles (linear, then its moment about the body's centre), in

@@ -19,10 +19,9 @@ struct Boiling {
 }
 
 @group(3) @binding(6) var<uniform> boiling: Boiling;
-// Per cell c, in units (a gas particle's mass / SEED_UNITS), five runs of cell_total() words:
-// released air at [c] and vapour at [cells + c], waiting to be seeded; then the condensation's
-// scratch (gas/condense.wgsl): the heat the cell's subcooled liquid can take at [2 cells + c],
-// the vapour of its gas particles at [3 cells + c], and what condensed at [4 cells + c].
+// Per cell c, in units (a gas particle's mass / SEED_UNITS), eight runs of cell_total() words:
+// released air at [c] and vapour at [cells + c], waiting to be seeded; then six runs of the
+// condensation's scratch (gas/condense.wgsl, R_*).
 @group(3) @binding(9) var<storage, read_write> cell_release: array<atomic<u32>>;
 
 const SEED_UNITS: u32 = 65536u;

@@ -2,21 +2,62 @@
 // in, paper Fig. 9; the paper itself leaves condensation out, §7). Once per frame in the release
 // stage, after `release` and before the seeding; the model is written down in src/gas/boiling.rs.
 //
-// A seeded gas particle's vapour condenses into the liquid of its cell while that liquid is
-// below the boiling point, as fast as the liquid can take the latent heat without passing the
-// boiling point: each liquid particle offers the heat that would bring it to T_b (its "sink"),
-// and the cell's gas particles share the cell's sink in proportion to their vapour. The
-// condensed mass and its latent heat go to the cell's liquid
-// particles in proportion to their sinks, so energy and mass are conserved and no particle
-// passes T_b. The heat solve refills the sink at the conduction rate, so a vapour bubble in
-// cold water shrinks over frames. A gas particle whose vapour has all condensed gives its air
-// back to its cell (to be seeded again with other released air) and its slot to the pool.
-// All sums are in integer units, so the result does not depend on thread order.
+// A seeded gas particle's vapour condenses into the liquid within one cell of it (the 3x3x3
+// block around its cell) while that liquid is below the boiling point, as fast as the liquid
+// can take the latent heat without passing the boiling point: each liquid particle offers the
+// heat that would bring it to T_b (its "sink"); each cell's sink is shared among the gas
+// within reach of it in proportion to its vapour; the condensed mass and its latent heat go
+// back to the liquid of those cells in proportion to their sinks. So energy and mass are
+// conserved and no particle passes T_b; the heat solve refills the sinks at the conduction
+// rate. A gas particle whose vapour has all condensed gives its air back to its cell (to be
+// seeded again with other released air) and its slot to the pool. The shares are computed
+// per cell, from integer sums, so the result does not depend on thread order.
 #import phasefluid::common::{
-    params, thermal, counters, p_pos, p_temp, p_phase, p_gas, cell_total, particle_count,
-    PHASE_LIQUID, PHASE_GAS, PHASE_FREE, add64, C_FREE_TOP, C_COND_VAP, C_RET_AIR, C_COLLAPSED,
+    params, thermal, counters, p_pos, p_temp, p_phase, p_gas, cell_total, particle_count, cell_coord,
+    cell_index, in_grid, PHASE_LIQUID, PHASE_GAS, PHASE_FREE, add64, C_FREE_TOP, C_COND_VAP, C_RET_AIR,
+    C_COLLAPSED, C_COND_PEND,
 }
 #import phasefluid::boiling::{boiling, cell_release, cell_of, is_seeded, vapour_units, seeded_books}
+
+// The condensation's runs of cell_release (phasefluid::boiling), each cell_total() long: the
+// cell's sink and its gas's vapour (units); the vapour condensed from the cell's gas (units);
+// the vapour (in gas and waiting) within reach of the cell's sink (units); the share of its vapour the cell's gas
+// may condense (f32 bits); the condensed units the cell's liquid takes (f32 bits).
+const R_SINK: u32 = 2u;
+const R_VAP: u32 = 3u;
+const R_COND: u32 = 4u;
+const R_DEMAND: u32 = 5u;
+const R_SHARE: u32 = 6u;
+const R_DEPOSIT: u32 = 7u;
+
+fn at(run: u32, c: u32) -> u32 {
+    return run * cell_total() + c;
+}
+
+fn load(run: u32, c: u32) -> u32 {
+    return atomicLoad(&cell_release[at(run, c)]);
+}
+
+// Vapour in cell c: its gas particles', and what waits there to be seeded (released, less
+// than a gas particle's worth, or no site near).
+fn vapour_in(c: u32) -> u32 {
+    return load(R_VAP, c) + atomicLoad(&cell_release[cell_total() + c]);
+}
+
+// The part of `v` units a cell whose share is `share` condenses.
+fn condensing(v: u32, share: f32) -> u32 {
+    if share >= 1.0 {
+        return v;
+    }
+    // rounded down (one unit below the f32 product, so that no sink gives more than it has)
+    return min(v, u32(max(floor(f32(v) * share) - 1.0, 0.0)));
+}
+
+// The k-th cell (0..27) of the block around c, if it is in the grid.
+fn reach(c: vec3<i32>, k: i32) -> vec4<i32> {
+    let n = c + vec3<i32>(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1);
+    return vec4<i32>(n, select(0, 1, in_grid(n)));
+}
 
 // Largest sink one particle offers, units (a cell's gas holds at most a few times SEED_UNITS of
 // vapour, so this never limits, and the cell sums fit u32).
@@ -44,13 +85,12 @@ fn vapour_of(i: u32) -> u32 {
 @compute @workgroup_size(64)
 fn condense_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = id.x;
-    let n = cell_total();
-    if c >= n {
+    if c >= cell_total() {
         return;
     }
-    atomicStore(&cell_release[2u * n + c], 0u);
-    atomicStore(&cell_release[3u * n + c], 0u);
-    atomicStore(&cell_release[4u * n + c], 0u);
+    for (var r = R_SINK; r <= R_DEPOSIT; r++) {
+        atomicStore(&cell_release[at(r, c)], 0u);
+    }
 }
 
 // Each cell's sink (liquid) and vapour (seeded gas).
@@ -60,17 +100,57 @@ fn condense_sum(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= particle_count() {
         return;
     }
-    let n = cell_total();
     let s = sink_units(i);
     let v = vapour_of(i);
     if s > 0u {
-        atomicAdd(&cell_release[2u * n + cell_of(p_pos[i].xyz)], s);
+        atomicAdd(&cell_release[at(R_SINK, cell_of(p_pos[i].xyz))], s);
     } else if v > 0u {
-        atomicAdd(&cell_release[3u * n + cell_of(p_pos[i].xyz)], v);
+        atomicAdd(&cell_release[at(R_VAP, cell_of(p_pos[i].xyz))], v);
     }
 }
 
-// A gas particle condenses its share of its cell's sink.
+// The vapour within reach of each cell's sink.
+@compute @workgroup_size(64)
+fn condense_demand(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() || load(R_SINK, c) == 0u {
+        return;
+    }
+    let x = cell_coord(c);
+    var d = 0u;
+    for (var k = 0; k < 27; k++) {
+        let n = reach(x, k);
+        if n.w != 0 {
+            d += vapour_in(cell_index(n.xyz));
+        }
+    }
+    atomicStore(&cell_release[at(R_DEMAND, c)], d);
+}
+
+// The share of its vapour a gas cell may condense: what each sink in reach gives it, in
+// proportion to its vapour, over its vapour.
+@compute @workgroup_size(64)
+fn condense_share(@builtin(global_invocation_id) id: vec3<u32>) {
+    let g = id.x;
+    if g >= cell_total() || vapour_in(g) == 0u {
+        return;
+    }
+    let x = cell_coord(g);
+    var share = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let n = reach(x, k);
+        if n.w != 0 {
+            let c = cell_index(n.xyz);
+            let d = load(R_DEMAND, c);
+            if d > 0u {
+                share += f32(load(R_SINK, c)) / f32(d);
+            }
+        }
+    }
+    atomicStore(&cell_release[at(R_SHARE, g)], bitcast<u32>(share));
+}
+
+// A gas particle condenses its cell's share of its vapour.
 @compute @workgroup_size(64)
 fn condense_take(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -81,23 +161,16 @@ fn condense_take(@builtin(global_invocation_id) id: vec3<u32>) {
     if uv == 0u {
         return;
     }
-    let n = cell_total();
     let c = cell_of(p_pos[i].xyz);
-    let sink = atomicLoad(&cell_release[2u * n + c]);
-    let vap = atomicLoad(&cell_release[3u * n + c]);
-    if sink == 0u {
+    let share = bitcast<f32>(load(R_SHARE, c));
+    if share <= 0.0 {
         return;
     }
-    var u = uv;
-    if sink < vap {
-        // a share rounded down (one unit below the f32 product, so the shares never sum
-        // past the sink)
-        u = min(uv, u32(max(floor(f32(uv) * (f32(sink) / f32(vap))) - 1.0, 0.0)));
-    }
+    let u = condensing(uv, share);
     if u == 0u {
         return;
     }
-    atomicAdd(&cell_release[4u * n + c], u);
+    atomicAdd(&cell_release[at(R_COND, c)], u);
     add64(C_COND_VAP, u);
     let g = p_gas[i];
     let ua = u32(g.z);
@@ -116,7 +189,58 @@ fn condense_take(@builtin(global_invocation_id) id: vec3<u32>) {
     p_gas[i] = vec4<f32>(0.0);
 }
 
-// The cell's liquid takes the condensed mass and its heat, in proportion to its sinks.
+// The vapour waiting in a cell condenses by the cell's share too.
+@compute @workgroup_size(64)
+fn condense_pending(@builtin(global_invocation_id) id: vec3<u32>) {
+    let g = id.x;
+    if g >= cell_total() {
+        return;
+    }
+    let v = atomicLoad(&cell_release[cell_total() + g]);
+    let share = bitcast<f32>(load(R_SHARE, g));
+    if v == 0u || share <= 0.0 {
+        return;
+    }
+    let u = condensing(v, share);
+    if u == 0u {
+        return;
+    }
+    atomicSub(&cell_release[cell_total() + g], u);
+    atomicAdd(&cell_release[at(R_COND, g)], u);
+    add64(C_COND_PEND, u);
+}
+
+// What each sink gives: to every gas cell in reach, its part of that cell's condensed vapour
+// (the sink's term of the cell's share). Summed over the sinks this is all that condensed,
+// and no sink gives more than it has.
+@compute @workgroup_size(64)
+fn condense_deposit(@builtin(global_invocation_id) id: vec3<u32>) {
+    let c = id.x;
+    if c >= cell_total() {
+        return;
+    }
+    let d = load(R_DEMAND, c);
+    if d == 0u {
+        return;
+    }
+    let x = cell_coord(c);
+    var taken = 0.0;
+    for (var k = 0; k < 27; k++) {
+        let n = reach(x, k);
+        if n.w != 0 {
+            let g = cell_index(n.xyz);
+            let cond = load(R_COND, g);
+            if cond > 0u {
+                taken += f32(cond) / bitcast<f32>(load(R_SHARE, g));
+            }
+        }
+    }
+    let give = min(f32(load(R_SINK, c)) / f32(d) * taken, f32(load(R_SINK, c)));
+    atomicStore(&cell_release[at(R_DEPOSIT, c)], bitcast<u32>(give));
+}
+
+// The cell's liquid takes what its sink gave, mass and latent heat, in proportion to its
+// particles' sinks.
 @compute @workgroup_size(64)
 fn condense_heat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -127,14 +251,12 @@ fn condense_heat(@builtin(global_invocation_id) id: vec3<u32>) {
     if s == 0u {
         return;
     }
-    let n = cell_total();
     let c = cell_of(p_pos[i].xyz);
-    let cond = atomicLoad(&cell_release[4u * n + c]);
-    if cond == 0u {
+    let give = bitcast<f32>(load(R_DEPOSIT, c));
+    if give <= 0.0 {
         return;
     }
-    let sink = atomicLoad(&cell_release[2u * n + c]);
-    let dm = f32(s) / f32(sink) * f32(cond) * boiling.misc.x;
+    let dm = f32(s) / f32(load(R_SINK, c)) * give * boiling.misc.x;
     var g = p_gas[i];
     let left = params.material.y - g.y;
     // the latent heat warms the particle at the heat capacity the release stage gives it

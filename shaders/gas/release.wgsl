@@ -11,7 +11,7 @@
 //   preset site on a closed wall, or gas already there) turns it into gas particles in free
 //   slots of the seed pool (deterministically: see seed_gather).
 // - condensation runs between the two (gas/condense.wgsl).
-// - `books_*`: the books' sums for the statistics (stats_out words 39-70 and 74-78).
+// - `books_*`: the books' sums for the statistics (stats_out words 39-70 and 74-80).
 #import phasefluid::common::{
     params, thermal, state_u, counters, p_pos, p_vel, p_temp, p_phase, p_gas, cell_count, cell_total,
     particle_count, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
@@ -439,7 +439,7 @@ fn books_finish(@builtin(local_invocation_index) lid: u32) {
         stats_out[64u + k] = atomicLoad(&counters[C_FREE_TOP + k]);
     }
     // the condensation's books (gas/condense.wgsl)
-    for (var k = 0u; k < 5u; k++) {
+    for (var k = 0u; k < 7u; k++) {
         stats_out[74u + k] = atomicLoad(&counters[C_COND_VAP + k]);
     }
 }

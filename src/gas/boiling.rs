@@ -25,20 +25,25 @@
 //!   Seeded particles take free slots of a pool the plugin reserves; when it is used up the
 //!   gas stays in its cell, counted, until slots free up (never lost).
 //! - **Condensation** (`shaders/gas/condense.wgsl`; issue #16 item 4, which paper Fig. 9 needs:
-//!   the paper itself leaves condensation out, its §7). A seeded gas particle's vapour
-//!   condenses into the liquid of its cell while that liquid is below the boiling point, as
-//!   fast as the liquid can take the latent heat without passing the boiling point. Each
-//!   liquid particle offers the heat that would bring it to `boiling_point` (its sink,
-//!   (m − vapour taken) c (T_b − T)); the cell's gas particles share the cell's sink in
-//!   proportion to their vapour; the condensed mass and its latent heat (the same `L_v`, times
-//!   `thermal_time_scale`, that made it) go back to the cell's liquid particles in proportion
-//!   to their sinks. So mass and energy are conserved, no particle passes T_b, and the rate is
-//!   the rate at which heat conduction (the heat solve) refills the sink around a bubble: a
-//!   vapour bubble rising into cold water shrinks over frames, and a boil under water that ice
-//!   has cooled stops reaching the surface. A gas particle whose vapour has all condensed
-//!   gives its air back to its cell (it is seeded again with other released air) and its slot
-//!   to the pool. The sums are in the books' integer units, so the result does not depend on
-//!   thread order. Air does not redissolve.
+//!   the paper itself leaves condensation out, its §7). Vapour condenses into the liquid within
+//!   one cell of it (the 3×3×3 block of cells around it) while that liquid is below the
+//!   boiling point, as fast as the liquid can take the latent heat without passing the
+//!   boiling point. Each liquid particle offers the heat that would bring it to
+//!   `boiling_point` (its sink, (m − vapour taken) c (T_b − T)); each cell's sink is shared
+//!   among the vapour within reach of it (in gas particles, and released vapour still waiting
+//!   in the cells) in proportion to that vapour; the condensed mass and its latent heat (the
+//!   same `L_v`, times `thermal_time_scale`, that made it) go back to those cells' liquid in
+//!   proportion to their sinks. So mass and energy are conserved, no particle passes T_b, and
+//!   the rate is the rate at which heat conduction (the heat solve) refills the sinks around a
+//!   bubble: a vapour bubble rising into cold water shrinks over frames, and a boil under water
+//!   that ice has cooled stops reaching the surface. The reach of one cell stands for the
+//!   water around a bubble that is smaller than its cell, which in water holds far more heat
+//!   capacity than the vapour needs (Jakob number ρ_l c ΔT / (ρ_v L_v) ≈ 20 at 7 K of
+//!   subcooling); `thermal_time_scale` s cuts that margin by s, since a kilogram of vapour
+//!   then holds s L_v. A gas particle whose vapour has all condensed gives its air back to its
+//!   cell (it is seeded again with other released air) and its slot to the pool. The sums are
+//!   in the books' integer units, so the result does not depend on thread order. Air does not
+//!   redissolve.
 //!
 //! Not modelled: the vapour's own density (a seeded particle of vapour has the gas particle's
 //! mass at `gas_density`), air dissolving back into undersaturated water, and argon (about

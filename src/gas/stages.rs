@@ -34,7 +34,11 @@ crate::kernels! {
     RELEASE => ("release", "release"),
     CONDENSE_CLEAR => ("condense", "condense_clear"),
     CONDENSE_SUM => ("condense", "condense_sum"),
+    CONDENSE_DEMAND => ("condense", "condense_demand"),
+    CONDENSE_SHARE => ("condense", "condense_share"),
     CONDENSE_TAKE => ("condense", "condense_take"),
+    CONDENSE_PENDING => ("condense", "condense_pending"),
+    CONDENSE_DEPOSIT => ("condense", "condense_deposit"),
     CONDENSE_HEAT => ("condense", "condense_heat"),
     SEED_GATHER => ("release", "seed_gather"),
     SEED => ("release", "seed"),
@@ -93,7 +97,11 @@ fn record_release(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     // vapour in subcooled liquid condenses before the seeding (its air may seed again)
     ctx.direct(pass, CONDENSE_CLEAR, cells);
     ctx.direct(pass, CONDENSE_SUM, n);
+    ctx.direct(pass, CONDENSE_DEMAND, cells);
+    ctx.direct(pass, CONDENSE_SHARE, cells);
     ctx.direct(pass, CONDENSE_TAKE, n);
+    ctx.direct(pass, CONDENSE_PENDING, cells);
+    ctx.direct(pass, CONDENSE_DEPOSIT, cells);
     ctx.direct(pass, CONDENSE_HEAT, n);
     ctx.direct(pass, SEED_GATHER, cells);
     // one workgroup: the seeds in cell order take the free slots in index order

@@ -139,7 +139,7 @@ pub const TIMED_SUBSTEPS: u32 = crate::settings::MAX_SUBSTEPS;
 
 /// Byte offset of the timestamps in the statistics buffer (the words before it are the
 /// statistics that `stats_reduce.wgsl` writes).
-pub const STATS_TIMESTAMP_OFFSET: u64 = 320;
+pub const STATS_TIMESTAMP_OFFSET: u64 = 384;
 
 /// What the features registered. Built in the main world while the plugins are built,
 /// frozen (sorted) by the core plugin's `finish`, then shared with the render world as

@@ -157,8 +157,10 @@ pub struct GasBooks {
     pub gone_units: (u64, u64),
     /// Gas particles seeded so far (into new slots and returned ones).
     pub seeds: u32,
-    /// Vapour condensed back into the liquid so far, in units.
+    /// Vapour of gas particles condensed back into the liquid so far, in units.
     pub condensed_units: u64,
+    /// Vapour waiting in the cells (released, not yet seeded) that condensed, in units.
+    pub condensed_pending_units: u64,
     /// Air given back to the cells by gas particles whose vapour all condensed, in units.
     pub returned_air_units: u64,
     /// Seeded gas particles whose vapour all condensed (their slots went back to the pool).
@@ -176,9 +178,10 @@ impl GasBooks {
         self.released_units.1 as f64 * self.unit_kg
     }
 
-    /// Vapour condensed back into the liquid so far, kg.
+    /// Vapour condensed back into the liquid so far (from gas particles and from the cells),
+    /// kg.
     pub fn condensed(&self) -> f64 {
-        self.condensed_units as f64 * self.unit_kg
+        (self.condensed_units + self.condensed_pending_units) as f64 * self.unit_kg
     }
 
     /// Released air and vapour still in the cells, kg.
@@ -362,6 +365,7 @@ impl FluidStatsRow {
                     condensed_units: u64_at(74),
                     returned_air_units: u64_at(76),
                     collapsed: w(78),
+                    condensed_pending_units: u64_at(79),
                 }
             }),
             bodies: (0..w(28).min(super::gpu::buffers::MAX_BODIES as u32))

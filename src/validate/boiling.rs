@@ -149,7 +149,7 @@ pub fn henry_release(size: Size) -> Result<CaseReport, String> {
 
 /// The worst of the books' errors at one step, relative to the total mass, and whether the
 /// exact (integer) parts closed: released (and air given back by condensed bubbles) = pending +
-/// seeded in units, a seeded particle is exactly one gas particle's mass when seeded, the seeded
+/// seeded (and vapour that condensed while it waited) in units, a seeded particle is exactly one gas particle's mass when seeded, the seeded
 /// gas is in gas particles, burst, or condensed (its slot returned either way), every slot holds
 /// one phase or is free in the pool.
 fn books_error(r: &FluidStatsRow, b: &GasBooks, d0: f64, total: f64) -> (f64, bool) {
@@ -168,7 +168,7 @@ fn books_error(r: &FluidStatsRow, b: &GasBooks, d0: f64, total: f64) -> (f64, bo
     let free = (b.pool - b.seeded + b.free_returned) as u64;
     let gone = b.gone + b.collapsed;
     let exact = b.released_units.0 + b.returned_air_units == b.pending_units.0 + b.seeded_units.0
-        && b.released_units.1 == b.pending_units.1 + b.seeded_units.1
+        && b.released_units.1 == b.pending_units.1 + b.seeded_units.1 + b.condensed_pending_units
         && b.seeded_units.0 + b.seeded_units.1 == b.seeds as u64 * SEED_UNITS as u64
         && b.gone_units.0 + b.gone_units.1 <= b.gone as u64 * SEED_UNITS as u64
         && r.gas + gone == b.seeds
@@ -249,8 +249,8 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
         ],
         table: vec![format!(
             "{n}^3, {} s, total {:.6} kg; boiling from {}; air released {:.4} mg (pending {:.4}), vapour \
-             {:.4} g (pending {:.4} g); {} of {} pool slots used, {} seeded, {} gas, {} burst (slots \
-             returned), {} evaporated; worst books error {:.2e} of the total",
+             {:.4} g (pending {:.4} g, condensed {:.4} g); {} of {} pool slots used, {} seeded, {} gas, \
+             {} burst and {} condensed (slots returned), {} evaporated; worst books error {:.2e} of the total",
             last.time,
             total,
             boiling_from.map_or("never".into(), |t| format!("{t:.3} s")),
@@ -258,11 +258,13 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
             pa * 1e6,
             bl.released_vapour() * 1e3,
             pv * 1e3,
+            bl.condensed() * 1e3,
             bl.seeded,
             bl.pool,
             bl.seeds,
             last.gas,
             bl.gone,
+            bl.collapsed,
             bl.evaporated,
             worst
         )],
@@ -273,18 +275,20 @@ pub fn gas_balance(size: Size) -> Result<CaseReport, String> {
 
 /// condensation (issue #16 item 4): vapour made in a superheated bottom layer condenses once
 /// the water around it, 20 K below the boiling point, has cooled that layer by conduction, and
-/// gives its latent heat back to the water. A 3 cm cube of cells `n` across holds a one-cell
-/// layer at T_b + 8 K under water at T_b − 20 K, no dissolved air, in closed walls with no heat
-/// emitter and (almost) no heat exchange with the air (its conductivity 1e-6 W/(m·K), at the
-/// water's temperature). Heat runs 100 times faster (`thermal_time_scale`), so each kilogram of
-/// vapour holds 100 L_v, the layer makes about a hundred gas particles (on its nucleation
-/// sites), and it cools in about h²/(100 a) ≈ 0.4 s. Checks:
+/// gives its latent heat back to the water. A 3 cm cube of cells `n` across holds a layer three
+/// cells deep at T_b + 20 K under water at T_b − 20 K, no dissolved air, in closed walls with no
+/// heat emitter and (almost) no heat exchange with the air (its conductivity 1e-6 W/(m·K), at
+/// the water's temperature). Heat runs 1000 times faster (`thermal_time_scale`), so each
+/// kilogram of vapour holds 1000 L_v; the layer's floor makes a few dozen gas particles on its
+/// nucleation sites (vapour made within a cell of the cold water condenses before it is
+/// seeded), and the layer cools in about (3h)²/(1000 a) ≈ 0.4 s. Checks:
 /// - energy: the enthalpy, the heat stored above T_b and the vapour's latent heat
-///   ((made − condensed) · 100 L_v) sum to a constant, within 5 % of the latent heat the
+///   ((made − condensed) · 1000 L_v) sum to a constant, within 5 % of the latent heat the
 ///   vapour carried (without the heat condensation gives back, the sum would fall by all the
 ///   condensed vapour's latent heat);
-/// - most of the vapour condenses (the water, 8.4 K below T_b once mixed, can take ten times
-///   the heat the vapour holds);
+/// - the vapour condenses within the run (2.5 times the layer's conduction time; the water,
+///   15 K below T_b once mixed, can take 25 times the heat the vapour holds), gas particles
+///   included;
 /// - no liquid particle is hotter than T_b in the particle dumps (condensation stops at the
 ///   boiling point; gas takes its cell's temperature, so it is left out);
 /// - the books close (to 1e-6 of the mass; the integer parts exactly), and no NaN.
@@ -295,10 +299,10 @@ pub fn condensation(size: Size) -> Result<CaseReport, String> {
         Size::Sweep(s) => (s.cells, 1.0),
     };
     let side = 0.03f32;
-    let layer = side / n as f32;
+    let layer = 3.0 * side / n as f32;
     let depth = side * 11.0 / 12.0;
-    let (tb, scale) = (373.15f32, 100.0f32);
-    let (hot, cold) = (tb + 8.0, tb - 20.0);
+    let (tb, scale) = (373.15f32, 1000.0f32);
+    let (hot, cold) = (tb + 20.0, tb - 20.0);
     let pool = 4 * n * n;
     let text = format!(
         "(
@@ -400,8 +404,15 @@ pub fn condensation(size: Size) -> Result<CaseReport, String> {
                 case,
                 "uncondensed_share",
                 1.0 - condensed_share,
-                Some(0.5),
-                "water 18 K below T_b (mixed) takes 25 times the vapour's heat: most of it condenses within 1 s",
+                Some(0.05),
+                "water 15 K below T_b (mixed) takes 25 times the vapour's heat: it condenses within the run",
+            ),
+            Metric::new(
+                case,
+                "no_gas_particle_condensed",
+                if bl.collapsed > 0 { 0.0 } else { 1.0 },
+                Some(0.0),
+                "gas particles condense too, not only the vapour waiting in the cells",
             ),
             Metric::new(
                 case,
@@ -456,9 +467,10 @@ fn vapour_rates(books: &[(&FluidStatsRow, &GasBooks)], a: usize, b: usize) -> [f
 /// The case reports when each happens, the vapour made and condensed, the coldest mean water
 /// temperature and the ice left.
 pub fn ice_in_boiling(size: Size) -> Result<CaseReport, String> {
+    // the first vapour reaches the surface at about 0.7 s
     let (drop, seconds) = match size {
-        Size::Small => (0.5f32, 3.0f32),
-        _ => (1.0, 5.0),
+        Size::Small => (1.5f32, 4.5f32),
+        _ => (1.5, 6.0),
     };
     let side = 0.06f32;
     let scene = parse(ICE_IN_BOILING, "assets/scenes/ice_in_boiling_water.ron")?;

@@ -348,8 +348,8 @@ impl FluidBuffers {
             // the gas's: the bursting flood fill's marks
             ("gas_open", 4 * cells),
             // released air, then vapour, per cell, in units of a gas particle / 65536; then
-            // the condensation's sink, vapour and condensed units (phasefluid::boiling)
-            ("cell_release", 20 * cells),
+            // six runs of the condensation's scratch (phasefluid::boiling)
+            ("cell_release", 32 * cells),
             // the seed pool's free slots in index order (the seeding's scratch)
             ("seed_free", 4 * cap),
             // the gas books' reduction partials, two per particle workgroup
