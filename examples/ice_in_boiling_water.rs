@@ -1,9 +1,11 @@
 //! Ice in boiling water (paper Fig. 9): a pot boils on a burner (its bottom wall held at
-//! 250 °C); at 1.5 s a 6 cm block of ice at −15 °C drops in. The ice melts and cools the water,
-//! the vapour bubbles condense before they reach the surface and the boil stops; the burner
-//! heats the water back to the boiling point and the pot boils again. The water holds no
-//! dissolved air here, so every bubble is vapour. Heat runs 5·10³ times faster than physical
-//! (`assets/scenes/ice_in_boiling_water.ron`).
+//! 250 °C); at 1.5 s a 6 cm block of ice at −15 °C drops in and melts. Vapour condenses back
+//! wherever the melt water has cooled the pot below the boiling point. At this size the
+//! burner's heat dwarfs the ice's, so the boil goes on while the ice melts (measured in
+//! docs/GAS.md, `validate ice-in-boiling`); turn the burner down (`↓`) or off (`B`) while the
+//! ice melts, and the bubbles stop reaching the surface; turn it back on and the pot boils
+//! again. The water holds no dissolved air here, so every bubble is vapour. Heat runs 5·10³
+//! times faster than physical (`assets/scenes/ice_in_boiling_water.ron`).
 //!
 //! Controls: as `boiling_pot` (`↑`/`↓` the burner, `B` off and on, right click drops another
 //! 4 cm cube, `V` the view, `Space` pauses, `R` restarts and drops the block again at 1.5 s). The
