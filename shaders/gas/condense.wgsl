@@ -21,7 +21,7 @@
 
 // The condensation's runs of cell_release (phasefluid::boiling), each cell_total() long: the
 // cell's sink and its gas's vapour (units); the vapour condensed from the cell's gas (units);
-// the vapour (in gas and waiting) within reach of the cell's sink (units); the share of its vapour the cell's gas
+// the vapour (in gas and waiting) within reach of the cell's sink (units, f32 bits); the share of its vapour the cell's gas
 // may condense (f32 bits); the condensed units the cell's liquid takes (f32 bits).
 const R_SINK: u32 = 2u;
 const R_VAP: u32 = 3u;
@@ -38,10 +38,11 @@ fn load(run: u32, c: u32) -> u32 {
     return atomicLoad(&cell_release[at(run, c)]);
 }
 
-// Vapour in cell c: its gas particles', and what waits there to be seeded (released, less
-// than a gas particle's worth, or no site near).
-fn vapour_in(c: u32) -> u32 {
-    return load(R_VAP, c) + atomicLoad(&cell_release[cell_total() + c]);
+// Vapour in cell c, units: its gas particles', and what waits there to be seeded (released,
+// less than a gas particle's worth, or no site near). In f32: where a full seed pool leaves
+// much vapour waiting, 27 cells of it may pass u32 (only the shares' ratios use it).
+fn vapour_in(c: u32) -> f32 {
+    return f32(load(R_VAP, c)) + f32(atomicLoad(&cell_release[cell_total() + c]));
 }
 
 // The part of `v` units a cell whose share is `share` condenses.
@@ -117,14 +118,14 @@ fn condense_demand(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let x = cell_coord(c);
-    var d = 0u;
+    var d = 0.0;
     for (var k = 0; k < 27; k++) {
         let n = reach(x, k);
         if n.w != 0 {
             d += vapour_in(cell_index(n.xyz));
         }
     }
-    atomicStore(&cell_release[at(R_DEMAND, c)], d);
+    atomicStore(&cell_release[at(R_DEMAND, c)], bitcast<u32>(d));
 }
 
 // The share of its vapour a gas cell may condense: what each sink in reach gives it, in
@@ -132,7 +133,7 @@ fn condense_demand(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn condense_share(@builtin(global_invocation_id) id: vec3<u32>) {
     let g = id.x;
-    if g >= cell_total() || vapour_in(g) == 0u {
+    if g >= cell_total() || vapour_in(g) == 0.0 {
         return;
     }
     let x = cell_coord(g);
@@ -141,9 +142,9 @@ fn condense_share(@builtin(global_invocation_id) id: vec3<u32>) {
         let n = reach(x, k);
         if n.w != 0 {
             let c = cell_index(n.xyz);
-            let d = load(R_DEMAND, c);
-            if d > 0u {
-                share += f32(load(R_SINK, c)) / f32(d);
+            let d = bitcast<f32>(load(R_DEMAND, c));
+            if d > 0.0 {
+                share += f32(load(R_SINK, c)) / d;
             }
         }
     }
@@ -219,8 +220,8 @@ fn condense_deposit(@builtin(global_invocation_id) id: vec3<u32>) {
     if c >= cell_total() {
         return;
     }
-    let d = load(R_DEMAND, c);
-    if d == 0u {
+    let d = bitcast<f32>(load(R_DEMAND, c));
+    if d <= 0.0 {
         return;
     }
     let x = cell_coord(c);
@@ -235,7 +236,7 @@ fn condense_deposit(@builtin(global_invocation_id) id: vec3<u32>) {
             }
         }
     }
-    let give = min(f32(load(R_SINK, c)) / f32(d) * taken, f32(load(R_SINK, c)));
+    let give = min(f32(load(R_SINK, c)) / d * taken, f32(load(R_SINK, c)));
     atomicStore(&cell_release[at(R_DEPOSIT, c)], bitcast<u32>(give));
 }
 
