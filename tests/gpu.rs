@@ -690,6 +690,18 @@ fn trapped_gas_layer_stays_at_rest() {
     assert_all_pass(&rep);
 }
 
+/// Sub-grid bubbles (paper §5.3, eq. 13 and 16): bubbles of 1 mm injected into still water
+/// slip through it at the Schiller–Naumann terminal velocity (0.208 m/s, within 2 %), rise
+/// faster than that because their drag lifts the water (two-way coupling), and burst at the
+/// surface; under a closed lid they join the trapped gas layer instead and nothing bursts.
+/// Every particle stays in one phase and no gas is made or lost (`validate subgrid-bubbles`).
+#[test]
+fn subgrid_bubbles_rise_at_terminal_velocity_and_join_large_bubbles() {
+    let _g = gpu();
+    let rep = validate::subgrid_bubbles(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
 /// Gas that touches free air bursts in the same frame, all of it: the flood fill from the
 /// air reaches every gas cell of a layer open above, no gas particle is simulated after, and
 /// each one is counted as burst (none lost, no liquid touched). A bubble under water does

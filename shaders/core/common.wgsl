@@ -141,6 +141,12 @@ const C_COND_VAP: u32 = 54u;
 const C_RET_AIR: u32 = 56u;
 const C_COLLAPSED: u32 = 58u;
 const C_COND_PEND: u32 = 59u;
+// Sub-grid bubbles this frame (gas/subgrid.wgsl subgrid_mode), the sum of their slip speed
+// against the liquid along -g, and of their rise velocity, in micrometres per second; the
+// statistics read them and zero them.
+const C_SUBGRID: u32 = 61u;
+const C_SUBGRID_SLIP: u32 = 62u;
+const C_SUBGRID_RISE: u32 = 63u;
 // The reaction of the penetration prevention on each dynamic body (advect_particles
 // keep_out_of_ice): per body slot b, at C_ICE_PUSH + 6 b, the velocity the liquid it touched
 // gained, summed over those particles (linear, then its moment about the body's centre), in
@@ -161,6 +167,9 @@ fn add64(c: u32, x: u32) {
 const PHASE_LIQUID: u32 = 0u;
 const PHASE_SOLID: u32 = 1u;
 const PHASE_GAS: u32 = 2u;
+// a sub-grid bubble (gas/subgrid.wgsl, paper §5.3): gas that the grid does not see; it moves
+// by its own buoyancy and drag, and gives the drag's reaction to the liquid
+const PHASE_BUBBLE: u32 = 3u;
 // gas of a bubble that burst at the surface: kept in its slot, counted, never simulated
 const PHASE_BURST: u32 = 14u;
 const PHASE_OUTFLOW: u32 = 15u;
@@ -173,6 +182,45 @@ const PHASE_FREE: u32 = 17u;
 // a free slot.
 fn removed(i: u32) -> bool {
     return p_phase[i] >= PHASE_BURST;
+}
+
+// Not part of the grid's transfers: removed, or a sub-grid bubble (gas/subgrid.wgsl), which
+// the sort, the splats and the position correction leave out.
+fn off_grid(i: u32) -> bool {
+    let ph = p_phase[i];
+    return ph >= PHASE_BURST || ph == PHASE_BUBBLE;
+}
+
+// Gas particle i leaves at the surface (gas/bubbles.wgsl, gas/subgrid.wgsl): gas that was
+// not seeded stays in its slot as PHASE_BURST, counted; seeded gas (gas/release.wgsl; its
+// books as phasefluid::boiling lays them out: air units in z, 2 + vapour units in w) is
+// booked and gives its slot back to the seed pool.
+fn burst_gas(i: u32) {
+    let books = p_gas[i];
+    if books.w < 2.0 {
+        p_phase[i] = PHASE_BURST;
+        return;
+    }
+    add64(C_GONE_AIR, u32(books.z));
+    add64(C_GONE_VAP, u32(books.w - 2.0));
+    atomicAdd(&counters[C_GONE], 1u);
+    p_phase[i] = PHASE_FREE;
+    p_gas[i] = vec4<f32>(0.0);
+    atomicAdd(&counters[C_FREE_TOP], 1u);
+}
+
+// The PCG hash (O'Neill 2014, as Jarzynski and Olano 2020 give it for GPUs): one u32 to a
+// well-mixed u32, for per-particle and per-cell draws that repeat run to run.
+fn hash(x: u32) -> u32 {
+    var h = x * 747796405u + 2891336453u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    return (h >> 22u) ^ h;
+}
+
+// Gas, on the grid (a large bubble's) or sub-grid.
+fn is_gas(i: u32) -> bool {
+    let ph = p_phase[i];
+    return ph == PHASE_GAS || ph == PHASE_BUBBLE;
 }
 
 // cell flags

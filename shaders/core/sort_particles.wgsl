@@ -2,7 +2,7 @@
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
     params, counters, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
-    dynamic_ice, removed, gas_on, gas_acc,
+    dynamic_ice, off_grid, gas_on, gas_acc,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
     DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL,
 }
@@ -45,7 +45,7 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn count(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) {
+    if i >= particle_count() || off_grid(i) {
         return;
     }
     let c = particle_cell(i);
@@ -64,7 +64,7 @@ fn count(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn count_frame(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) {
+    if i >= particle_count() || off_grid(i) {
         return;
     }
     let c = particle_cell(i);
@@ -118,7 +118,7 @@ fn scan(@builtin(local_invocation_id) lid: vec3<u32>) {
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) {
+    if i >= particle_count() || off_grid(i) {
         return;
     }
     let c = particle_cell(i);

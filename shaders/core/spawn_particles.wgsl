@@ -2,7 +2,7 @@
 // random points in a box or sphere (continuous emitters). Slots beyond a command's clamp are
 // counted as rejected, never written.
 #import phasefluid::common::{
-    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, p_gas, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR,
+    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, p_gas, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR, hash,
 }
 
 // Mirrors `GpuSpawn` in src/gpu/buffers.rs.
@@ -49,12 +49,6 @@ fn mask_word(w: u32) -> u32 {
 }
 
 @group(3) @binding(3) var<storage, read_write> spawns: array<Spawn>;
-
-fn hash(x: u32) -> u32 {
-    var h = x * 747796405u + 2891336453u;
-    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
-    return (h >> 22u) ^ h;
-}
 
 fn rand3(seed: u32, i: u32) -> vec3<f32> {
     let h0 = hash(seed ^ hash(i));

@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, cell_coord, cell_index, in_grid, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -64,7 +64,7 @@ fn stats_particles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_
             t.z = p_vel[i].w / thermal.phase.y;
             let s = length(p_vel[i].xyz);
             // a gas particle fills a liquid one's volume at the gas density
-            let m = select(params.material.y, params.material.y * gas_ratio(), ph == PHASE_GAS);
+            let m = select(params.material.y, params.material.y * gas_ratio(), ph == PHASE_GAS || ph == PHASE_BUBBLE);
             let x = p_pos[i].xyz - params.origin_h.xyz;
             let extent = vec3<f32>(params.dims.xyz) * params.origin_h.w;
             let tk = bitcast<u32>(max(p_temp[i], 0.0));
@@ -235,6 +235,10 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     // the burst stage's bubble count (0 where it did not run this frame)
     stats_out[72] = atomicExchange(&counters[C_BUBBLES], 0u);
     stats_out[73] = atomicExchange(&counters[C_BUBBLE_CELLS], 0u);
+    // the sub-grid bubbles' count, slip and rise sums (gas/subgrid.wgsl; 0 where it did not run)
+    stats_out[81] = atomicExchange(&counters[C_SUBGRID], 0u);
+    stats_out[82] = atomicExchange(&counters[C_SUBGRID_SLIP], 0u);
+    stats_out[83] = atomicExchange(&counters[C_SUBGRID_RISE], 0u);
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

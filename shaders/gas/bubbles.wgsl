@@ -15,7 +15,7 @@
     params, counters, p_pos, p_phase, cell_flag, cell_index, cell_total, particle_count, dims,
     flag_at, to_grid, wall_open, unit, CELL_AIR, CELL_GAS, PHASE_GAS, PHASE_BURST, C_BURST_CHANGED,
     C_STAGES_RUN, PHASE_LIQUID, cell_weight, stencil, corner, clamp_to_walls, cell_size, gas_on,
-    p_gas, add64, C_GONE, C_GONE_AIR, C_GONE_VAP, C_FREE_TOP, PHASE_FREE, C_BUBBLES, C_BUBBLE_CELLS,
+    burst_gas, C_BUBBLES, C_BUBBLE_CELLS,
 }
 
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
@@ -138,19 +138,7 @@ fn burst_remove(@builtin(global_invocation_id) id: vec3<u32>) {
     if !is_open(c) {
         return;
     }
-    let books = p_gas[i];
-    if books.w < 2.0 {
-        p_phase[i] = PHASE_BURST;
-        return;
-    }
-    // seeded gas (gas/release.wgsl; its books as phasefluid::boiling lays them out: air
-    // units in z, 2 + vapour units in w) is booked and gives its slot back to the seed pool
-    add64(C_GONE_AIR, u32(books.z));
-    add64(C_GONE_VAP, u32(books.w - 2.0));
-    atomicAdd(&counters[C_GONE], 1u);
-    p_phase[i] = PHASE_FREE;
-    p_gas[i] = vec4<f32>(0.0);
-    atomicAdd(&counters[C_FREE_TOP], 1u);
+    burst_gas(i);
 }
 
 // Largest move of one separation pass, in cells.

@@ -14,7 +14,7 @@
 // per cell, from integer sums, so the result does not depend on thread order.
 #import phasefluid::common::{
     params, thermal, counters, p_pos, p_temp, p_phase, p_gas, cell_total, particle_count, cell_coord,
-    cell_index, in_grid, PHASE_LIQUID, PHASE_GAS, PHASE_FREE, add64, C_FREE_TOP, C_COND_VAP, C_RET_AIR,
+    cell_index, in_grid, PHASE_LIQUID, PHASE_GAS, is_gas, PHASE_FREE, add64, C_FREE_TOP, C_COND_VAP, C_RET_AIR,
     C_COLLAPSED, C_COND_PEND,
 }
 #import phasefluid::boiling::{boiling, cell_release, cell_of, is_seeded, vapour_units, seeded_books}
@@ -77,7 +77,7 @@ fn sink_units(i: u32) -> u32 {
 
 fn vapour_of(i: u32) -> u32 {
     let g = p_gas[i];
-    if p_phase[i] != PHASE_GAS || !is_seeded(g) {
+    if !is_gas(i) || !is_seeded(g) {
         return 0u;
     }
     return vapour_units(g);

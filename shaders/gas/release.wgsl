@@ -15,9 +15,9 @@
 #import phasefluid::common::{
     params, thermal, state_u, counters, p_pos, p_vel, p_temp, p_phase, p_gas, cell_count, cell_total,
     particle_count, dims, cell_index, cell_coord, wall_open, PHASE_LIQUID, PHASE_SOLID,
-    PHASE_GAS, PHASE_BURST, PHASE_OUTFLOW, PHASE_EVAPORATED, PHASE_FREE, C_SEEDED, C_REL_AIR, C_REL_VAP,
+    PHASE_GAS, PHASE_BUBBLE, is_gas, PHASE_BURST, PHASE_OUTFLOW, PHASE_EVAPORATED, PHASE_FREE, C_SEEDED, C_REL_AIR, C_REL_VAP,
     C_SEED_AIR, C_SEED_VAP, C_PEND_AIR, C_PEND_VAP, C_EVAPORATED, C_BOILING, gas_on, heat_cell,
-    add64, C_FREE_TOP, C_GONE, C_GONE_AIR, C_GONE_VAP, C_SEEDS, C_COND_VAP,
+    add64, C_FREE_TOP, C_GONE, C_GONE_AIR, C_GONE_VAP, C_SEEDS, C_COND_VAP, hash,
 }
 #import phasefluid::boiling::{
     boiling, cell_release, SEED_UNITS, BOIL_DISSOLVED, BOIL_VAPOUR, flag, cell_of, units, is_seeded,
@@ -73,7 +73,7 @@ fn release(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= particle_count() {
         return;
     }
-    if p_phase[i] == PHASE_GAS {
+    if is_gas(i) {
         // gas takes its cell's temperature (this frame's heat splat; the heat stage does
         // not update gas, which must not melt or freeze)
         let cell = heat_cell[cell_of(p_pos[i].xyz)];
@@ -130,12 +130,6 @@ fn release(@builtin(global_invocation_id) id: vec3<u32>) {
         // all of it is vapour now (what is left of the last unit stays in its books)
         p_phase[i] = PHASE_EVAPORATED;
     }
-}
-
-fn hash(x: u32) -> u32 {
-    var h = x * 747796405u + 2891336453u;
-    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
-    return (h >> 22u) ^ h;
 }
 
 // A preset nucleation site: a cell on a closed wall of the domain, chosen at random (fixed
@@ -367,7 +361,7 @@ fn books_particles(
         let g = p_gas[i];
         if is_seeded(g) {
             // seeded gas: in a bubble, or gone (burst, or out through an open wall)
-            if ph == PHASE_GAS {
+            if ph == PHASE_GAS || ph == PHASE_BUBBLE {
                 b = vec4<f32>(g.x, g.y, 0.0, 0.0);
             } else {
                 b = vec4<f32>(0.0, 0.0, g.x, g.y);

@@ -17,7 +17,7 @@
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed,
+    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed, is_gas,
     gas_ratio,
 }
 
@@ -100,7 +100,7 @@ fn group_of(i: u32) -> Group {
 @compute @workgroup_size(64)
 fn heat_group_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
+    if i >= particle_count() || removed(i) || is_gas(i) {
         return;
     }
     let gr = group_of(i);
@@ -155,7 +155,7 @@ fn split_enthalpy(e: f32) -> vec2<f32> {
 @compute @workgroup_size(64)
 fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
+    if i >= particle_count() || removed(i) || is_gas(i) {
         return;
     }
     let gr = group_of(i);
@@ -229,7 +229,7 @@ fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
 // it. (At a liquid particle's capacity, the gas's share of every cell's heat change was lost,
 // since gas takes no update: a boiling pot made or lost that much energy.)
 fn capacity(i: u32) -> f32 {
-    if p_phase[i] == PHASE_GAS {
+    if is_gas(i) {
         return gas_ratio();
     }
     return select(1.0, thermal.solid.z / thermal.liquid.z, p_phase[i] == PHASE_SOLID);
@@ -603,7 +603,7 @@ fn heat_update(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     // gas splats with its own small capacity (see `capacity`) and takes no update (it must
     // not melt or freeze): the gas's release stage gives it its cell's temperature
-    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_GAS {
+    if i >= particle_count() || removed(i) || is_gas(i) {
         return;
     }
     let g = to_grid(p_pos[i].xyz);

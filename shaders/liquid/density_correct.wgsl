@@ -9,7 +9,7 @@
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total, cell_index,
     face_decode, face_index, face_beta, flag_at, in_grid, unit, p_pos, p_phase, particle_count, interp_face, to_grid,
     clamp_to_walls, cell_size, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, PHASE_SOLID,
-    is_fluid, removed, gas_on,
+    is_fluid, off_grid, gas_on,
 }
 
 @compute @workgroup_size(64)
@@ -129,7 +129,7 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn shift(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) || p_phase[i] == PHASE_SOLID {
+    if i >= particle_count() || off_grid(i) || p_phase[i] == PHASE_SOLID {
         return;
     }
     let g = to_grid(p_pos[i].xyz);

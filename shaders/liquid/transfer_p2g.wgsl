@@ -7,7 +7,7 @@
     face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
     FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
     CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
-    removed, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+    off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
 }
 #import phasefluid::two_phase::liquid_fraction
 
@@ -24,7 +24,7 @@ fn fixed(x: f32) -> i32 {
 @compute @workgroup_size(64)
 fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || removed(i) {
+    if i >= particle_count() || off_grid(i) {
         return;
     }
     if p_phase[i] == PHASE_GAS {
@@ -60,11 +60,20 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
     splat_density(g, vol);
 }
 
-// The gas's splat (dispatched only while the domain holds gas).
+// The gas's splat (dispatched only while the domain holds gas). A sub-grid bubble
+// (gas/subgrid.wgsl) carries no momentum to the grid but fills its volume: the level set and
+// the joint density count it, so the grid keeps the volume the bubble takes.
 @compute @workgroup_size(64)
 fn splat_gas_particles(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] != PHASE_GAS {
+    if i >= particle_count() {
+        return;
+    }
+    if p_phase[i] == PHASE_BUBBLE {
+        splat_gas_density(to_grid(p_pos[i].xyz));
+        return;
+    }
+    if p_phase[i] != PHASE_GAS {
         return;
     }
     splat_gas(to_grid(p_pos[i].xyz), p_vel[i].xyz);
@@ -121,7 +130,7 @@ fn splat_density_only(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= particle_count() || removed(i) {
         return;
     }
-    if p_phase[i] == PHASE_GAS {
+    if is_gas(i) {
         splat_gas_density(to_grid(p_pos[i].xyz));
         return;
     }

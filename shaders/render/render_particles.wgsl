@@ -39,12 +39,17 @@ fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> VsO
         out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
         return out;
     }
-    let r = pview.right.w;
+    // a sub-grid bubble (phase 3) is a small sphere
+    let r = pview.right.w * select(1.0, 0.4, phase[i] == 3u);
     let p = pos[i].xyz + (c.x * pview.right.xyz + c.y * pview.up.xyz) * r;
     out.clip = pview.clip_from_world * vec4<f32>(p, 1.0);
     if phase[i] == 1u {
         // ice
         out.color = vec3<f32>(0.82, 0.92, 1.0);
+        return out;
+    }
+    if phase[i] == 3u {
+        out.color = vec3<f32>(0.95, 0.97, 1.0);
         return out;
     }
     if pview.color.x > 1.5 {

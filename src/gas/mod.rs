@@ -18,6 +18,9 @@
 //! - dissolved air and boiling ([`boiling`], `materials.boiling`): the `release` stage, after
 //!   the heat stage, releases gas by Henry's law and turns liquid above the boiling point into
 //!   vapour, and seeds gas particles at nucleation sites into a pool of slots reserved here.
+//! - sub-grid bubbles ([`subgrid`], `materials.subgrid_bubbles`): gas alone in the liquid
+//!   leaves the grid and rises under buoyancy and drag (the `subgrid` stage, each substep
+//!   before the pressure), and joins the grid's gas again where it meets a large bubble.
 //!
 //! The stages are culled until the scene has spawned gas (or can release some). A scene without gas solves exactly
 //! what it did before this feature: every gas term is zero there and the kernels take the
@@ -26,6 +29,7 @@
 pub mod boiling;
 pub mod injector;
 pub mod stages;
+pub mod subgrid;
 
 pub use injector::{GasInjector, InjectorRegion};
 
@@ -88,6 +92,8 @@ pub struct GasFrame {
     pub active: bool,
     /// The release stage's constants, when the domain's liquid has dissolved gas or boils.
     pub release: Option<boiling::GpuBoiling>,
+    /// The sub-grid bubbles' constants, when the domain has them.
+    pub subgrid: Option<subgrid::GpuSubgrid>,
 }
 
 /// What the gas stage records this frame (render world).
@@ -97,6 +103,8 @@ pub struct GasPlan {
     pub active: bool,
     /// Record the release stage (dissolved gas, boiling, seeding).
     pub release: bool,
+    /// Record the sub-grid bubbles' kernels.
+    pub subgrid: bool,
 }
 
 /// The slots reserved for seeded gas particles in this domain generation (main world).
@@ -184,10 +192,16 @@ fn publish_gas(
             )
         })
     });
+    let subgrid = active.domain.as_ref().and_then(|(d, _)| {
+        d.materials
+            .subgrid_bubbles
+            .map(|s| subgrid::GpuSubgrid::new(&s))
+    });
     *frame = GasFrame {
         // `cull_idle_stages = false` runs it regardless, as it does every optional stage
         active: active.gas_present || !settings.cull_idle_stages,
         release,
+        subgrid,
     };
 }
 
@@ -201,8 +215,12 @@ fn prepare_gas(
     if let (Some(b), Some(bufs)) = (frame.release.as_ref(), gpu.buffers()) {
         queue.write_buffer(&bufs.boiling, 0, bytemuck::bytes_of(b));
     }
+    if let (Some(s), Some(bufs)) = (frame.subgrid.as_ref(), gpu.buffers()) {
+        queue.write_buffer(&bufs.subgrid, 0, bytemuck::bytes_of(s));
+    }
     *plan = GasPlan {
         active: run,
         release: run && frame.release.is_some(),
+        subgrid: run && frame.subgrid.is_some(),
     };
 }

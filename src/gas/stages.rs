@@ -45,6 +45,11 @@ crate::kernels! {
     BOOKS_PARTICLES => ("release", "books_particles"),
     BOOKS_CELLS => ("release", "books_cells"),
     BOOKS_FINISH => ("release", "books_finish"),
+    SUBGRID_CLEAR => ("subgrid", "subgrid_clear"),
+    SUBGRID_MOVE => ("subgrid", "subgrid_move"),
+    SUBGRID_PUSH => ("subgrid", "subgrid_push"),
+    SUBGRID_MODE => ("subgrid", "subgrid_mode"),
+    SUBGRID_STATS => ("subgrid", "subgrid_stats"),
 }
 
 /// Rounds of the flood fill (three line sweeps each) recorded per frame; the GPU stops at
@@ -62,8 +67,15 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         .add_shader("boiling", include_str!("../../shaders/gas/boiling.wgsl"))
         .add_shader("release", include_str!("../../shaders/gas/release.wgsl"))
         .add_shader("condense", include_str!("../../shaders/gas/condense.wgsl"))
+        .add_shader("subgrid", include_str!("../../shaders/gas/subgrid.wgsl"))
         .add_kernels(KERNELS)
         .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))
+        // after gravity (Substep 40), before the pressure (50): the drag's reaction is
+        // projected with the liquid
+        .add_stage(
+            StageDef::new("subgrid", "gas", Place::Substep, 45, record_subgrid)
+                .culled_by(subgrid_on),
+        )
         // after the spawns (Begin 0): new liquid starts saturated at its spawn temperature
         .add_stage(
             StageDef::new("dissolve", "gas", Place::Begin, 5, record_dissolve).culled_by(releasing),
@@ -76,6 +88,21 @@ pub(crate) fn register(r: &mut FluidRegistry) {
 
 fn needed(world: &World) -> bool {
     world.get_resource::<GasPlan>().is_some_and(|p| p.active)
+}
+
+fn subgrid_on(world: &World) -> bool {
+    world
+        .get_resource::<GasPlan>()
+        .is_some_and(|p| p.active && p.subgrid)
+}
+
+/// Sub-grid bubbles, each substep (`shaders/gas/subgrid.wgsl`): the drag's reaction is
+/// gathered in the faces' gas momentum slots, free after the transfer's blend.
+fn record_subgrid(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+    let faces = groups(ctx.bufs.faces);
+    ctx.direct(pass, SUBGRID_CLEAR, faces);
+    ctx.direct(pass, SUBGRID_MOVE, groups(ctx.particles));
+    ctx.direct(pass, SUBGRID_PUSH, faces);
 }
 
 fn releasing(world: &World) -> bool {
@@ -111,7 +138,7 @@ fn record_release(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.direct(pass, BOOKS_FINISH, 1);
 }
 
-fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     ctx.direct(pass, SEPARATE, groups(ctx.particles));
     ctx.direct(pass, BURST_CLEAR, groups(ctx.bufs.cells));
     ctx.direct(pass, BURST_START, 1);
@@ -132,6 +159,12 @@ fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
         ctx.direct(pass, BURST_CHECK, 1);
     }
     ctx.direct(pass, BUBBLE_COUNT, groups(ctx.bufs.cells));
+    if subgrid_on(world) {
+        // which gas is sub-grid, and the sub-grid bubbles that reached the surface; the
+        // statistics of the bubbles that moved this frame, before any leaves or joins
+        ctx.direct(pass, SUBGRID_STATS, groups(ctx.particles));
+        ctx.direct(pass, SUBGRID_MODE, groups(ctx.particles));
+    }
 }
 
 #[cfg(test)]

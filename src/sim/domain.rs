@@ -92,6 +92,9 @@ pub struct Materials {
     /// Dissolved air and boiling ([`crate::gas::boiling`]); `None`: the liquid neither fizzes
     /// nor boils (needs the gas feature).
     pub boiling: Option<crate::gas::boiling::Boiling>,
+    /// Sub-grid bubbles ([`crate::gas::subgrid`]); `None`: every gas particle is grid gas
+    /// (needs the gas feature).
+    pub subgrid_bubbles: Option<crate::gas::subgrid::SubgridBubbles>,
 }
 
 impl Default for Materials {
@@ -109,6 +112,7 @@ impl Default for Materials {
             latent_heat_fusion: 333.6e3,
             air_temperature: 293.15,
             boiling: None,
+            subgrid_bubbles: None,
         }
     }
 }
@@ -164,6 +168,9 @@ impl Materials {
         }
         if let Some(b) = &self.boiling {
             b.validate()?;
+        }
+        if let Some(s) = &self.subgrid_bubbles {
+            s.validate()?;
         }
         Ok(())
     }

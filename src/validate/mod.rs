@@ -13,6 +13,7 @@ mod heat;
 mod ice;
 mod plot;
 pub mod report;
+mod subgrid;
 
 pub use boiling::{condensation, gas_balance, henry_release, ice_in_boiling};
 pub use experiment::{
@@ -25,6 +26,7 @@ pub use heat::{
     wall_slab_mean, wall_slab_theta,
 };
 pub use ice::{ice_drop, ice_float};
+pub use subgrid::subgrid_bubbles;
 
 /// The shipped tank-at-rest scene.
 pub const TANK_AT_REST: &str = include_str!("../../assets/scenes/tank_at_rest.ron");
@@ -288,6 +290,7 @@ pub const CASES: &[Case] = &[
     case("gas-balance", Group::Validation, gas_balance),
     case("condensation", Group::Validation, condensation),
     case("ice-in-boiling", Group::Validation, ice_in_boiling),
+    case("subgrid-bubbles", Group::Validation, subgrid_bubbles),
     case("dam-break-cfl1", Group::Hard, |s| {
         hard::dam_break_cfl(s, 1.0)
     }),

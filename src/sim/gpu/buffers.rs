@@ -221,6 +221,8 @@ pub struct FluidBuffers {
     pub emitters: Buffer,
     /// Dissolved-gas and boiling constants (uniform; the gas feature writes it).
     pub boiling: Buffer,
+    /// Sub-grid bubble constants (uniform; the gas feature writes it).
+    pub subgrid: Buffer,
     /// Timestamp queries, their resolve target, and how many there are.
     pub timestamps: Option<(QuerySet, Buffer, u32)>,
     /// Every buffer by the name of the WGSL variable it binds to (the two read-back buffers,
@@ -309,6 +311,12 @@ impl FluidBuffers {
         let boiling = device.create_buffer(&BufferDescriptor {
             label: Some("phasefluid/boiling"),
             size: std::mem::size_of::<crate::gas::boiling::GpuBoiling>() as u64,
+            usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let subgrid = device.create_buffer(&BufferDescriptor {
+            label: Some("phasefluid/subgrid"),
+            size: std::mem::size_of::<crate::gas::subgrid::GpuSubgrid>() as u64,
             usage: BufferUsages::UNIFORM | BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -412,6 +420,7 @@ impl FluidBuffers {
             ("p_phase", phase.clone()),
             ("p_gas", p_gas),
             ("boiling", boiling.clone()),
+            ("subgrid", subgrid.clone()),
             ("sorting", sorting),
             ("bodies", bodies.clone()),
             ("args", args.clone()),
@@ -429,6 +438,7 @@ impl FluidBuffers {
             thermal,
             emitters,
             boiling,
+            subgrid,
             timestamps,
             slots,
             capacity: cap as u32,

@@ -1,0 +1,267 @@
+// Sub-grid bubbles (paper §5.3, eq. 13 and 16; the model is written down in src/gas/subgrid.rs).
+// A gas particle alone in the liquid is a sub-grid bubble (PHASE_BUBBLE): the grid's flow
+// does not carry it (it is not sorted, not splatted as momentum, not moved by the position
+// correction), but its volume is splatted with the grid gas, so the level set and the joint
+// density keep it; it moves by its own velocity under gravity, buoyancy and the liquid's
+// drag, and the drag's reaction goes to the liquid's faces before the pressure solve, so
+// momentum is exchanged both ways.
+//
+// A bubble particle stands for a parcel of N equal spherical bubbles of radius R that hold
+// its gas volume V (a liquid particle's volume): buoyancy (eq. 13) and weight act on all of V,
+// and the drag on each bubble is the sphere's, C_D by Schiller and Naumann (1933), so the
+// parcel slips through the liquid at the terminal velocity of one bubble of radius R. The
+// stiff drag of so light a particle is integrated implicitly.
+//
+// Per substep (stage `subgrid`, before the pressure): `subgrid_clear`, `subgrid_move`,
+// `subgrid_push`. Per frame (in the `burst` stage, after the bubbles are counted):
+// `subgrid_stats`, `subgrid_mode`.
+#import phasefluid::common::{
+    params, state_u, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, cell_weight,
+    cell_solid, gas_acc, face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims,
+    cell_index, cell_coord, cell_total, particle_count, cell_size, clamp_to_walls, face_decode, flag_at, unit,
+    is_fluid, burst_gas, hash, FIXED_SCALE, CELL_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW,
+    C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
+}
+
+// Mirrors `GpuSubgrid` in src/gas/subgrid.rs.
+struct Subgrid {
+    // smallest and largest bubble radius (m), liquid dynamic viscosity (Pa s), -
+    bubble: vec4<f32>,
+    // liquid share of a cell above which a gas particle there becomes sub-grid; -, -, -
+    mode: vec4<f32>,
+}
+
+@group(3) @binding(12) var<uniform> subgrid: Subgrid;
+
+// Fixed point of the drag's reaction on the faces (m/s): 2^20.
+const PUSH_SCALE: f32 = 1048576.0;
+const PI: f32 = 3.14159265;
+
+// Radius of the bubbles of particle i, fixed by its slot (the paper draws it at random).
+fn radius_of(i: u32) -> f32 {
+    let u = f32(hash(i) >> 8u) / 16777216.0;
+    return mix(subgrid.bubble.x, subgrid.bubble.y, u);
+}
+
+// Up: against gravity (+y without it).
+fn up_dir() -> vec3<f32> {
+    let g = params.gravity_dt.xyz;
+    if dot(g, g) <= 0.0 {
+        return vec3<f32>(0.0, 1.0, 0.0);
+    }
+    return -normalize(g);
+}
+
+fn rho_liquid() -> f32 {
+    return params.material.x;
+}
+
+fn rho_gas() -> f32 {
+    return params.material.x * params.rigid.z;
+}
+
+// Drag per unit slip of one bubble of radius r at slip speed s, N s/m: the sphere's
+// (1/2) rho C_D pi r^2 s with Schiller-Naumann C_D = 24/Re (1 + 0.15 Re^0.687) up to
+// Re = 1000 and 0.44 beyond; at s = 0 it is Stokes's 6 pi mu r.
+fn drag_per_slip(r: f32, s: f32) -> f32 {
+    let mu = subgrid.bubble.z;
+    let re = rho_liquid() * s * 2.0 * r / mu;
+    if re > 1000.0 {
+        return 0.5 * rho_liquid() * 0.44 * PI * r * r * s;
+    }
+    return 6.0 * PI * mu * r * (1.0 + 0.15 * pow(re, 0.687));
+}
+
+// Terminal slip speed of one bubble of radius r: drag = buoyancy - weight, by bisection
+// (the drag grows with the slip; C_D >= 0.44 bounds the bracket).
+fn terminal_slip(r: f32) -> f32 {
+    let g = length(params.gravity_dt.xyz);
+    let f = (rho_liquid() - rho_gas()) * 4.0 / 3.0 * PI * r * r * r * g;
+    if f <= 0.0 {
+        return 0.0;
+    }
+    var lo = 0.0;
+    var hi = sqrt(f / (0.5 * rho_liquid() * 0.44 * PI * r * r)) * 1.01;
+    for (var k = 0u; k < 40u; k++) {
+        let s = 0.5 * (lo + hi);
+        if drag_per_slip(r, s) * s < f {
+            lo = s;
+        } else {
+            hi = s;
+        }
+    }
+    return 0.5 * (lo + hi);
+}
+
+@compute @workgroup_size(64)
+fn subgrid_clear(@builtin(global_invocation_id) id: vec3<u32>) {
+    let f = id.x;
+    if f == 0u {
+        atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_SUBGRID}u);
+    }
+    if f < params.counts.z {
+        atomicStore(&face_acc[gas_acc(f)], 0);
+    }
+}
+
+// One substep of a bubble parcel: m dv/dt = (rho_g - rho_l) V g + K (u - v), with u the
+// liquid's velocity at the parcel (this substep's transfer, before gravity) and K the
+// parcel's drag per unit slip at its terminal slip, implicit in v; then x += dt v. The
+// drag's impulse, taken from the liquid, is splatted to the faces around the parcel.
+@compute @workgroup_size(64)
+fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] != PHASE_BUBBLE {
+        return;
+    }
+    let dt = state_u.dt;
+    let h = cell_size();
+    let x = p_pos[i].xyz;
+    let g = to_grid(x);
+    let u = interp_face(g, true);
+    let vol = params.material.y / params.material.x;
+    let r = radius_of(i);
+    let n = vol / (4.0 / 3.0 * PI * r * r * r);
+    let m = rho_gas() * vol;
+    let k = n * drag_per_slip(r, terminal_slip(r));
+    let fe = (rho_gas() - rho_liquid()) * vol * params.gravity_dt.xyz;
+    let v = (m * p_vel[i].xyz + dt * (fe + k * u)) / (m + dt * k);
+    // the liquid loses what the drag gave the parcel
+    let dv = -dt * k * (u - v) / (rho_liquid() * h * h * h);
+    for (var a = 0u; a < 3u; a++) {
+        let st = face_stencil(g, a);
+        let d = face_dims(a);
+        for (var c = 0u; c < 8u; c++) {
+            let cw = corner(st, c, d);
+            if cw.w > 0.0 {
+                let f = gas_acc(face_index(a, vec3<i32>(cw.xyz)));
+                atomicAdd(&face_acc[f], i32(round(cw.w * dv[a] * PUSH_SCALE)));
+            }
+        }
+    }
+    var gn = to_grid(x + dt * v);
+    let nd = vec3<f32>(dims());
+    let gc = clamp_to_walls(gn);
+    if any(gc < vec3<f32>(0.0)) || any(gc > nd) {
+        // through an open wall
+        p_phase[i] = PHASE_OUTFLOW;
+        return;
+    }
+    var vn = v;
+    let cn = cell_index(vec3<i32>(floor(min(gc, nd - vec3<f32>(1e-3)))));
+    if atomicLoad(&cell_solid[cn]) > 0u {
+        // ice (static or a body) in the way: the bubble waits under it
+        gn = g;
+        vn = vec3<f32>(0.0);
+    } else {
+        gn = gc;
+    }
+    // a bubble keeps the slip its drag saw in p_pos.w (no body holds gas; subgrid_mode
+    // zeroes it when the particle leaves the sub-grid)
+    let slip = dot(v - u, up_dir());
+    p_pos[i] = vec4<f32>(params.origin_h.xyz + gn * h, slip);
+    p_vel[i] = vec4<f32>(vn, p_vel[i].w);
+    atomicMax(&counters[C_MAX_SPEED], bitcast<u32>(length(vn)));
+}
+
+// The drag's reaction joins the liquid's velocity before the pressure solve (walls and
+// static ice stay at rest; faces away from any fluid take nothing).
+@compute @workgroup_size(64)
+fn subgrid_push(@builtin(global_invocation_id) id: vec3<u32>) {
+    let f = id.x;
+    if f >= params.counts.z {
+        return;
+    }
+    let acc = atomicLoad(&face_acc[gas_acc(f)]);
+    if acc == 0 {
+        return;
+    }
+    let fc = face_decode(f);
+    let hi = fc.xyz;
+    let lo = hi - unit(u32(fc.w));
+    let fl = flag_at(lo);
+    let fh = flag_at(hi);
+    if fl == CELL_SOLID || fh == CELL_SOLID || !(is_fluid(fl) || is_fluid(fh)) {
+        return;
+    }
+    face_vel[f] += f32(acc) / PUSH_SCALE;
+}
+
+fn cell_at(x: vec3<f32>) -> u32 {
+    let c = clamp(vec3<i32>(floor(to_grid(x))), vec3<i32>(0), dims() - vec3<i32>(1));
+    return cell_index(c);
+}
+
+// Is the gas around cell c (the 3x3x3 block) a small bubble's? Every cell of the block that
+// holds gas holds at least `mode.x` of liquid: gas at the edge of a large bubble stays grid
+// gas, or the grid would lose the bubble's volume where its particles cross the interface.
+fn alone(c: u32) -> bool {
+    let cc = vec3<i32>(cell_coord(c));
+    for (var k = 0u; k < 27u; k++) {
+        let n = cc + vec3<i32>(i32(k % 3u), i32((k / 3u) % 3u), i32(k / 9u)) - vec3<i32>(1);
+        if any(n < vec3<i32>(0)) || any(n >= dims()) {
+            continue;
+        }
+        let j = cell_index(n);
+        let wl = f32(max(atomicLoad(&cell_weight[j]), 0));
+        let wg = f32(max(atomicLoad(&cell_weight[cell_total() + j]), 0));
+        if wg > 0.0 && wl < subgrid.mode.x * (wl + wg) {
+            return false;
+        }
+    }
+    return true;
+}
+
+// Once per frame, from the frame's last splat of the liquid and grid gas (cell centres):
+// - a gas particle in a cell that is liquid (at least half full), and around which every
+//   cell's liquid share is at least `mode.x`, becomes a sub-grid bubble;
+// - a sub-grid bubble in a cell whose gas (grid gas and sub-grid bubbles, splatted alike) is
+//   at least as much as its liquid joins the grid's gas: it met a large bubble, or bubbles
+//   gathered there (paper §5.3: the level set at its position decides);
+// - a sub-grid bubble in a cell less than half full of liquid has reached the surface and
+//   bursts ("we directly delete it"), booked as the large bubbles' gas is.
+@compute @workgroup_size(64)
+fn subgrid_mode(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() {
+        return;
+    }
+    let ph = p_phase[i];
+    if ph != PHASE_GAS && ph != PHASE_BUBBLE {
+        return;
+    }
+    let c = cell_at(p_pos[i].xyz);
+    let rest = params.material.z * FIXED_SCALE;
+    let wl = f32(max(atomicLoad(&cell_weight[c]), 0)) / rest;
+    let wg = f32(max(atomicLoad(&cell_weight[cell_total() + c]), 0)) / rest;
+    if ph == PHASE_GAS {
+        if wl >= 0.5 && alone(c) {
+            p_phase[i] = PHASE_BUBBLE;
+        }
+        return;
+    }
+    // the splat counts the bubbles' volume with the grid gas
+    if wg >= wl {
+        p_phase[i] = PHASE_GAS;
+        p_pos[i].w = 0.0;
+        return;
+    }
+    if wl < 0.5 {
+        p_pos[i].w = 0.0;
+        burst_gas(i);
+    }
+}
+
+// The statistics of the bubbles that moved this frame (before subgrid_mode): their count,
+// and their slip against the liquid and rise velocity along -g (sums). The slip is the last substep's drag's, against the
+// liquid's velocity it saw (the transfer's, before gravity and the bubbles' push).
+@compute @workgroup_size(64)
+fn subgrid_stats(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= particle_count() || p_phase[i] != PHASE_BUBBLE {
+        return;
+    }
+    atomicAdd(&counters[C_SUBGRID], 1u);
+    atomicAdd(&counters[C_SUBGRID_SLIP], u32(clamp(p_pos[i].w, 0.0, 100.0) * 1e6));
+    atomicAdd(&counters[C_SUBGRID_RISE], u32(clamp(dot(p_vel[i].xyz, up_dir()), 0.0, 100.0) * 1e6));
+}
