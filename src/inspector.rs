@@ -279,6 +279,16 @@ fn inspector(
                     ui.label("–");
                     ui.end_row();
                 }
+                if row.subgrid_bubbles > 0 {
+                    ui.label(format!(
+                        "sub-grid bubbles, rising {:.2} m/s",
+                        row.subgrid_rise
+                    ));
+                    ui.label(row.subgrid_bubbles.to_string());
+                    ui.label("–");
+                    ui.label("–");
+                    ui.end_row();
+                }
                 if row.burst > 0 {
                     ui.label("burst at the surface");
                     ui.label(row.burst.to_string());

@@ -92,6 +92,9 @@ fn shipped_scenes_are_valid() {
         "assets/scenes/melting.ron",
         "assets/scenes/freezing.ron",
         "assets/scenes/ice_sculpture.ron",
+        "assets/scenes/bubbles.ron",
+        "assets/scenes/paper/subgrid_bubbles.ron",
+        "assets/scenes/paper/three_phase.ron",
     ] {
         FluidScene::from_file(f).unwrap_or_else(|e| panic!("{e}"));
     }

@@ -113,12 +113,13 @@ fn webgpu_default_limits_run_every_case_bit_for_bit() {
 /// its seeding gathers released gas at nucleation sites and hands out pool slots, work that
 /// many threads race for. It repeats bit for bit, and within WebGPU's default limits, once
 /// gas has been seeded (issue #16: boiling_pot differed from run to run before the seeding
-/// was made deterministic).
+/// was made deterministic). Its bubbles are sub-grid bubbles, whose drag on the liquid is
+/// summed by atomics: that repeats too.
 #[test]
 fn boiling_repeats_bit_for_bit_within_default_limits() {
     let _g = gpu();
     let text = "(domain: (size: (0.12, 0.12, 0.12), resolution: (12, 12, 12), capacity: 16000,
-                  materials: (boiling: Some((seed_pool: 1500)))),
+                  materials: (boiling: Some((seed_pool: 1500)), subgrid_bubbles: Some(()))),
                  solver: (frame_dt: 0.016666668),
                  bodies: [
                    LiquidBox(min: (0.0, 0.0, 0.0), max: (0.12, 0.11, 0.12), temperature: 372.15),
@@ -134,6 +135,10 @@ fn boiling_repeats_bit_for_bit_within_default_limits() {
         .and_then(|r| r.gas_books.clone())
         .expect("the release stage ran");
     assert!(books.seeds > 0, "no gas was seeded: {books:?}");
+    assert!(
+        constrained.rows.iter().any(|r| r.subgrid_bubbles > 0),
+        "no sub-grid bubble"
+    );
     let (_, b) = run(text, None);
     assert_eq!(a.len(), b.len());
     let differ = a.iter().zip(&b).filter(|(p, q)| p != q).count();
