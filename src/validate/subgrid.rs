@@ -28,9 +28,13 @@ fn tank(n: u32, lid: bool) -> String {
         }
         b
     } else {
-        "GasInjector(center: (0.08, 0.02, 0.08), size: (0.04, 0.02, 0.04), rate: 1e-4,
-                    velocity: (0.0, 0.0, 0.0)),"
-            .to_string()
+        // 1e-4 m³/s at 8³, the same particles per frame at finer grids: dilute enough that
+        // the gas is sub-grid (where it crowds, it is grid gas)
+        format!(
+            "GasInjector(center: (0.08, 0.02, 0.08), size: (0.04, 0.02, 0.04), rate: {:e},
+                    velocity: (0.0, 0.0, 0.0)),",
+            1e-4 * (8.0 / n as f32).powi(3)
+        )
     };
     format!(
         "(
@@ -71,13 +75,15 @@ fn books(rows: &[FluidStatsRow], stop: usize) -> f64 {
 }
 
 /// subgrid-bubbles: air injected at the bottom of a 16 cm tank of still water, 12 cm deep,
-/// for 0.25 s, as sub-grid bubbles of one radius (1 mm). Two runs:
+/// for 0.25 s (1e-4 m³/s at 8³, 100 particles a second at any size), as sub-grid bubbles of
+/// one radius (1 mm). Two runs:
 /// - an open top: the bubbles rise and burst at the surface. Their slip against the liquid
 ///   (the drag's, mean over the bubbles, every frame they are at least three) is held to the
 ///   Schiller–Naumann terminal velocity of a 1 mm bubble, 0.208 m/s (REFERENCE.md §4); the
 ///   bubbles rise faster than they slip, as the drag's reaction lifts the water (two-way
 ///   coupling); all have burst by the end.
-/// - a closed lid with a trapped gas layer: the bubbles reach the layer and join it (paper
+/// - a closed lid with a trapped gas layer: single gas particles on the floor (one a cell
+///   along a row; gas cannot be injected into the full box) rise and join the layer (paper
 ///   §5.3: "absorbed naturally when they encounter large bubbles"); none is left sub-grid and
 ///   none burst.
 ///
