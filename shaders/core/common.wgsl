@@ -141,9 +141,9 @@ const C_COND_VAP: u32 = 54u;
 const C_RET_AIR: u32 = 56u;
 const C_COLLAPSED: u32 = 58u;
 const C_COND_PEND: u32 = 59u;
-// Sub-grid bubbles this frame (gas/subgrid.wgsl subgrid_mode), the sum of their slip speed
-// against the liquid along -g, and of their rise velocity, in micrometres per second; the
-// statistics read them and zero them.
+// Sub-grid bubbles that moved this frame (gas/subgrid.wgsl subgrid_stats, before they switch
+// or burst), the sum of their slip against the liquid along -g, and of their rise velocity
+// (i32 sums in units of 0.1 mm/s); the statistics read them and zero them.
 const C_SUBGRID: u32 = 61u;
 const C_SUBGRID_SLIP: u32 = 62u;
 const C_SUBGRID_RISE: u32 = 63u;

@@ -19,7 +19,7 @@
     params, state_u, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, cell_weight,
     cell_solid, gas_acc, face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims,
     cell_index, cell_coord, cell_total, particle_count, cell_size, clamp_to_walls, face_decode, flag_at, unit,
-    is_fluid, burst_gas, hash, FIXED_SCALE, CELL_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW,
+    is_fluid, burst_gas, hash, FIXED_SCALE, CELL_SOLID, CELL_AIR, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW,
     C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
 }
 
@@ -69,6 +69,9 @@ fn drag_per_slip(r: f32, s: f32) -> f32 {
     if re > 1000.0 {
         return 0.5 * rho_liquid() * 0.44 * PI * r * r * s;
     }
+    if re <= 0.0 {
+        return 6.0 * PI * mu * r;
+    }
     return 6.0 * PI * mu * r * (1.0 + 0.15 * pow(re, 0.687));
 }
 
@@ -93,9 +96,18 @@ fn terminal_slip(r: f32) -> f32 {
     return 0.5 * (lo + hi);
 }
 
+// Every frame records its most substeps; those past the frame's time are idle (the control
+// kernels zero the indirect arguments and `is_active`), and these direct dispatches return.
+fn idle() -> bool {
+    return state_u.is_active == 0u;
+}
+
 @compute @workgroup_size(64)
 fn subgrid_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = id.x;
+    if idle() {
+        return;
+    }
     if f == 0u {
         atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_SUBGRID}u);
     }
@@ -111,7 +123,7 @@ fn subgrid_clear(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
-    if i >= particle_count() || p_phase[i] != PHASE_BUBBLE {
+    if i >= particle_count() || p_phase[i] != PHASE_BUBBLE || idle() {
         return;
     }
     let dt = state_u.dt;
@@ -169,7 +181,7 @@ fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
 @compute @workgroup_size(64)
 fn subgrid_push(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = id.x;
-    if f >= params.counts.z {
+    if f >= params.counts.z || idle() {
         return;
     }
     let acc = atomicLoad(&face_acc[gas_acc(f)]);
@@ -192,10 +204,16 @@ fn cell_at(x: vec3<f32>) -> u32 {
     return cell_index(c);
 }
 
-// Is the gas around cell c (the 3x3x3 block) a small bubble's? Every cell of the block that
-// holds gas holds at least `mode.x` of liquid: gas at the edge of a large bubble stays grid
-// gas, or the grid would lose the bubble's volume where its particles cross the interface.
+// Is the gas in cell c a small bubble's? The cell is at least `mode.x` liquid, and no cell of
+// the 3x3x3 block around it is on the gas side of the level set (more gas than liquid): gas
+// at the edge of a large bubble stays grid gas, or the bubble would lose its particles to
+// the sub-grid where they cross the interface.
 fn alone(c: u32) -> bool {
+    let wl = f32(max(atomicLoad(&cell_weight[c]), 0));
+    let wg = f32(max(atomicLoad(&cell_weight[cell_total() + c]), 0));
+    if wl < subgrid.mode.x * (wl + wg) {
+        return false;
+    }
     let cc = vec3<i32>(cell_coord(c));
     for (var k = 0u; k < 27u; k++) {
         let n = cc + vec3<i32>(i32(k % 3u), i32((k / 3u) % 3u), i32(k / 9u)) - vec3<i32>(1);
@@ -205,7 +223,7 @@ fn alone(c: u32) -> bool {
         let j = cell_index(n);
         let wl = f32(max(atomicLoad(&cell_weight[j]), 0));
         let wg = f32(max(atomicLoad(&cell_weight[cell_total() + j]), 0));
-        if wg > 0.0 && wl < subgrid.mode.x * (wl + wg) {
+        if wg > wl {
             return false;
         }
     }
@@ -213,13 +231,13 @@ fn alone(c: u32) -> bool {
 }
 
 // Once per frame, from the frame's last splat of the liquid and grid gas (cell centres):
-// - a gas particle in a cell that is liquid (at least half full), and around which every
-//   cell's liquid share is at least `mode.x`, becomes a sub-grid bubble;
-// - a sub-grid bubble in a cell whose gas (grid gas and sub-grid bubbles, splatted alike) is
-//   at least as much as its liquid joins the grid's gas: it met a large bubble, or bubbles
-//   gathered there (paper §5.3: the level set at its position decides);
-// - a sub-grid bubble in a cell less than half full of liquid has reached the surface and
-//   bursts ("we directly delete it"), booked as the large bubbles' gas is.
+// - a gas particle in a cell at least half full of liquid and at least `mode.x` liquid, with
+//   no cell on the gas side of the level set around it, becomes a sub-grid bubble;
+// - a sub-grid bubble in a cell less than half full of liquid, next to free air, has reached
+//   the surface and bursts ("we directly delete it"), booked as the large bubbles' gas is;
+// - elsewhere, a sub-grid bubble in a cell whose gas (grid gas and sub-grid bubbles,
+//   splatted alike) is at least as much as its liquid joins the grid's gas: it met a large
+//   bubble, or bubbles gathered there (paper §5.3: the level set at its position decides).
 @compute @workgroup_size(64)
 fn subgrid_mode(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -240,16 +258,30 @@ fn subgrid_mode(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         return;
     }
+    // at the surface first: there the liquid thins out, and a bubble that joined the grid's
+    // gas in a cell that still holds liquid would float there (the flood fill opens gas
+    // cells only)
+    if wl < 0.5 && near_free_air(c) {
+        p_pos[i].w = 0.0;
+        burst_gas(i);
+        return;
+    }
     // the splat counts the bubbles' volume with the grid gas
     if wg >= wl {
         p_phase[i] = PHASE_GAS;
         p_pos[i].w = 0.0;
-        return;
     }
-    if wl < 0.5 {
-        p_pos[i].w = 0.0;
-        burst_gas(i);
+}
+
+// Is cell c, or one of its six neighbours, free air (the frame's last classification; an
+// open wall counts)? A bubble bursts only there: thin liquid in a sealed tank is no surface.
+fn near_free_air(c: u32) -> bool {
+    let cc = cell_coord(c);
+    var open = flag_at(cc) == CELL_AIR;
+    for (var a = 0u; a < 3u; a++) {
+        open = open || flag_at(cc - unit(a)) == CELL_AIR || flag_at(cc + unit(a)) == CELL_AIR;
     }
+    return open;
 }
 
 // The statistics of the bubbles that moved this frame (before subgrid_mode): their count,
@@ -262,6 +294,12 @@ fn subgrid_stats(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     atomicAdd(&counters[C_SUBGRID], 1u);
-    atomicAdd(&counters[C_SUBGRID_SLIP], u32(clamp(p_pos[i].w, 0.0, 100.0) * 1e6));
-    atomicAdd(&counters[C_SUBGRID_RISE], u32(clamp(dot(p_vel[i].xyz, up_dir()), 0.0, 100.0) * 1e6));
+    // signed, in units of 0.1 mm/s (two's complement sums wrap back: exact while the total
+    // stays within an i32, half a million bubbles at 0.4 m/s)
+    atomicAdd(&counters[C_SUBGRID_SLIP], signed_units(p_pos[i].w));
+    atomicAdd(&counters[C_SUBGRID_RISE], signed_units(dot(p_vel[i].xyz, up_dir())));
+}
+
+fn signed_units(v: f32) -> u32 {
+    return bitcast<u32>(i32(round(clamp(v, -100.0, 100.0) * 1e4)));
 }

@@ -113,7 +113,7 @@ enum Command {
         /// Warm-up steps.
         #[arg(long, default_value_t = 5)]
         warmup: u32,
-        /// The paper's Table 3 set (melting, freezing) at its grid sizes and particle counts,
+        /// The paper's Table 3 set (all six scenes) at its grid sizes and particle counts,
         /// next to the paper's GTX 1080 figures; halved per axis on a software adapter (and
         /// said so) unless --full-size.
         #[arg(long)]
@@ -723,18 +723,71 @@ fn split_ms(rows: &[FluidStatsRow]) -> (f32, f32) {
     (dynamics, phase)
 }
 
-/// The paper's Table 3 rows this crate has scenes for: (scene, grid, particles, dynamics ms,
-/// phase-transition ms) on a GTX 1080 (Gao et al. 2017, Table 3).
-const PAPER_TABLE3: [(&str, [u32; 3], u32, f32, f32); 2] = [
-    ("melting", [64, 64, 64], 88_800, 81.8, 37.6),
-    ("freezing", [64, 64, 64], 82_500, 80.9, 38.8),
+/// The paper's Table 3 rows: (row, scene under assets/scenes, grid the scene runs at (y up),
+/// the paper's grid, the paper's particles, dynamics ms, phase-transition ms) on a GTX 1080
+/// (Gao et al. 2017, Table 3).
+const PAPER_TABLE3: [(&str, &str, [u32; 3], &str, u32, f32, f32); 6] = [
+    (
+        "sub-grid bubbles (Fig. 5a)",
+        "paper/subgrid_bubbles",
+        [64, 64, 64],
+        "64x64x64",
+        645_400,
+        155.8,
+        0.0,
+    ),
+    (
+        "boiling (Fig. 6)",
+        "paper/boiling",
+        [96, 64, 96],
+        "96x96x64",
+        2_060_400,
+        276.3,
+        75.3,
+    ),
+    (
+        "melting (Fig. 7)",
+        "melting",
+        [64, 64, 64],
+        "64x64x64",
+        88_800,
+        81.8,
+        37.6,
+    ),
+    (
+        "freezing (Fig. 8)",
+        "freezing",
+        [64, 64, 64],
+        "64x64x64",
+        82_500,
+        80.9,
+        38.8,
+    ),
+    (
+        "melting-boiling (Fig. 9)",
+        "paper/melting_boiling",
+        [96, 96, 96],
+        "96x96x96",
+        1_578_300,
+        222.3,
+        72.0,
+    ),
+    (
+        "interaction (Fig. 10)",
+        "paper/three_phase",
+        [64, 64, 64],
+        "64x64x64",
+        689_400,
+        155.6,
+        40.2,
+    ),
 ];
 
 fn bench_paper(steps: u32, full_size: bool) -> Result<(), String> {
     let mut lines = Vec::new();
     let mut adapter = String::new();
-    for (name, grid, particles, dyn_ms, phase_ms) in PAPER_TABLE3 {
-        let path = PathBuf::from(format!("assets/scenes/{name}.ron"));
+    for (name, file, grid, paper_grid, particles, dyn_ms, phase_ms) in PAPER_TABLE3 {
+        let path = PathBuf::from(format!("assets/scenes/{file}.ron"));
         let mut scene = FluidScene::from_file(&path).map_err(|e| e.to_string())?;
         // probe the adapter with a throwaway app only when scaling is possible
         let software = !full_size && HeadlessSim::new(&scene, None)?.software_adapter();
@@ -756,14 +809,11 @@ fn bench_paper(steps: u32, full_size: bool) -> Result<(), String> {
         let (d, p) = split_ms(rows);
         let n = rows.last().map(|r| r.particles).unwrap_or(0);
         lines.push(format!(
-            "| {name} | {}x{}x{} | {:.1}k | {d:.1} | {p:.1} | {}x{}x{} | {:.1}k | {dyn_ms} | {phase_ms} |{}",
+            "| {name} | {}x{}x{} | {:.1}k | {d:.1} | {p:.1} | {paper_grid} | {:.1}k | {dyn_ms} | {phase_ms} |{}",
             res[0],
             res[1],
             res[2],
             n as f32 / 1e3,
-            grid[0],
-            grid[1],
-            grid[2],
             particles as f32 / 1e3,
             if software {
                 " scaled 1/2 per axis (software adapter)"
@@ -781,7 +831,9 @@ fn bench_paper(steps: u32, full_size: bool) -> Result<(), String> {
     }
     println!(
         "\nDynamics: every stage but `heat`; phase transition: the `heat` stage (heat transfer, \
-         latent heat, melting and freezing). The gas scenes of Table 3 are added when gas lands."
+         latent heat, melting and freezing; the paper's \"phase transition\" column). Particles \
+         count every slot in use, the seed pool's free slots included. The boiling scenes run \
+         with y up: the paper's 96x96x64 is 96x64x96 here."
     );
     Ok(())
 }

@@ -5,12 +5,12 @@
 //! The model, as built (`shaders/gas/subgrid.wgsl`), and where it departs from the paper:
 //! - **Which gas is sub-grid.** Once per frame, after the bursting, the frame's splat decides
 //!   (the paper checks "the level set value interpolated at its position"): a gas particle in
-//!   a cell at least half full of liquid, around which every cell (the 3×3×3 block) that
-//!   holds gas has a liquid share of at least [`SubgridBubbles::enter_liquid_share`] (0.75:
-//!   alone among liquid particles), becomes a sub-grid bubble. Gas at the edge of a large
-//!   bubble stays grid gas: made sub-grid where its particles cross the interface, it would
-//!   take the bubble's volume off the grid, and the emptied cells would open the bubble to
-//!   free air. A bubble whose cell holds at least as much gas as liquid, counting grid
+//!   a cell at least half full of liquid, whose liquid share is at least
+//!   [`SubgridBubbles::enter_liquid_share`] (0.6: up to five gas particles among a cell's
+//!   eight liquid ones), and around which no cell of the 3×3×3 block is on the gas side of
+//!   the level set, becomes a sub-grid bubble. Gas at the edge of a large bubble stays grid
+//!   gas, so a large bubble does not lose its particles to the sub-grid where they cross its
+//!   interface. A bubble whose cell holds at least as much gas as liquid, counting grid
 //!   gas and sub-grid bubbles alike, joins the grid's gas: it met a large bubble, or bubbles
 //!   gathered (eight in a full cell). The two thresholds differ so that a particle does not
 //!   switch back and forth (the paper's §7 warns of that).
@@ -36,8 +36,9 @@
 //!   a bubble at terminal velocity hands the liquid its buoyancy. The paper's eq. 14–15 (an
 //!   SPH-kernel blend of bubble velocities into nearby FLIP particles) is replaced by this
 //!   grid transfer, which conserves the exchanged momentum exactly on full faces.
-//! - **Bursting.** A bubble in a cell less than half full of liquid has reached the surface
-//!   and is removed ("we directly delete it"), booked as large bubbles' gas is.
+//! - **Bursting.** A bubble in a cell less than half full of liquid, next to free air, has
+//!   reached the surface and is removed ("we directly delete it"), booked as large bubbles'
+//!   gas is.
 //! - **Not built:** the paper's IISPH pressure between sub-grid bubbles (they do not push each
 //!   other apart; in the dilute bubbly water of the scenes they rarely meet, and four in a
 //!   cell gather into grid gas); the added mass of the liquid around a bubble; bubbles
@@ -61,7 +62,7 @@ pub struct SubgridBubbles {
     /// Dynamic viscosity of the liquid, Pa·s (water: 1.0016e-3 at 20 °C, 2.82e-4 at 100 °C).
     pub liquid_viscosity: f32,
     /// Liquid share of its cell at which a gas particle becomes a sub-grid bubble, 0.5..=1
-    /// (0.75: at most two gas particles among a cell's eight).
+    /// (0.6: up to five gas particles with a cell's eight liquid ones).
     pub enter_liquid_share: f32,
 }
 
@@ -71,7 +72,7 @@ impl Default for SubgridBubbles {
             radius_min: 0.5e-3,
             radius_max: 1.5e-3,
             liquid_viscosity: 1.0016e-3,
-            enter_liquid_share: 0.75,
+            enter_liquid_share: 0.6,
         }
     }
 }
@@ -85,9 +86,9 @@ impl SubgridBubbles {
             ("liquid_viscosity", self.liquid_viscosity, "1.0016e-3 Pa·s"),
         ];
         for (name, v, typical) in pos {
-            if !v.is_finite() || v <= 0.0 {
+            if !v.is_finite() || v < 1e-6 {
                 return Err(format!(
-                    "materials.subgrid_bubbles.{name} = {v}: must be finite and > 0 ({typical})"
+                    "materials.subgrid_bubbles.{name} = {v}: must be finite and at least 1e-6 ({typical})"
                 ));
             }
         }
@@ -99,7 +100,7 @@ impl SubgridBubbles {
         }
         if !(0.5..=1.0).contains(&self.enter_liquid_share) {
             return Err(format!(
-                "materials.subgrid_bubbles.enter_liquid_share = {}: must be a share in 0.5..=1 (0.75)",
+                "materials.subgrid_bubbles.enter_liquid_share = {}: must be a share in 0.5..=1 (0.6)",
                 self.enter_liquid_share
             ));
         }

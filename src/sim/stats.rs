@@ -50,7 +50,8 @@ pub struct FluidStatsRow {
     pub bubbles: u32,
     /// The cells of those bubbles (their volume over h³).
     pub bubble_cells: u32,
-    /// Sub-grid bubbles ([`crate::gas::subgrid`]) after the frame (0 where they are off).
+    /// Sub-grid bubbles ([`crate::gas::subgrid`]) that moved this frame, counted before any
+    /// joined the grid's gas or burst (0 where they are off).
     pub subgrid_bubbles: u32,
     /// Their mean slip against the liquid along −g, m/s (the terminal velocity of their
     /// bubbles once they have settled).
@@ -319,8 +320,8 @@ impl FluidStatsRow {
             bubbles: w(72),
             bubble_cells: w(73),
             subgrid_bubbles: w(81),
-            subgrid_slip: w(82) as f32 * 1e-6 / w(81).max(1) as f32,
-            subgrid_rise: w(83) as f32 * 1e-6 / w(81).max(1) as f32,
+            subgrid_slip: w(82) as i32 as f32 * 1e-4 / w(81).max(1) as f32,
+            subgrid_rise: w(83) as i32 as f32 * 1e-4 / w(81).max(1) as f32,
             occupied_cells: w(13),
             pressure_iterations: w(14),
             pressure_residual: f(15),
