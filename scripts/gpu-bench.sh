@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The GPU checks in one call that fits a 15-minute device lease: the paper's Table 3 set at
-# its full size, the pressure solver against resolution (multigrid and Jacobi side by side),
-# and the shipped dam break, each under its own time limit, printed as Markdown with the
-# adapter named. Build first (`cargo test --no-run --features viewer` builds the runner).
+# its full size (all six scenes, the gas ones included), the pressure solver against
+# resolution (multigrid and Jacobi side by side), the shipped dam break, and the game-size gas
+# scenes (the boiling pot, sub-grid bubbles), each under its own time limit, printed as
+# Markdown with the adapter named. Build first (`cargo test --no-run --features viewer` builds the runner).
 #
 #   scripts/gpu-bench.sh [OUT]      (OUT: folder for the three reports, default target/gpu-bench)
 set -uo pipefail
@@ -23,6 +24,7 @@ step() {
     cat "$out/$name.md"
 }
 
-step dam_break 120 bench assets/scenes/dam_break.ron --steps 60 --warmup 10
-step solvers 300 bench --solvers --steps 20 --warmup 10 --widths 32,64,128,256
+step dam_break 90 bench assets/scenes/dam_break.ron --steps 60 --warmup 10
+step solvers 240 bench --solvers --steps 20 --warmup 10 --widths 32,64,128,256
 step paper 300 bench --paper --full-size --steps 30
+step gas 90 bench assets/scenes/boiling_pot.ron assets/scenes/bubbles.ron --steps 30 --warmup 30
