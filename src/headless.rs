@@ -101,6 +101,11 @@ pub fn spawn_image_camera(
             // the software adapter has no tonemapping lookup tables unless built with them
             Tonemapping::None,
             capture.view,
+            // the sub-grid bubbles under the translucent water, as a game's camera has them
+            crate::render::FluidParticleView {
+                bubbles_only: true,
+                ..default()
+            },
             transform,
         ))
         .id();
@@ -334,8 +339,11 @@ impl HeadlessSim {
         app.add_plugins(plugins)
             .add_plugins(features(PhaseFluidPlugins::with_settings(settings.clone())));
         if let Some(c) = &capture {
-            app.add_plugins(FluidSurfaceRenderPlugin)
-                .insert_resource(c.surface);
+            app.add_plugins((
+                FluidSurfaceRenderPlugin,
+                crate::render::FluidParticleRenderPlugin,
+            ))
+            .insert_resource(c.surface);
         }
         app.finish();
         app.cleanup();

@@ -118,8 +118,14 @@ fn apply_view(
                 } else {
                     SurfaceMode::Phase
                 };
-                cam.remove::<FluidParticleView>()
-                    .insert(FluidSurfaceView { mode, ..surface });
+                // the sub-grid bubbles stay drawn over the surfaces
+                cam.insert((
+                    FluidSurfaceView { mode, ..surface },
+                    FluidParticleView {
+                        bubbles_only: true,
+                        ..particles
+                    },
+                ));
             }
             other => {
                 let color = match other {
@@ -130,8 +136,11 @@ fn apply_view(
                     FluidViewKind::Speed => ParticleColor::Speed,
                     _ => ParticleColor::Phase,
                 };
-                cam.remove::<FluidSurfaceView>()
-                    .insert(FluidParticleView { color, ..particles });
+                cam.remove::<FluidSurfaceView>().insert(FluidParticleView {
+                    color,
+                    bubbles_only: false,
+                    ..particles
+                });
             }
         }
     }

@@ -159,6 +159,11 @@ fn setup(mut commands: Commands, ex: Res<Example>) {
             floor: true,
             ..default()
         },
+        // the sub-grid bubbles, drawn under the translucent water
+        FluidParticleView {
+            bubbles_only: true,
+            ..default()
+        },
         scene.camera_transform(),
     ));
     // the surfaces take their key light from the game's first directional light

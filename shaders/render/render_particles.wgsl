@@ -9,7 +9,7 @@ struct ParticleView {
     up: vec4<f32>,
     // camera forward (xyz), particle count (w, as float)
     forward: vec4<f32>,
-    // mode (0 speed, 1 temperature, 2 phase), cold (K), hot (K), -
+    // mode (0 speed, 1 temperature, 2 phase), cold (K), hot (K), 1: sub-grid bubbles only
     color: vec4<f32>,
 }
 
@@ -34,8 +34,8 @@ fn vertex(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> VsO
     let c = corners[v];
     var out: VsOut;
     out.uv = c;
-    if phase[i] >= 14u {
-        // outflow and burst particles are not drawn
+    if phase[i] >= 14u || (pview.color.w > 0.5 && phase[i] != 3u) {
+        // outflow and burst particles are not drawn; the bubble overlay draws bubbles only
         out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
         return out;
     }

@@ -35,6 +35,10 @@ pub struct FluidParticleView {
     pub speed_scale: f32,
     /// What the colour shows.
     pub color: ParticleColor,
+    /// Draw only the sub-grid bubbles (small white spheres), as an overlay on a
+    /// [`FluidSurfaceView`] of the same camera: the surfaces leave them out (they are smaller
+    /// than a cell), and the translucent liquid is drawn over them.
+    pub bubbles_only: bool,
 }
 
 /// Colour of the particle view.
@@ -75,6 +79,7 @@ impl Default for FluidParticleView {
             radius_cells: 0.3,
             speed_scale: 3.0,
             color: ParticleColor::Speed,
+            bubbles_only: false,
         }
     }
 }
@@ -217,10 +222,16 @@ fn prepare_particle_views(
             forward: (rot * Vec3::NEG_Z)
                 .extend(gpu.particle_count() as f32)
                 .to_array(),
-            color: match pv.color {
-                ParticleColor::Speed => [0.0; 4],
-                ParticleColor::Temperature { cold, hot } => [1.0, cold, hot.max(cold + 1e-3), 0.0],
-                ParticleColor::Phase => [2.0, 0.0, 0.0, 0.0],
+            color: {
+                let mut c = match pv.color {
+                    ParticleColor::Speed => [0.0; 4],
+                    ParticleColor::Temperature { cold, hot } => {
+                        [1.0, cold, hot.max(cold + 1e-3), 0.0]
+                    }
+                    ParticleColor::Phase => [2.0, 0.0, 0.0, 0.0],
+                };
+                c[3] = if pv.bubbles_only { 1.0 } else { 0.0 };
+                c
             },
         };
         let ubuf = device.create_buffer(&BufferDescriptor {

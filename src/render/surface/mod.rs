@@ -284,6 +284,9 @@ impl Plugin for FluidSurfaceRenderPlugin {
                 Core3d,
                 draw_surface
                     .after(bevy::core_pipeline::core_3d::main_opaque_pass_3d)
+                    // the particle view's opaque spheres first (the bubble overlay), so the
+                    // translucent surfaces blend over them
+                    .after(super::draw_particles)
                     .before(bevy::core_pipeline::core_3d::main_transparent_pass_3d),
             );
     }
