@@ -466,7 +466,7 @@ fn vapour_rates(books: &[(&FluidStatsRow, &GasBooks)], a: usize, b: usize) -> [f
 ///
 /// The case reports when each happens, the vapour made and condensed, the coldest mean water
 /// temperature and the ice left. It fails at this size: the burner's heat dwarfs the ice's,
-/// with heat moved by conduction alone, and the water stays above 99 °C (docs/GAS.md).
+/// even with the bubbles stirring the water, and the water stays above 99 °C (docs/GAS.md).
 pub fn ice_in_boiling(size: Size) -> Result<CaseReport, String> {
     // the first vapour reaches the surface at about 0.7 s
     let (drop, seconds) = match size {
