@@ -141,7 +141,7 @@ const C_COND_VAP: u32 = 54u;
 const C_RET_AIR: u32 = 56u;
 const C_COLLAPSED: u32 = 58u;
 const C_COND_PEND: u32 = 59u;
-// Sub-grid bubbles that moved this frame (gas/subgrid.wgsl subgrid_stats, before they switch
+// Sub-grid bubbles that moved this frame (gas/subgrid.wgsl subgrid_mode, before they switch
 // or burst), the sum of their slip against the liquid along -g, and of their rise velocity
 // (i32 sums in units of 0.1 mm/s); the statistics read them and zero them.
 const C_SUBGRID: u32 = 61u;

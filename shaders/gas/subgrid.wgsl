@@ -14,7 +14,7 @@
 //
 // Per substep (stage `subgrid`, before the pressure): `subgrid_clear`, `subgrid_move`,
 // `subgrid_push`. Per frame (in the `burst` stage, after the bubbles are counted):
-// `subgrid_stats`, `subgrid_mode`.
+// `subgrid_mode` (which also counts the bubbles for the statistics).
 #import phasefluid::common::{
     params, state_u, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, cell_weight,
     cell_solid, gas_acc, face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims,
@@ -204,16 +204,11 @@ fn cell_at(x: vec3<f32>) -> u32 {
     return cell_index(c);
 }
 
-// Is the gas in cell c a small bubble's? The cell is at least `mode.x` liquid, and no cell of
+// Is the gas in cell c a small bubble's (its own cell at least `mode.x` liquid)? No cell of
 // the 3x3x3 block around it is on the gas side of the level set (more gas than liquid): gas
 // at the edge of a large bubble stays grid gas, or the bubble would lose its particles to
 // the sub-grid where they cross the interface.
 fn alone(c: u32) -> bool {
-    let wl = f32(max(atomicLoad(&cell_weight[c]), 0));
-    let wg = f32(max(atomicLoad(&cell_weight[cell_total() + c]), 0));
-    if wl < subgrid.mode.x * (wl + wg) {
-        return false;
-    }
     let cc = vec3<i32>(cell_coord(c));
     for (var k = 0u; k < 27u; k++) {
         let n = cc + vec3<i32>(i32(k % 3u), i32((k / 3u) % 3u), i32(k / 9u)) - vec3<i32>(1);
@@ -253,11 +248,12 @@ fn subgrid_mode(@builtin(global_invocation_id) id: vec3<u32>) {
     let wl = f32(max(atomicLoad(&cell_weight[c]), 0)) / rest;
     let wg = f32(max(atomicLoad(&cell_weight[cell_total() + c]), 0)) / rest;
     if ph == PHASE_GAS {
-        if wl >= 0.5 && alone(c) {
+        if wl >= 0.5 && wl >= subgrid.mode.x * (wl + wg) && alone(c) {
             p_phase[i] = PHASE_BUBBLE;
         }
         return;
     }
+    count_bubble(i);
     // at the surface first: there the liquid thins out, and a bubble that joined the grid's
     // gas in a cell that still holds liquid would float there (the flood fill opens gas
     // cells only)
@@ -284,15 +280,11 @@ fn near_free_air(c: u32) -> bool {
     return open;
 }
 
-// The statistics of the bubbles that moved this frame (before subgrid_mode): their count,
-// and their slip against the liquid and rise velocity along -g (sums). The slip is the last substep's drag's, against the
-// liquid's velocity it saw (the transfer's, before gravity and the bubbles' push).
-@compute @workgroup_size(64)
-fn subgrid_stats(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= particle_count() || p_phase[i] != PHASE_BUBBLE {
-        return;
-    }
+// The statistics of a bubble that moved this frame (counted before it may switch or burst):
+// the count, and sums of its slip against the liquid and rise velocity along -g. The slip
+// is the last substep's drag's, against the liquid's velocity it saw (the transfer's,
+// before gravity and the bubbles' push).
+fn count_bubble(i: u32) {
     atomicAdd(&counters[C_SUBGRID], 1u);
     // signed, in units of 0.1 mm/s (two's complement sums wrap back: exact while the total
     // stays within an i32, half a million bubbles at 0.4 m/s)

@@ -49,7 +49,6 @@ crate::kernels! {
     SUBGRID_MOVE => ("subgrid", "subgrid_move"),
     SUBGRID_PUSH => ("subgrid", "subgrid_push"),
     SUBGRID_MODE => ("subgrid", "subgrid_mode"),
-    SUBGRID_STATS => ("subgrid", "subgrid_stats"),
 }
 
 /// Rounds of the flood fill (three line sweeps each) recorded per frame; the GPU stops at
@@ -160,9 +159,8 @@ fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     }
     ctx.direct(pass, BUBBLE_COUNT, groups(ctx.bufs.cells));
     if subgrid_on(world) {
-        // which gas is sub-grid, and the sub-grid bubbles that reached the surface; the
-        // statistics of the bubbles that moved this frame, before any leaves or joins
-        ctx.direct(pass, SUBGRID_STATS, groups(ctx.particles));
+        // which gas is sub-grid, the sub-grid bubbles that reached the surface, and the
+        // statistics of the bubbles that moved this frame
         ctx.direct(pass, SUBGRID_MODE, groups(ctx.particles));
     }
 }
