@@ -63,6 +63,12 @@ pub struct PhaseFluidSettings {
     pub gas_pressure_iterations: u32,
     /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
     pub pressure_tolerance: f32,
+    /// Start each substep's pressure solve from the last substep's pressure (rescaled to
+    /// this substep's Δt) instead of from zero. The stopping test stays ‖r‖ ≤ tol ‖b‖, so the
+    /// solution meets the same tolerance; between substeps the pressure changes little, so
+    /// fewer iterations get there. Not used while dynamic ice is coupled into the solve.
+    /// `false` starts from zero, as before (for comparison).
+    pub pressure_warm_start: bool,
     /// Position correction by implicit density projection (see `density_correct.wgsl`).
     pub density_correction: bool,
     /// CG iteration budget of the density-correction solve.
@@ -168,6 +174,7 @@ impl Default for PhaseFluidSettings {
             pressure_iterations: 20,
             gas_pressure_iterations: 200,
             pressure_tolerance: 1e-4,
+            pressure_warm_start: true,
             density_correction: true,
             heat_transfer: true,
             density_iterations: 10,

@@ -112,3 +112,72 @@ fn multigrid_and_jacobi_solve_the_same_flow() {
     assert!(it_mg <= 12, "multigrid took {it_mg} iterations");
     assert!(4 * it_mg <= it_jac, "multigrid {it_mg}, Jacobi {it_jac}");
 }
+
+/// The pressure solve started from the last substep's pressure (`pressure_warm_start`, the
+/// default) stops at the same tolerance, ‖r‖ ≤ tol ‖b‖, as one started from zero, but gets
+/// there in fewer iterations, and the flow is the same. In still water, where the pressure
+/// is the hydrostatic one every substep, the first guess already meets the tolerance.
+#[test]
+fn warm_started_pressure_meets_the_tolerance_in_fewer_iterations() {
+    let steps = 12;
+    let common = "pressure_tolerance: 1e-5, pressure_iterations: 40";
+    let warm = run(&format!("{common}, pressure_warm_start: true"), steps);
+    let cold = run(&format!("{common}, pressure_warm_start: false"), steps);
+    let (mut it_warm, mut it_cold) = (0u32, 0u32);
+    for (w, c) in moving(&warm).iter().zip(moving(&cold)) {
+        assert!(w.pressure_residual <= 1e-5 && c.pressure_residual <= 1e-5);
+        it_warm += w.pressure_iterations;
+        it_cold += c.pressure_iterations;
+        // the same flow, to the solve's tolerance: the front within a quarter of a cell,
+        // the largest speed within 1 %
+        let h = 1.0 / 32.0;
+        assert!(
+            (w.front_x - c.front_x).abs() < 0.25 * h,
+            "step {}: front {} vs {}",
+            w.step,
+            w.front_x,
+            c.front_x
+        );
+        assert!((w.max_speed - c.max_speed).abs() <= 0.01 * c.max_speed.max(1e-3));
+    }
+    eprintln!("dam break: pressure iterations warm {it_warm}, cold {it_cold}");
+    assert!(it_warm < it_cold, "warm {it_warm}, cold {it_cold}");
+
+    // still water, its level between two cell faces: the same hydrostatic pressure each
+    // substep (the tank stays at rest, u = 0 exactly in the limit: REFERENCE.md §4)
+    let tank = |warm: bool| {
+        let text = format!(
+            "(domain: (size: (0.25, 0.25, 0.25), resolution: (8, 8, 8), capacity: 4000),
+              solver: (pressure_tolerance: 1e-5, pressure_warm_start: {warm}),
+              bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.25, 0.14, 0.25))])"
+        );
+        let scene = FluidScene::from_ron(&text, "tank.ron").unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = HeadlessSim::new(&scene, None).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        sim.rows
+    };
+    let (w, c) = (tank(true), tank(false));
+    let sum = |rows: &[FluidStatsRow]| rows[1..].iter().map(|r| r.pressure_iterations).sum::<u32>();
+    for (rw, rc) in w.iter().zip(&c) {
+        assert!(rw.pressure_residual <= 1e-5 && rc.pressure_residual <= 1e-5);
+        let bound = 1e-2 * (9.81f32 * 0.14).sqrt();
+        assert!(
+            rw.max_speed <= bound,
+            "step {}: {} m/s",
+            rw.step,
+            rw.max_speed
+        );
+    }
+    // every frame after the first starts from the last one's pressure
+    eprintln!(
+        "still water: pressure iterations warm {}, cold {}",
+        sum(&w),
+        sum(&c)
+    );
+    assert!(
+        3 * sum(&w) <= sum(&c),
+        "still water: warm {} iterations, cold {}",
+        sum(&w),
+        sum(&c)
+    );
+}

@@ -100,14 +100,14 @@ fn substep_begin() {
     set_args(ARGS_ONE, 1u);
 }
 
-var<workgroup> red: array<vec2<f32>, 64>;
+var<workgroup> red: array<vec3<f32>, 64>;
 
 // Sum partials[0..tiles) in a fixed order (bitwise reproducible).
-fn reduce_partials(lid: u32) -> vec2<f32> {
+fn reduce_partials(lid: u32) -> vec3<f32> {
     let n = tile_count();
-    var s = vec2<f32>(0.0);
+    var s = vec3<f32>(0.0);
     for (var i = lid; i < n; i += 64u) {
-        s += partials[i].xy;
+        s += partials[i].xyz;
     }
     red[lid] = s;
     workgroupBarrier();
@@ -137,6 +137,8 @@ fn set_solve_args(tiles: u32, done: bool) {
     }
 }
 
+// init's partials: (r.z, b.b, r.r). Started cold r = b; started warm (the pressure from the
+// last substep's) r = b - A x0, which may already meet the tolerance.
 fn cg_start(lid: u32, gate: bool, tol: f32, excess: f32) {
     let s = reduce_partials(lid);
     if lid != 0u {
@@ -146,9 +148,11 @@ fn cg_start(lid: u32, gate: bool, tol: f32, excess: f32) {
     state.mg_excess = excess;
     state.rz = s.x;
     state.bb = s.y;
-    state.rr = s.y;
+    state.rr = s.z;
     state.iters = 0u;
-    let done = !gate || s.y <= 0.0;
+    // (a cold start's r.r is its b.b, bit for bit: never below it, so only a warm start can
+    // stop here, and a non-finite system runs on as it did)
+    let done = !gate || s.y <= 0.0 || (s.z < s.y && s.z <= tol * tol * s.y);
     state.done = select(0u, 1u, done);
     // the blocks kernel listed the active blocks; take the count and reset it for the next solve
     let listed = atomicLoad(&counters[C_CG_BLOCKS]);

@@ -16,13 +16,18 @@
 // lowest fluid cell (C_PIN_CELL) is held at p = 0, which fixes the free constant of the
 // Neumann problem and changes no gradient.
 #import phasefluid::common::{
-    params, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cell_coord,
-    cell_total, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
+    params, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cg_r, cell_coord,
+    cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
     CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
+
+// The last substep's solution over its Δt, per cell: s / Δt = p / (ρ h), the pressure up to a
+// constant. The next solve starts from it (`pressure_warm_start`): between substeps the
+// pressure changes little, and most of it (the hydrostatic part) not at all.
+@group(3) @binding(13) var<storage, read_write> p_last: array<f32>;
 
 // Smallest interface fraction: keeps the operator's diagonal bounded.
 const THETA_MIN: f32 = 0.1;
@@ -263,5 +268,68 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
         face_valid[f] = 0u;
     } else {
         face_valid[f] = 0xffffu;
+    }
+}
+
+fn no_unknown(a: vec4<f32>) -> bool {
+    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
+}
+
+// The first guess at cell j: the last pressure at this substep's Δt, where j is an unknown.
+fn warm_guess(j: u32) -> f32 {
+    if no_unknown(cg_a[j]) {
+        return 0.0;
+    }
+    return p_last[j] * state_u.dt;
+}
+
+// Warm start, after assemble and before the solver's `init_warm`: x0 from the last
+// substep's pressure, and r = b - A x0 (the operator's 7 points). While dynamic ice is
+// coupled into the solve (its body term J^T M^-1 J x0 would need the coupling's passes
+// too), and where no pressure was kept (the first substep), x0 = 0 and r = b exactly: a
+// cold start, bit for bit.
+@compute @workgroup_size(64)
+fn warm_start(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    if wg.x >= tile_count() || state_u.is_active == 0u {
+        return;
+    }
+    let i = tile_cell(wg.x, lid);
+    if i == 0xffffffffu {
+        return;
+    }
+    let a = cg_a[i];
+    if no_unknown(a) || state_u.couple_groups != 0u {
+        cg_x[i] = 0.0;
+        cg_r[i] = cg_b[i];
+        return;
+    }
+    let c = cell_coord(i);
+    let x = p_last[i] * state_u.dt;
+    var ax = a.x * x;
+    for (var k = 0u; k < 3u; k++) {
+        let e = unit(k);
+        if in_grid(c + e) {
+            ax += a[k + 1u] * warm_guess(cell_index(c + e));
+        }
+        let m = c - e;
+        if m[k] >= 0 {
+            let j = cell_index(m);
+            ax += cg_a[j][k + 1u] * warm_guess(j);
+        }
+    }
+    cg_x[i] = x;
+    cg_r[i] = cg_b[i] - ax;
+}
+
+// Keep this substep's solution for the next one's warm start (after the solve; an idle
+// substep keeps what the last active one left).
+@compute @workgroup_size(64)
+fn keep_pressure(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    if wg.x >= tile_count() || state_u.is_active == 0u {
+        return;
+    }
+    let i = tile_cell(wg.x, lid);
+    if i != 0xffffffffu {
+        p_last[i] = cg_x[i] / state_u.dt;
     }
 }

@@ -9,9 +9,9 @@
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 
-var<workgroup> red: array<vec2<f32>, 64>;
+var<workgroup> red: array<vec3<f32>, 64>;
 
-fn reduce_store(lid: u32, wg: u32, v: vec2<f32>) {
+fn reduce_store(lid: u32, wg: u32, v: vec3<f32>) {
     red[lid] = v;
     workgroupBarrier();
     for (var off = 32u; off > 0u; off = off >> 1u) {
@@ -21,7 +21,7 @@ fn reduce_store(lid: u32, wg: u32, v: vec2<f32>) {
         workgroupBarrier();
     }
     if lid == 0u {
-        partials[wg] = vec4<f32>(red[0], 0.0, 0.0);
+        partials[wg] = vec4<f32>(red[0], 0.0);
     }
 }
 
@@ -85,33 +85,49 @@ fn multigrid() -> bool {
     return (params.walls.w & FLAG_MULTIGRID) != 0u;
 }
 
-// x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b). With the multigrid, z and p are
-// 0 here (so is q, everywhere: the V-cycle's restriction reads it around the active tiles)
-// and partials (0, b.b): the V-cycle and cg_first make z and r.z, update_p makes p.
-@compute @workgroup_size(64)
-fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    if wg.x >= tile_count() {
+// x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b, r.r). With the multigrid, z and p
+// are 0 here (so is q, everywhere: the V-cycle's restriction reads it around the active
+// tiles) and partials (0, b.b, r.r): the V-cycle and cg_first make z and r.z, update_p
+// makes p. Started warm (`init_warm`), x and r are what the solve's warm start left them,
+// x0 and b - A x0; the convergence test stays relative to b.
+fn init_tile(lid: u32, wg: u32, warm: bool) {
+    if wg >= tile_count() {
         return;
     }
-    let i = tile_cell(wg.x, lid);
-    var v = vec2<f32>(0.0);
+    let i = tile_cell(wg, lid);
+    var v = vec3<f32>(0.0);
     if i != 0xffffffffu {
         let b = cg_b[i];
-        cg_x[i] = 0.0;
-        cg_r[i] = b;
+        var r = b;
+        if warm {
+            r = cg_r[i];
+        } else {
+            cg_x[i] = 0.0;
+            cg_r[i] = b;
+        }
         if multigrid() {
             cg_z[i] = 0.0;
             cg_p[i] = 0.0;
             cg_q[i] = 0.0;
-            v = vec2<f32>(0.0, b * b);
+            v = vec3<f32>(0.0, b * b, r * r);
         } else {
-            let z = precond(i, b);
+            let z = precond(i, r);
             cg_z[i] = z;
             cg_p[i] = z;
-            v = vec2<f32>(b * z, b * b);
+            v = vec3<f32>(r * z, b * b, r * r);
         }
     }
-    reduce_store(lid, wg.x, v);
+    reduce_store(lid, wg, v);
+}
+
+@compute @workgroup_size(64)
+fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    init_tile(lid, wg.x, false);
+}
+
+@compute @workgroup_size(64)
+fn init_warm(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
+    init_tile(lid, wg.x, true);
 }
 
 fn p_at(c: vec3<i32>) -> f32 {
@@ -127,7 +143,7 @@ fn p_at(c: vec3<i32>) -> f32 {
 fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     let blk = cg_block(wg.x);
     let i = tile_cell(blk, lid);
-    var v = vec2<f32>(0.0);
+    var v = vec3<f32>(0.0);
     if i != 0xffffffffu {
         let c = cell_coord(i);
         let a = cg_a[i];
@@ -148,7 +164,7 @@ fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: v
             q += row.ydot - row_diag(row) * cg_p[i];
         }
         cg_q[i] = q;
-        v = vec2<f32>(cg_p[i] * q, 0.0);
+        v = vec3<f32>(cg_p[i] * q, 0.0, 0.0);
     }
     reduce_store(lid, blk, v);
 }
@@ -160,7 +176,7 @@ fn apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: v
 fn update_x(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     let blk = cg_block(wg.x);
     let i = tile_cell(blk, lid);
-    var v = vec2<f32>(0.0);
+    var v = vec3<f32>(0.0);
     if i != 0xffffffffu {
         let alpha = state.alpha;
         cg_x[i] += alpha * cg_p[i];
@@ -168,7 +184,7 @@ fn update_x(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg
         cg_r[i] = r;
         let z = precond(i, r);
         cg_z[i] = z;
-        v = vec2<f32>(r * z, r * r);
+        v = vec3<f32>(r * z, r * r, 0.0);
     }
     reduce_store(lid, blk, v);
 }

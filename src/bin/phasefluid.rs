@@ -857,6 +857,8 @@ fn dam_break_at(n: u32, preconditioner: Preconditioner) -> Result<FluidScene, St
     scene.domain.capacity = (r[0] * r[1] * r[2] * 8 * 2 / 5).max(1000);
     scene.solver.preconditioner = preconditioner;
     scene.solver.pressure_tolerance = 1e-4;
+    // every solve from zero: the sweep measures the preconditioner, not the first guess
+    scene.solver.pressure_warm_start = false;
     scene.solver.pressure_iterations = match preconditioner {
         Preconditioner::Multigrid | Preconditioner::Auto => 40,
         Preconditioner::Jacobi => 1000,
@@ -904,7 +906,8 @@ fn bench_solvers(steps: u32, warmup: u32, widths: Vec<u32>) -> Result<(), String
     println!(
         "# Pressure solve against resolution: the dam break (assets/scenes/dam_break.ron) on {adapter}\n\n\
          Steps {warmup}..{} (frames of 1/60 s); iterations are the most of any substep in a \
-         frame (median and largest over the frames), to a relative residual of 1e-4.\n",
+         frame (median and largest over the frames), to a relative residual of 1e-4, each \
+         solve started from zero (`pressure_warm_start: false`).\n",
         warmup + steps
     );
     println!(

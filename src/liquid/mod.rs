@@ -58,6 +58,8 @@ pub struct LiquidFrame {
     pub iterations: (u32, u32),
     /// Position correction enabled.
     pub density_correction: bool,
+    /// The pressure solve starts from the last substep's pressure.
+    pub warm_start: bool,
 }
 
 /// What the liquid's stages record this frame (render world).
@@ -67,6 +69,8 @@ pub struct LiquidPlan {
     pub iterations: (u32, u32),
     /// Position correction enabled.
     pub density_correction: bool,
+    /// The pressure solve starts from the last substep's pressure.
+    pub warm_start: bool,
     /// Velocity extrapolation layers.
     pub layers: u32,
 }
@@ -88,6 +92,7 @@ fn publish_liquid(
     *frame = LiquidFrame {
         iterations: (pressure, settings.density_iterations),
         density_correction: settings.density_correction,
+        warm_start: settings.pressure_warm_start,
     };
 }
 
@@ -95,6 +100,7 @@ fn prepare_liquid(frame: Res<LiquidFrame>, gpu: Res<FluidGpu>, mut plan: ResMut<
     *plan = LiquidPlan {
         iterations: frame.iterations,
         density_correction: frame.density_correction,
+        warm_start: frame.warm_start,
         layers: gpu.params().walls[2],
     };
 }

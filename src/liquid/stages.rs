@@ -28,6 +28,8 @@ crate::kernels! {
     CLASSIFY_RESOLVE => ("transfer_p2g", "classify_resolve"),
     GRAVITY => ("forces_apply", "gravity"),
     PRESSURE_ASSEMBLE => ("pressure_project", "assemble"),
+    PRESSURE_WARM_START => ("pressure_project", "warm_start"),
+    PRESSURE_KEEP => ("pressure_project", "keep_pressure"),
     CG_FINISH_PRESSURE => ("control", "cg_finish_pressure"),
     PRESSURE_GRADIENT => ("pressure_project", "gradient"),
     EXTRAPOLATE_1 => ("extrapolate_velocity", "extrapolate", 1),
@@ -164,23 +166,32 @@ fn record_forces(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
 
 /// The pressure projection. With ice bodies, their mass properties are measured first
 /// (positions do not change before advection); dynamic bodies are coupled into the solve
-/// (Batty et al. 2007), and their new velocities come from its pressure.
+/// (Batty et al. 2007), and their new velocities come from its pressure. With
+/// `pressure_warm_start` the solve starts from the last substep's pressure (the GPU starts
+/// it from zero while a body is coupled in: the body term of A x0 would need the coupling's
+/// passes too), and each solution is kept for the next.
 fn record_pressure(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let ice = world.get_resource::<IcePlan>().copied().unwrap_or_default();
+    let plan = plan(world);
     if ice.rigid {
         record_measure(ctx, pass);
     }
     ctx.indirect(pass, PRESSURE_ASSEMBLE, ARGS_CELLS);
     let coupling: &dyn Fn(&StageCtx, &mut ComputePass) = &record_coupling_response;
     let before_apply = ice.coupled.then_some(coupling);
+    let warm = plan.warm_start.then_some(PRESSURE_WARM_START);
     record_cg(
         ctx,
         pass,
         CG_START_SUBSTEP,
-        plan(world).iterations.0,
+        plan.iterations.0,
         before_apply,
+        warm,
     );
     ctx.direct(pass, CG_FINISH_PRESSURE, 1);
+    if plan.warm_start {
+        ctx.direct(pass, PRESSURE_KEEP, ctx.bufs.tiles);
+    }
     if ice.coupled {
         record_coupling_velocity(ctx, pass);
     }

@@ -25,6 +25,7 @@ crate::kernels! {
     CG_ALPHA => ("control", "cg_alpha"),
     CG_BETA => ("control", "cg_beta"),
     CG_INIT => ("cg_solve", "init"),
+    CG_INIT_WARM => ("cg_solve", "init_warm"),
     CG_BLOCKS => ("cg_solve", "blocks"),
     CG_APPLY => ("cg_solve", "apply"),
     CG_UPDATE_X => ("cg_solve", "update_x"),
@@ -57,17 +58,24 @@ pub type BeforeApply<'a> = Option<&'a dyn Fn(&StageCtx, &mut ComputePass)>;
 /// The PCG loop: `start` decides (on the GPU) whether the solve runs at all, then
 /// `iterations` iterations are recorded, each gated by the GPU's convergence test. With the
 /// multigrid (`ctx.mg_levels > 0`) each preconditioning is a V-cycle, and the coarse
-/// operators are built once, after `start`.
+/// operators are built once, after `start`. `warm`, one workgroup per tile, writes a first
+/// guess x0 into `cg_x` and b − A x0 into `cg_r`; without it the solve starts from x = 0.
 pub fn record_cg(
     ctx: &StageCtx,
     pass: &mut ComputePass,
     start: KernelDef,
     iterations: u32,
     before_apply: BeforeApply,
+    warm: Option<KernelDef>,
 ) {
     // one workgroup per 4x4x4 tile (direct: a GPU-skipped substep's init is harmless, its
     // solve is gated off by `start`), then the list of tiles with work, one thread per tile
-    ctx.direct(pass, CG_INIT, ctx.bufs.tiles);
+    if let Some(w) = warm {
+        ctx.direct(pass, w, ctx.bufs.tiles);
+        ctx.direct(pass, CG_INIT_WARM, ctx.bufs.tiles);
+    } else {
+        ctx.direct(pass, CG_INIT, ctx.bufs.tiles);
+    }
     ctx.direct(pass, CG_BLOCKS, groups(ctx.bufs.tiles));
     ctx.direct(pass, start, 1);
     let (levels, tail) = (ctx.mg_levels, ctx.mg_tail);
@@ -106,6 +114,6 @@ pub fn record_frame_solve(
     iterations: u32,
 ) {
     ctx.direct(pass, assemble, groups(ctx.bufs.cells));
-    record_cg(ctx, pass, start, iterations, None);
+    record_cg(ctx, pass, start, iterations, None, None);
     ctx.direct(pass, finish, 1);
 }

@@ -340,6 +340,8 @@ impl FluidBuffers {
             ("cg_z", 4 * cells),
             ("cg_p", 4 * cells),
             ("cg_q", 4 * cells),
+            // the last pressure solution over its dt (the next substep's first guess)
+            ("p_last", 4 * cells),
             // reduction partials, then the CG's active-block list (see cg_block_slot in common.wgsl)
             (
                 "partials",
