@@ -181,3 +181,43 @@ fn warm_started_pressure_meets_the_tolerance_in_fewer_iterations() {
         sum(&c)
     );
 }
+
+/// The multigrid where matter fills a small part of a large box: its coarse levels above the
+/// V-cycle's tail sweep only the workgroups near unknowns (multigrid.wgsl, `mark_live`). A
+/// V-cycle that skipped a part it needs would no longer be a good preconditioner: the
+/// iterations stay at the multigrid's handful, and the flow is Jacobi's.
+#[test]
+fn multigrid_on_a_sparse_grid_solves_like_jacobi() {
+    // 64 x 16 x 16 cells (level 1, 32 x 8 x 8, is above the tail), water in one corner
+    let scene = |pc: &str, iterations: u32| {
+        let text = format!(
+            "(domain: (size: (2.0, 0.5, 0.5), resolution: (64, 16, 16), capacity: 8000),
+              solver: (preconditioner: {pc}, pressure_tolerance: 1e-5,
+                       pressure_iterations: {iterations}, density_correction: false),
+              bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.25, 0.25, 0.25))])"
+        );
+        FluidScene::from_ron(&text, "sparse.ron").unwrap_or_else(|e| panic!("{e}"))
+    };
+    let run = |s: FluidScene| {
+        let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        sim.rows
+    };
+    let mg = run(scene("Multigrid", 40));
+    let jac = run(scene("Jacobi", 400));
+    let mut most = 0;
+    for (a, b) in moving(&mg).iter().zip(moving(&jac)) {
+        assert!(a.pressure_residual <= 1e-5 && b.pressure_residual <= 1e-5);
+        most = most.max(a.pressure_iterations);
+        let h = 2.0 / 64.0;
+        assert!(
+            (a.front_x - b.front_x).abs() < 0.25 * h,
+            "step {}: front {} vs {}",
+            a.step,
+            a.front_x,
+            b.front_x
+        );
+        assert!((a.max_speed - b.max_speed).abs() <= 0.01 * b.max_speed.max(1e-3));
+    }
+    assert!(most <= 12, "multigrid took {most} iterations");
+}

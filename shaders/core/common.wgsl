@@ -521,6 +521,12 @@ fn level_dims(l: u32) -> vec3<u32> {
     return n;
 }
 
+// 4x4x4 tiles of level l (the coarse levels' sweeps run one workgroup per tile).
+fn level_tiles(l: u32) -> u32 {
+    let t = (level_dims(l) + vec3<u32>(3u)) / 4u;
+    return t.x * t.y * t.z;
+}
+
 fn level_cells(l: u32) -> u32 {
     let n = level_dims(l);
     return n.x * n.y * n.z;

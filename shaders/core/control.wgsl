@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
     C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN, FLAG_MULTIGRID,
-    level_count, level_cells,
+    level_count, level_tiles,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -129,7 +129,7 @@ fn set_solve_args(tiles: u32, done: bool) {
         let levels = level_count();
         for (var l = 1u; l < levels; l++) {
             let slot = ARGS_MG + 3u * (l - 1u);
-            args[slot] = select(groups(level_cells(l)), 0u, done);
+            args[slot] = select(level_tiles(l), 0u, done);
             args[slot + 1u] = l + 1u;
             args[slot + 2u] = 1u;
         }

@@ -25,17 +25,27 @@
 // onto the cell), and the coarsest level runs a palindromic sequence of colour sweeps.
 //
 // Dispatch. Level 0 runs over the CG's active tiles (ARGS_CG, one workgroup per tile); level l
-// >= 1 over its cells, 64 per workgroup, from argument slot ARGS_MG + 3 (l - 1), written as
-// (groups, l + 1, 1) by the solve's start and zeroed with the CG's own on convergence. The
+// >= 1 over its own 4x4x4 tiles, one workgroup each, from argument slot ARGS_MG + 3 (l - 1),
+// written as (tiles, l + 1, 1) by the solve's start and zeroed with the CG's own on convergence. The
 // level is num_workgroups.y - 1: only the workgroups of the last row work (the others, l of
 // each, return at once), so one pipeline serves every level. From the first level of at most
 // MG_TAIL_CELLS cells down (mg_tail_level), the rest of the V-cycle runs in one workgroup
 // (`tail`, with storage barriers between its sweeps): small levels cost a dispatch each
 // however little they hold, and on a software adapter a dispatch costs about as much as a
 // sweep over 30k cells.
+//
+// Where matter is. On a coarse level below the tail, a workgroup (a 4x4x4 tile of the level)
+// works only if an unknown of its level (diagonal > 0) lies within LIVE_REACH cells of its
+// cells (`mark_live`, once per solve, after the coarse operators). Elsewhere every value is
+// 0 whenever it is read, as a sweep over it would leave it: a cell with no unknown within 3
+// cells has a zero row, no coupling into it, b = 0 and r = 0, and its prolonged x draws only
+// on coarse cells whose children are all within 3 cells, so without unknowns and at 0 after
+// their own smoothing. `mark_live` writes those zeros once, so the result is the same, bit
+// for bit, as sweeping the whole level.
 #import phasefluid::common::{
     cg_a, cg_r, cg_z, cg_q, cg_x, cg_p, partials, mg_a, mg_b, mg_x, mg_r, state_u, unit,
-    cg_block, level_dims, level_cells, level_count, level_offset, mg_tail_level, params,
+    cg_block, cg_block_slot, level_dims, level_cells, level_count, level_offset, level_tiles,
+    mg_tail_level, params,
 }
 
 const NONE: u32 = 0xffffffffu;
@@ -92,6 +102,28 @@ fn b_at(lv: Level, i: u32) -> f32 {
     return mg_b[lv.off + i];
 }
 
+// See "Where matter is" above.
+const LIVE_REACH: i32 = 3;
+
+// The first of level l's workgroup marks, in the .y of the CG's block list slots (whose .x
+// hold the level-0 tiles): the coarse levels' workgroups together are fewer than the tiles.
+fn run_base(l: u32) -> u32 {
+    var s = 0u;
+    for (var m = 1u; m < l; m++) {
+        s += level_tiles(m);
+    }
+    return s;
+}
+
+fn run_slot(l: u32, wg: u32) -> u32 {
+    return cg_block_slot(run_base(l) + wg);
+}
+
+// Does workgroup wg of level lv work? (Level 0 runs on the CG's own tiles.)
+fn run_live(lv: Level, wg: u32) -> bool {
+    return lv.l == 0u || partials[run_slot(lv.l, wg)].y != 0.0;
+}
+
 fn is_identity(a: vec4<f32>) -> bool {
     return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
 }
@@ -114,11 +146,17 @@ fn cell_of(lv: Level, wg: u32, lid: u32) -> At {
         }
         return At(c.x + params.dims.x * (c.y + params.dims.y * c.z), vec3<i32>(c));
     }
-    let i = wg * 64u + lid;
-    if i >= level_cells(lv.l) {
+    let c = tile_origin(lv, wg) + vec3<i32>(vec3<u32>(lid & 3u, (lid >> 2u) & 3u, lid >> 4u));
+    if any(c >= lv.n) {
         return At(NONE, vec3<i32>(0));
     }
-    return At(i, lcoord(lv, i));
+    return At(lidx(lv, c), c);
+}
+
+// The first cell of tile t of level lv.
+fn tile_origin(lv: Level, t: u32) -> vec3<i32> {
+    let td = (vec3<u32>(lv.n) + vec3<u32>(3u)) / 4u;
+    return vec3<i32>(4u * vec3<u32>(t % td.x, (t / td.x) % td.y, t / (td.x * td.y)));
 }
 
 // Sum over the six neighbours j of a_ij x_j (the operator is stored by its upper half: the
@@ -178,6 +216,9 @@ fn smooth_first(
         return;
     }
     let lv = level(nwg.y - 1u);
+    if !run_live(lv, wg.x) {
+        return;
+    }
     let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         relax(lv, at.i, at.c, 0u, true);
@@ -220,6 +261,9 @@ fn smooth_black(
         return;
     }
     let lv = level(nwg.y - 1u);
+    if !run_live(lv, wg.x) {
+        return;
+    }
     let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         relax(lv, at.i, at.c, 1u, false);
@@ -238,6 +282,9 @@ fn smooth_red(
         return;
     }
     let lv = level(nwg.y - 1u);
+    if !run_live(lv, wg.x) {
+        return;
+    }
     let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         relax(lv, at.i, at.c, 0u, false);
@@ -290,6 +337,9 @@ fn residual_coarse(
         return;
     }
     let lv = level(nwg.y - 1u);
+    if !run_live(lv, wg.x) {
+        return;
+    }
     let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         residual_coarse_cell(lv, at.i);
@@ -366,6 +416,9 @@ fn restrict_residual(
         return;
     }
     let lv = level(nwg.y - 1u);
+    if !run_live(lv, wg.x) {
+        return;
+    }
     let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         restrict_cell(lv, at.i);
@@ -397,6 +450,9 @@ fn prolong(
         return;
     }
     let lv = level(nwg.y - 1u);
+    if !run_live(lv, wg.x) {
+        return;
+    }
     let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         prolong_cell(lv, at.i, at.c);
@@ -470,6 +526,52 @@ fn coarsen(
         return;
     }
     mg_a[lv.off + i] = vec4<f32>(diag, 0.5 * upper);
+}
+
+var<workgroup> live_any: atomic<u32>;
+
+// Mark workgroup wg of coarse level l (1 <= l < mg_tail_level) as working or not (see "Where
+// matter is" above), and zero the values of one that does not. Once per solve, after the
+// coarse operators, over the whole level: the tile widened by LIVE_REACH cells, 64 threads
+// looking for a diagonal > 0.
+@compute @workgroup_size(64)
+fn mark_live(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if wg.y != nwg.y - 1u {
+        return;
+    }
+    let lv = level(nwg.y - 1u);
+    if lid == 0u {
+        atomicStore(&live_any, 0u);
+    }
+    workgroupBarrier();
+    let o = tile_origin(lv, wg.x);
+    let lo = max(o - vec3<i32>(LIVE_REACH), vec3<i32>(0));
+    let hi = min(o + vec3<i32>(3 + LIVE_REACH), lv.n - vec3<i32>(1));
+    let ext = vec3<u32>(hi - lo + vec3<i32>(1));
+    let count = ext.x * ext.y * ext.z;
+    var found = false;
+    for (var k = lid; k < count && !found; k += 64u) {
+        let d = vec3<u32>(k % ext.x, (k / ext.x) % ext.y, k / (ext.x * ext.y));
+        found = mg_a[lv.off + lidx(lv, lo + vec3<i32>(d))].x > 0.0;
+    }
+    if found {
+        atomicStore(&live_any, 1u);
+    }
+    workgroupBarrier();
+    let live = atomicLoad(&live_any) != 0u;
+    if lid == 0u {
+        partials[run_slot(lv.l, wg.x)].y = select(0.0, 1.0, live);
+    }
+    let at = cell_of(lv, wg.x, lid);
+    if !live && at.i != NONE {
+        mg_x[lv.off + at.i] = 0.0;
+        mg_r[lv.off + at.i] = 0.0;
+        mg_b[lv.off + at.i] = 0.0;
+    }
 }
 
 // The V-cycle from level mg_tail_level down, in one workgroup: restrict into that level,

@@ -81,7 +81,7 @@ pub fn record_cg(
     let (levels, tail) = (ctx.mg_levels, ctx.mg_tail);
     let iterations = multigrid::budget(iterations, ctx.auto_jacobi, start == CG_START_SUBSTEP);
     if levels > 0 {
-        multigrid::record_coarsen(ctx, pass, levels);
+        multigrid::record_coarsen(ctx, pass, levels, tail);
         multigrid::record_vcycle(ctx, pass, tail, false);
         ctx.direct(pass, CG_FIRST, 1);
         ctx.indirect(pass, CG_UPDATE_P, ARGS_CG);

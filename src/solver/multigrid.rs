@@ -74,6 +74,7 @@ crate::kernels! {
     MG_RESTRICT => ("multigrid", "restrict_residual"),
     MG_PROLONG => ("multigrid", "prolong"),
     MG_TAIL => ("multigrid", "tail"),
+    MG_MARK_LIVE => ("multigrid", "mark_live"),
 }
 
 /// Cells per axis of level `l` of a grid of `dims` cells.
@@ -138,10 +139,15 @@ fn slot(l: u32) -> u64 {
     }
 }
 
-/// Build the coarse operators (once per solve, after its start wrote the level slots).
-pub fn record_coarsen(ctx: &StageCtx, pass: &mut ComputePass, levels: u32) {
+/// Build the coarse operators (once per solve, after its start wrote the level slots), then
+/// mark the workgroups of the levels above the tail that hold unknowns: the V-cycle's sweeps
+/// there skip the rest (`mark_live`; the same result, bit for bit).
+pub fn record_coarsen(ctx: &StageCtx, pass: &mut ComputePass, levels: u32, tail: u32) {
     for l in 1..levels {
         ctx.indirect(pass, MG_COARSEN, slot(l));
+    }
+    for l in 1..tail.min(levels) {
+        ctx.indirect(pass, MG_MARK_LIVE, slot(l));
     }
 }
 
@@ -217,6 +223,34 @@ mod tests {
         assert_eq!(settle_auto(auto, 4095, 4096), FLAG_MULTIGRID_AUTO | 2);
         // asked for by name: kept whatever the fill
         assert_eq!(settle_auto(FLAG_MULTIGRID, 1, 4096), FLAG_MULTIGRID);
+    }
+
+    /// `mark_live` keeps a mark per 4x4x4 tile of each level above the tail in the .y of the
+    /// CG's block-list slots, one slot per level-0 tile: they must fit.
+    #[test]
+    fn live_marks_fit_the_block_list() {
+        for d in [
+            [64u32, 32, 16],
+            [64, 64, 64],
+            [48, 48, 12],
+            [128, 128, 128],
+            [96, 96, 64],
+            [5, 1, 1],
+            [33, 5, 1],
+            [16, 8, 4],
+            [1023, 9, 3],
+        ] {
+            let tiles: u64 = d.iter().map(|&v| v.div_ceil(4) as u64).product();
+            let runs: u64 = (1..tail_level(d))
+                .map(|l| {
+                    level_dims(d, l)
+                        .iter()
+                        .map(|&v| v.div_ceil(4) as u64)
+                        .product::<u64>()
+                })
+                .sum();
+            assert!(runs <= tiles, "{d:?}: {runs} marks, {tiles} slots");
+        }
     }
 
     #[test]
