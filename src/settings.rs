@@ -8,10 +8,12 @@ use serde::{Deserialize, Serialize};
 pub enum Preconditioner {
     /// The multigrid where matter fills at least an eighth of the grid (particles ≥ cells,
     /// at 8 particles a cell), Jacobi elsewhere, decided each frame from the particle
-    /// count. The multigrid's coarse levels are swept whole (only level 0 keeps to the
-    /// tiles that hold matter), so in a big box with a little matter Jacobi's few
-    /// iterations cost less: on `melting.ron` (64³, 4 % full) the pressure took 714 GPU
-    /// ms/step with Jacobi and 1591 with the multigrid; on `dam_break.ron` (36 % full)
+    /// count. Level 0 keeps to the tiles that hold matter, and the coarse levels above the
+    /// V-cycle's tail to the tiles near it, but on a software adapter an iteration of the
+    /// multigrid costs several of Jacobi's whatever the cells it holds, so in a big box
+    /// with a little matter Jacobi's few iterations cost less: on `melting.ron` (64³, 4 %
+    /// full) the pressure took 714 GPU ms/step with Jacobi and 1591 with the multigrid
+    /// (about 1750 against 780 with both warm-started); on `dam_break.ron` (36 % full)
     /// 1398 and 525 (llvmpipe).
     #[default]
     Auto,

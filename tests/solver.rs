@@ -27,6 +27,25 @@ fn moving(rows: &[FluidStatsRow]) -> &[FluidStatsRow] {
     &rows[2..]
 }
 
+/// The same flow, to the solves' tolerance: the surge front within a quarter of a cell (of
+/// size h), the largest speed within 1 %.
+fn assert_same_flow(a: &FluidStatsRow, b: &FluidStatsRow, h: f32) {
+    assert!(
+        (a.front_x - b.front_x).abs() < 0.25 * h,
+        "step {}: front {} vs {}",
+        a.step,
+        a.front_x,
+        b.front_x
+    );
+    assert!(
+        (a.max_speed - b.max_speed).abs() <= 0.01 * b.max_speed.max(1e-3),
+        "step {}: largest speed {} vs {}",
+        a.step,
+        a.max_speed,
+        b.max_speed
+    );
+}
+
 /// Every tolerance and every budget is obeyed by its own solve: a loose tolerance stops a
 /// solve early, a tight one runs it further, and a budget of one iteration leaves it at one.
 /// The multigrid and Jacobi agree on the flow, and the multigrid needs at most a quarter of
@@ -97,17 +116,7 @@ fn multigrid_and_jacobi_solve_the_same_flow() {
         assert!(a.pressure_residual <= 1e-5 && b.pressure_residual <= 1e-5);
         it_mg = it_mg.max(a.pressure_iterations);
         it_jac = it_jac.max(b.pressure_iterations);
-        // the same flow: the surge front within a quarter of a cell (h = 1/32 m), the
-        // largest speed within 1 %
-        let h = 1.0 / 32.0;
-        assert!(
-            (a.front_x - b.front_x).abs() < 0.25 * h,
-            "step {}: front {} vs {}",
-            a.step,
-            a.front_x,
-            b.front_x
-        );
-        assert!((a.max_speed - b.max_speed).abs() <= 0.01 * b.max_speed.max(1e-3));
+        assert_same_flow(a, b, 1.0 / 32.0);
     }
     assert!(it_mg <= 12, "multigrid took {it_mg} iterations");
     assert!(4 * it_mg <= it_jac, "multigrid {it_mg}, Jacobi {it_jac}");
@@ -128,17 +137,7 @@ fn warm_started_pressure_meets_the_tolerance_in_fewer_iterations() {
         assert!(w.pressure_residual <= 1e-5 && c.pressure_residual <= 1e-5);
         it_warm += w.pressure_iterations;
         it_cold += c.pressure_iterations;
-        // the same flow, to the solve's tolerance: the front within a quarter of a cell,
-        // the largest speed within 1 %
-        let h = 1.0 / 32.0;
-        assert!(
-            (w.front_x - c.front_x).abs() < 0.25 * h,
-            "step {}: front {} vs {}",
-            w.step,
-            w.front_x,
-            c.front_x
-        );
-        assert!((w.max_speed - c.max_speed).abs() <= 0.01 * c.max_speed.max(1e-3));
+        assert_same_flow(w, c, 1.0 / 32.0);
     }
     eprintln!("dam break: pressure iterations warm {it_warm}, cold {it_cold}");
     assert!(it_warm < it_cold, "warm {it_warm}, cold {it_cold}");
@@ -209,15 +208,7 @@ fn multigrid_on_a_sparse_grid_solves_like_jacobi() {
     for (a, b) in moving(&mg).iter().zip(moving(&jac)) {
         assert!(a.pressure_residual <= 1e-5 && b.pressure_residual <= 1e-5);
         most = most.max(a.pressure_iterations);
-        let h = 2.0 / 64.0;
-        assert!(
-            (a.front_x - b.front_x).abs() < 0.25 * h,
-            "step {}: front {} vs {}",
-            a.step,
-            a.front_x,
-            b.front_x
-        );
-        assert!((a.max_speed - b.max_speed).abs() <= 0.01 * b.max_speed.max(1e-3));
+        assert_same_flow(a, b, 2.0 / 64.0);
     }
     assert!(most <= 12, "multigrid took {most} iterations");
 }

@@ -159,6 +159,35 @@ fn tile_origin(lv: Level, t: u32) -> vec3<i32> {
     return vec3<i32>(4u * vec3<u32>(t % td.x, (t / td.x) % td.y, t / (td.x * td.y)));
 }
 
+// A thread of a dispatch over one level (the level is num_workgroups.y - 1: only the
+// workgroups of the last row work, and on a coarse level above the tail only its live
+// tiles): the level and the thread's cell. `work` is the same for the whole workgroup.
+struct Job {
+    lv: Level,
+    i: u32,
+    c: vec3<i32>,
+    work: bool,
+}
+
+fn job(lid: u32, wg: vec3<u32>, nwg: vec3<u32>) -> Job {
+    let lv = level(nwg.y - 1u);
+    if wg.y != nwg.y - 1u || !run_live(lv, wg.x) {
+        return Job(lv, NONE, vec3<i32>(0), false);
+    }
+    let at = cell_of(lv, wg.x, lid);
+    return Job(lv, at.i, at.c, true);
+}
+
+// The same for the passes over a whole level, once per solve (coarsen, mark_live).
+fn job_whole(lid: u32, wg: vec3<u32>, nwg: vec3<u32>) -> Job {
+    let lv = level(nwg.y - 1u);
+    if wg.y != nwg.y - 1u {
+        return Job(lv, NONE, vec3<i32>(0), false);
+    }
+    let at = cell_of(lv, wg.x, lid);
+    return Job(lv, at.i, at.c, true);
+}
+
 // Sum over the six neighbours j of a_ij x_j (the operator is stored by its upper half: the
 // lower neighbour's coupling is in that neighbour's row).
 fn off_sum(lv: Level, c: vec3<i32>, a: vec4<f32>) -> f32 {
@@ -212,14 +241,11 @@ fn smooth_first(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job(lid, wg, nwg);
+    let lv = at.lv;
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
-    if !run_live(lv, wg.x) {
-        return;
-    }
-    let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         relax(lv, at.i, at.c, 0u, true);
     }
@@ -257,14 +283,11 @@ fn smooth_black(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job(lid, wg, nwg);
+    let lv = at.lv;
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
-    if !run_live(lv, wg.x) {
-        return;
-    }
-    let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         relax(lv, at.i, at.c, 1u, false);
     }
@@ -278,14 +301,11 @@ fn smooth_red(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job(lid, wg, nwg);
+    let lv = at.lv;
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
-    if !run_live(lv, wg.x) {
-        return;
-    }
-    let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         relax(lv, at.i, at.c, 0u, false);
     }
@@ -333,14 +353,11 @@ fn residual_coarse(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job(lid, wg, nwg);
+    let lv = at.lv;
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
-    if !run_live(lv, wg.x) {
-        return;
-    }
-    let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         residual_coarse_cell(lv, at.i);
     }
@@ -412,14 +429,11 @@ fn restrict_residual(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job(lid, wg, nwg);
+    let lv = at.lv;
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
-    if !run_live(lv, wg.x) {
-        return;
-    }
-    let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         restrict_cell(lv, at.i);
     }
@@ -446,14 +460,11 @@ fn prolong(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job(lid, wg, nwg);
+    let lv = at.lv;
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
-    if !run_live(lv, wg.x) {
-        return;
-    }
-    let at = cell_of(lv, wg.x, lid);
     if at.i != NONE {
         prolong_cell(lv, at.i, at.c);
     }
@@ -466,14 +477,11 @@ fn coarsen(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
-        return;
-    }
-    let lv = level(nwg.y - 1u);
-    let at = cell_of(lv, wg.x, lid);
+    let at = job_whole(lid, wg, nwg);
     if at.i == NONE {
         return;
     }
+    let lv = at.lv;
     let i = at.i;
     let fine = level(lv.l - 1u);
     let k = at.c;
@@ -540,10 +548,11 @@ fn mark_live(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    if wg.y != nwg.y - 1u {
+    let at = job_whole(lid, wg, nwg);
+    if !at.work {
         return;
     }
-    let lv = level(nwg.y - 1u);
+    let lv = at.lv;
     if lid == 0u {
         atomicStore(&live_any, 0u);
     }
@@ -566,7 +575,6 @@ fn mark_live(
     if lid == 0u {
         partials[run_slot(lv.l, wg.x)].y = select(0.0, 1.0, live);
     }
-    let at = cell_of(lv, wg.x, lid);
     if !live && at.i != NONE {
         mg_x[lv.off + at.i] = 0.0;
         mg_r[lv.off + at.i] = 0.0;
