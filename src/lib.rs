@@ -28,7 +28,7 @@
 //!
 //! | feature | status |
 //! |---|---|
-//! | FLIP/PIC liquid (α = 0.95), MAC grid, GPU PCG pressure, CFL substeps | yes |
+//! | FLIP/PIC liquid (α = 0.95), MAC grid, GPU PCG pressure (multigrid V-cycle; each substep starts from the last one's pressure), CFL substeps | yes |
 //! | deterministic particle-to-grid (fixed-point atomics) | yes |
 //! | position correction by implicit density projection | yes |
 //! | open and closed walls, GPU spawning, capacity clamping | yes |

@@ -592,6 +592,11 @@ fn cell_coord(i: u32) -> vec3<i32> {
     return vec3<i32>(vec3<u32>(i % n.x, (i / n.x) % n.y, i / (n.x * n.y)));
 }
 
+// Is row a of a 7-point operator (cg_a) the identity of a cell without an unknown?
+fn identity_row(a: vec4<f32>) -> bool {
+    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
+}
+
 fn in_grid(c: vec3<i32>) -> bool {
     let n = dims();
     return all(c >= vec3<i32>(0)) && all(c < n);

@@ -20,6 +20,7 @@
     cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
     CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
+    identity_row,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
@@ -271,13 +272,9 @@ fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
-fn no_unknown(a: vec4<f32>) -> bool {
-    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
-}
-
 // The first guess at cell j: the last pressure at this substep's Δt, where j is an unknown.
 fn warm_guess(j: u32) -> f32 {
-    if no_unknown(cg_a[j]) {
+    if identity_row(cg_a[j]) {
         return 0.0;
     }
     return p_last[j] * state_u.dt;
@@ -298,7 +295,7 @@ fn warm_start(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) 
         return;
     }
     let a = cg_a[i];
-    if no_unknown(a) || state_u.couple_groups != 0u {
+    if identity_row(a) || state_u.couple_groups != 0u {
         cg_x[i] = 0.0;
         cg_r[i] = cg_b[i];
         return;

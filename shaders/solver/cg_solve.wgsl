@@ -5,7 +5,7 @@
 #import phasefluid::common::{
     cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total, cell_index,
     dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, face_index,
-    face_body, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID,
+    face_body, identity_row, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID,
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 
@@ -49,11 +49,6 @@ fn cell_active(i: u32) -> bool {
         }
     }
     return false;
-}
-
-// Is row a of the operator the identity of a cell without an unknown?
-fn identity_row(a: vec4<f32>) -> bool {
-    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
 }
 
 // One thread per tile: list the tiles that hold an unknown, so that apply / update_x /

@@ -45,7 +45,7 @@
 #import phasefluid::common::{
     cg_a, cg_r, cg_z, cg_q, cg_x, cg_p, partials, mg_a, mg_b, mg_x, mg_r, state_u, unit,
     cg_block, cg_block_slot, level_dims, level_cells, level_count, level_offset, level_tiles,
-    mg_tail_level, params,
+    mg_tail_level, params, identity_row,
 }
 
 const NONE: u32 = 0xffffffffu;
@@ -122,10 +122,6 @@ fn run_slot(l: u32, wg: u32) -> u32 {
 // Does workgroup wg of level lv work? (Level 0 runs on the CG's own tiles.)
 fn run_live(lv: Level, wg: u32) -> bool {
     return lv.l == 0u || partials[run_slot(lv.l, wg)].y != 0.0;
-}
-
-fn is_identity(a: vec4<f32>) -> bool {
-    return a.x == 1.0 && a.y == 0.0 && a.z == 0.0 && a.w == 0.0;
 }
 
 // The cell a thread works on at its level (index NONE: none), with its coordinate: on level
@@ -509,7 +505,7 @@ fn coarsen(
         // a neighbour); on the coarse levels a cell without one has a zero diagonal.
         var child = a.x > 0.0;
         if fine.l == 0u {
-            child = !is_identity(a) || any(am != vec3<f32>(0.0));
+            child = !identity_row(a) || any(am != vec3<f32>(0.0));
         }
         if !child {
             continue;
