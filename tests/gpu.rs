@@ -679,6 +679,47 @@ fn culled_stages_change_nothing() {
     }
 }
 
+/// The substeps' grid passes work only on the tiles near particles (issue #15 item 3), and
+/// that changes no particle, bit for bit: a dam breaks at one end of a long box, with a
+/// dynamic ice cube floating in it, run with culling and without. With culling the passes
+/// cover a part of the grid that follows the water as it spreads (all of it in the first
+/// frame); without, all of it.
+#[test]
+fn grid_passes_on_tiles_change_nothing() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (1.5, 0.25, 0.25), resolution: (48, 8, 8), capacity: 6000),
+          solver: (frame_dt: 0.0166666667),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.25, 0.2, 0.25)),
+                   IceBox(min: (0.08, 0.15, 0.08), max: (0.17, 0.24, 0.17), temperature: 273.15,
+                          dynamic: true)])",
+    );
+    let run = |cull: bool| {
+        let mut settings = s.solver.clone();
+        settings.cull_idle_stages = cull;
+        settings.dump_every = 14;
+        let mut sim = HeadlessSim::new(&s, Some(settings)).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(14, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        let n0 = sim.rows[0].particles;
+        assert!(sim.rows.iter().all(|r| r.liquid + r.solid == n0));
+        let fractions: Vec<f32> = sim.rows.iter().map(|r| r.grid_fraction()).collect();
+        (fractions, sim.dumps.last().expect("dump").particles.clone())
+    };
+    let (culled, a) = run(true);
+    let (all, b) = run(false);
+    assert!(all.iter().all(|&f| f == 1.0), "without culling: {all:?}");
+    assert_eq!(culled[0], 1.0, "the first frame works on every tile");
+    // 12 x 2 x 2 tiles, water in the first 2 along x, listed 2 tiles out: 1/3 at first
+    assert!(
+        culled[1] <= 0.5 && culled[13] > culled[1] && culled[1..].iter().all(|&f| f < 1.0),
+        "the listed share follows the spreading water: {culled:?}"
+    );
+    assert_eq!(a.len(), b.len());
+    for (p, q) in a.iter().zip(&b) {
+        assert_eq!(p, q, "working on tiles changed a particle");
+    }
+}
+
 /// Water under a trapped layer of gas at 1000:1, from a jittered start, in a closed box with
 /// no free air (the pressure problem is pure Neumann): it stays at rest, max|u| <= 0.05
 /// sqrt(gH) over the last quarter of 0.5 s (issue #16's tolerance, for 5 s in `validate`),

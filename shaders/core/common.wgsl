@@ -154,6 +154,11 @@ const C_SUBGRID_RISE: u32 = 63u;
 // (rigid_bodies.wgsl) takes it from the body and zeroes it.
 const C_ICE_PUSH: u32 = 64u;
 const ICE_PUSH_SCALE: f32 = 4096.0;
+// Tiles the grid passes of this substep work on (the last vec4 of the counters, after the
+// ice bodies' slots; see grid_tile)
+const C_GRID_TILES: u32 = #{COUNTER_VEC4S}u * 4u - 4u;
+// most tiles any substep of this frame listed (statistics)
+const C_GRID_TILES_SEEN: u32 = C_GRID_TILES + 1u;
 
 // Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
 fn add64(c: u32, x: u32) {
@@ -379,15 +384,60 @@ fn tile_count() -> u32 {
     return t.x * t.y * t.z;
 }
 
-// Cell of thread `lid` of tile `t`, or 0xffffffff where the tile overhangs the grid.
-fn tile_cell(t: u32, lid: u32) -> u32 {
+// Cell coordinate of thread `lid` of tile `t` (it may overhang the grid).
+fn tile_coord(t: u32, lid: u32) -> vec3<u32> {
     let td = tile_dims();
     let tc = vec3<u32>(t % td.x, (t / td.x) % td.y, t / (td.x * td.y));
-    let c = 4u * tc + vec3<u32>(lid & 3u, (lid >> 2u) & 3u, lid >> 4u);
+    return 4u * tc + vec3<u32>(lid & 3u, (lid >> 2u) & 3u, lid >> 4u);
+}
+
+// Cell of thread `lid` of tile `t`, or 0xffffffff where the tile overhangs the grid.
+fn tile_cell(t: u32, lid: u32) -> u32 {
+    let c = tile_coord(t, lid);
     if any(c >= params.dims.xyz) {
         return 0xffffffffu;
     }
     return c.x + params.dims.x * (c.y + params.dims.y * c.z);
+}
+
+// The grid passes' tiles (issue #15 item 3). Each substep, after the sort, `grid_list`
+// (sort_particles.wgsl) lists the tiles within `grid_reach()` tiles of a particle, in the .w
+// of the CG's block-list slots, and the per-cell and per-face passes of the substep (the
+// transfer's normalisation, classification, gravity, the pressure gradient, extrapolation)
+// run one workgroup per listed tile (`ARGS_GRID`). A dispatch of every tile (the
+// once-a-frame stages' direct ones, or a full list) takes tile k as workgroup k: any order of
+// the tiles gives the same bits, since these passes write each cell or face from values no
+// other thread of the pass writes. Why the tiles left out are never read where it matters is
+// argued at `grid_list`.
+fn grid_tile(wg: u32, nwg: u32) -> u32 {
+    if nwg >= tile_count() {
+        return wg;
+    }
+    return bitcast<u32>(partials[cg_block_slot(wg)].w);
+}
+
+// Cell of thread `lid` of grid workgroup `wg` of `nwg`; x = -1 where the tile overhangs the grid.
+fn grid_coord(wg: u32, nwg: u32, lid: u32) -> vec3<i32> {
+    let c = tile_coord(grid_tile(wg, nwg), lid);
+    if any(c >= params.dims.xyz) {
+        return vec3<i32>(-1);
+    }
+    return vec3<i32>(c);
+}
+
+// Face k (0..5) that cell c owns: its low face on axis k (k < 3) and, on the grid's high side
+// of axis k - 3, its high face too; NO_FACE otherwise. Every face has one owner.
+const NO_FACE: u32 = 0xffffffffu;
+
+fn owned_face(c: vec3<i32>, k: u32) -> u32 {
+    if k < 3u {
+        return face_index(k, c);
+    }
+    let a = k - 3u;
+    if c[a] == dims()[a] - 1 {
+        return face_index(a, c + unit(a));
+    }
+    return NO_FACE;
 }
 
 fn cg_block(k: u32) -> u32 {

@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
     C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN, FLAG_MULTIGRID,
-    level_count, level_tiles,
+    level_count, level_tiles, C_GRID_TILES, C_GRID_TILES_SEEN,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -20,6 +20,9 @@ const ARGS_BODY: u32 = 15u;
 const ARGS_MG: u32 = 18u;
 // the multigrid's tail (one workgroup), after the 9 level slots
 const ARGS_MG_TAIL: u32 = 45u;
+// one thread per tile, and one workgroup per listed grid tile (after the bursting's slot, 48)
+const ARGS_TILES: u32 = 51u;
+const ARGS_GRID: u32 = 54u;
 
 fn groups(n: u32) -> u32 {
     return (n + 63u) / 64u;
@@ -45,12 +48,14 @@ fn frame_begin() {
     state.couple_groups = 0u;
     atomicStore(&counters[C_CHECK_SEQ], 0u);
     atomicStore(&counters[C_CG_BLOCKS_SEEN], 0u);
+    atomicStore(&counters[C_GRID_TILES_SEEN], 0u);
     atomicStore(&counters[C_STAGES_RUN], 0u);
     atomicStore(&counters[C_NONFINITE], 0xffffffffu);
     set_args(ARGS_PARTICLES, groups(particle_count()));
     set_args(ARGS_CELLS, groups(cell_total()));
     set_args(ARGS_FACES, groups(params.counts.z));
     set_args(ARGS_ONE, 1u);
+    set_args(ARGS_TILES, groups(tile_count()));
 }
 
 @compute @workgroup_size(1)
@@ -64,6 +69,8 @@ fn substep_begin() {
         set_args(ARGS_ONE, 0u);
         set_args(ARGS_CG, 0u);
         set_args(ARGS_BODY, 0u);
+        set_args(ARGS_TILES, 0u);
+        set_args(ARGS_GRID, 0u);
         return;
     }
     let h = params.origin_h.w;
@@ -98,6 +105,15 @@ fn substep_begin() {
     set_args(ARGS_CELLS, groups(cell_total()));
     set_args(ARGS_FACES, groups(params.counts.z));
     set_args(ARGS_ONE, 1u);
+    set_args(ARGS_TILES, groups(tile_count()));
+}
+
+// After `grid_list` (sort_particles.wgsl): the substep's grid passes run on its tiles.
+@compute @workgroup_size(1)
+fn grid_args() {
+    let n = select(0u, atomicLoad(&counters[C_GRID_TILES]), state.is_active != 0u);
+    set_args(ARGS_GRID, n);
+    atomicMax(&counters[C_GRID_TILES_SEEN], n);
 }
 
 var<workgroup> red: array<vec3<f32>, 64>;

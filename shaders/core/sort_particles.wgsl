@@ -4,13 +4,17 @@
     params, counters, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag, face_acc, cell_solid,
     dynamic_ice, off_grid, gas_on, gas_acc,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
-    DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL,
+    DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL, C_GRID_TILES, FLAG_CULL, state, partials, cg_block_slot,
+    tile_count, tile_dims, tile_cell,
+}
+
+fn particle_coord(i: u32) -> vec3<i32> {
+    let g = to_grid(p_pos[i].xyz);
+    return clamp(vec3<i32>(floor(g)), vec3<i32>(0), dims() - vec3<i32>(1));
 }
 
 fn particle_cell(i: u32) -> u32 {
-    let g = to_grid(p_pos[i].xyz);
-    let c = clamp(vec3<i32>(floor(g)), vec3<i32>(0), dims() - vec3<i32>(1));
-    return cell_index(c);
+    return cell_index(particle_coord(i));
 }
 
 // Zero the per-cell counters and the particle-to-grid accumulators.
@@ -26,10 +30,14 @@ fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
             atomicStore(&cell_weight[cell_total() + i], 0);
         }
     }
+    if i < tile_count() {
+        partials[cg_block_slot(i)].z = 0.0;
+    }
     if i == 0u {
         // the classification that follows counts these afresh
         atomicStore(&counters[C_AIR_CELLS], 0u);
         atomicStore(&counters[C_PIN_CELL], 0xffffffffu);
+        atomicStore(&counters[C_GRID_TILES], 0u);
     }
     if i < params.counts.z {
         for (var k = 0u; k < FACE_ACC; k++) {
@@ -48,8 +56,13 @@ fn count(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= particle_count() || off_grid(i) {
         return;
     }
-    let c = particle_cell(i);
+    let cc = particle_coord(i);
+    let c = cell_index(cc);
     atomicAdd(&cell_count[c], 1u);
+    // the particle's tile is occupied (grid_list); every writer writes the same value
+    let td = vec3<i32>(tile_dims());
+    let t = cc / 4;
+    partials[cg_block_slot(u32(t.x + td.x * (t.y + td.y * t.z)))].z = 1.0;
     if p_phase[i] == PHASE_GAS {
         atomicAdd(&cell_count[cell_total() + c], 1u);
     }
@@ -134,4 +147,83 @@ fn recount(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     atomicStore(&cell_count[c], cell_start(c + 1u) - cell_start(c));
+}
+
+// The grid passes' tiles (grid_tile in common.wgsl), after the sort. A tile is occupied
+// where a particle on the grid (of any phase) lies in it (`count` marks it, in the .z of its
+// block-list slot, which `clear` zeroes; the .y is scratch here, which the multigrid writes
+// afresh in every solve before it reads it). `grid_list`: a tile is listed where an occupied
+// tile lies within
+// `grid_reach()` tiles (Chebyshev), or every tile in the first frame or without culling.
+//
+// Why the tiles left out change no particle, bit for bit. A particle lies at least
+// 4 grid_reach() cells from every unlisted tile. Within a substep it reads the grid within
+// 2 cells of its path (the transfers' stencils), and its path is at most about cfl cells
+// long (the CFL step is sized from the last substep's speeds, so allow 2 cfl). Inside the
+// listed tiles every face and cell is recomputed each substep from the accumulators, which
+// `clear` zeroes on the whole grid; only a listed face next to an unlisted one may read a
+// stale value there, in the extrapolation (one face deeper per layer) and in the
+// classification's neighbour test (one cell). So the stale values reach no particle while
+// 4 grid_reach() >= 2 ceil(cfl) + layers + 3. What an unlisted tile holds is what the
+// whole grid would hold there where the assembly and the once-a-frame stages read it over
+// the whole grid: its cells were last classified when no particle was in them (a tile with
+// particles stays listed the substep after, since no particle crosses 4 grid_reach() cells
+// in one), so they are air, as the whole grid makes empty cells; its faces hold no
+// particle weight, so their ice share is 0 (face_beta 1). The first frame lists every tile,
+// so that no buffer's initial zeros stand in for that.
+// Reach of the grid tiles, in tiles (see above).
+fn grid_reach() -> i32 {
+    let cells = 2.0 * ceil(params.solver.y) + f32(params.walls.z) + 3.0;
+    return i32(ceil(cells / 4.0));
+}
+
+fn tile_of(t: u32) -> vec3<i32> {
+    let td = vec3<i32>(tile_dims());
+    return vec3<i32>(i32(t) % td.x, (i32(t) / td.x) % td.y, i32(t) / (td.x * td.y));
+}
+
+// Is a tile within grid_reach() of tile t along `axis` marked in component `comp` of the
+// block-list slots? (The reach is a box, taken one axis at a time: .z -> .y -> .z -> list.)
+fn near_along(t: u32, axis: u32, comp: u32) -> bool {
+    let td = vec3<i32>(tile_dims());
+    let tc = tile_of(t);
+    let r = grid_reach();
+    let step = select(select(td.x * td.y, td.x, axis == 1u), 1, axis == 0u);
+    let lo = max(tc[axis] - r, 0) - tc[axis];
+    let hi = min(tc[axis] + r, td[axis] - 1) - tc[axis];
+    for (var d = lo; d <= hi; d++) {
+        if partials[cg_block_slot(u32(i32(t) + d * step))][comp] != 0.0 {
+            return true;
+        }
+    }
+    return false;
+}
+
+@compute @workgroup_size(64)
+fn grid_near_x(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < tile_count() {
+        partials[cg_block_slot(id.x)].y = select(0.0, 1.0, near_along(id.x, 0u, 2u));
+    }
+}
+
+@compute @workgroup_size(64)
+fn grid_near_y(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < tile_count() {
+        partials[cg_block_slot(id.x)].z = select(0.0, 1.0, near_along(id.x, 1u, 1u));
+    }
+}
+
+@compute @workgroup_size(64)
+fn grid_list(@builtin(global_invocation_id) id: vec3<u32>) {
+    let t = id.x;
+    if t >= tile_count() {
+        return;
+    }
+    let all = (params.walls.w & FLAG_CULL) == 0u || state.step == 0u;
+    if all || near_along(t, 2u, 2u) {
+        partials[cg_block_slot(atomicAdd(&counters[C_GRID_TILES], 1u))].w = bitcast<f32>(t);
+    } else {
+        // an unlisted tile holds no particle: it is free air (classify counts the rest)
+        atomicAdd(&counters[C_AIR_CELLS], 1u);
+    }
 }

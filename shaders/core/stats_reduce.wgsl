@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, cell_coord, cell_index, in_grid, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_GRID_TILES_SEEN, tile_count, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -239,6 +239,9 @@ fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     stats_out[81] = atomicExchange(&counters[C_SUBGRID], 0u);
     stats_out[82] = atomicExchange(&counters[C_SUBGRID_SLIP], 0u);
     stats_out[83] = atomicExchange(&counters[C_SUBGRID_RISE], 0u);
+    // the grid passes' tiles: the most any substep listed, of all the grid's
+    stats_out[84] = atomicLoad(&counters[C_GRID_TILES_SEEN]);
+    stats_out[85] = tile_count();
     for (var b = 0u; b < body_slots(); b++) {
         let o = STATS_BODY_WORD + 20u * b;
         let bd = bodies[b];

@@ -1,18 +1,34 @@
 // Stage 6: velocity extrapolation into faces no liquid touches. face_valid holds the layer a
 // face became known at (0 = fluid or wall); pass k fills unknown faces from faces known
 // before it, so no face reads a value written in the same pass.
-#import phasefluid::common::{params, face_vel, face_valid, face_decode, face_dims, face_index, unit}
+#import phasefluid::common::{
+    params, face_vel, face_valid, face_decode, face_dims, face_index, unit, grid_coord, owned_face,
+    NO_FACE,
+}
 
 // one pipeline per layer; LAYER comes from Rust as a shader def
 const LAYER: u32 = #{LAYER}u;
 
 @compute @workgroup_size(64)
-fn extrapolate(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    let layer = LAYER;
-    if f >= params.counts.z || face_valid[f] != 0xffffu {
+fn extrapolate(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
         return;
     }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE && face_valid[f] == 0xffffu {
+            extrapolate_face(f);
+        }
+    }
+}
+
+fn extrapolate_face(f: u32) {
+    let layer = LAYER;
     let fc = face_decode(f);
     let axis = u32(fc.w);
     let d = face_dims(axis);

@@ -1,14 +1,27 @@
 // Stage 4: gravity and external forces on faces next to liquid or gas.
 #import phasefluid::common::{
-    params, state, face_vel, CELL_SOLID, is_fluid, face_cells,
+    params, state, face_vel, CELL_SOLID, is_fluid, face_cells, grid_coord, owned_face, NO_FACE,
 }
 
 @compute @workgroup_size(64)
-fn gravity(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    if f >= params.counts.z {
+fn gravity(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
         return;
     }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            gravity_face(f);
+        }
+    }
+}
+
+fn gravity_face(f: u32) {
     let fs = face_cells(f);
     if fs.fl == CELL_SOLID || fs.fh == CELL_SOLID {
         // walls and static ice do not move

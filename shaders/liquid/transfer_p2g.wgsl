@@ -8,6 +8,7 @@
     FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
     CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
     off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+    grid_coord, owned_face, NO_FACE,
 }
 #import phasefluid::two_phase::liquid_fraction
 
@@ -151,11 +152,24 @@ const PHI_EPS: f32 = 1e-3;
 // dynamic ice's share of the face's particle volume); faces reached only by ice move with
 // their body. Remember which faces received particles.
 @compute @workgroup_size(64)
-fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    if f >= params.counts.z {
+fn normalize(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
         return;
     }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            normalize_face(f);
+        }
+    }
+}
+
+fn normalize_face(f: u32) {
     let fc = face_decode(f);
     let w = atomicLoad(&face_acc[FACE_ACC * f + 1u]);
     let wi = atomicLoad(&face_acc[FACE_ACC * f + 2u]);
@@ -195,11 +209,24 @@ fn normalize(@builtin(global_invocation_id) id: vec3<u32>) {
 // With gas (dispatched only while the domain holds gas, after `normalize`): the gas's own
 // field, blended with the liquid's by the face's liquid fraction (MultiFLIP).
 @compute @workgroup_size(64)
-fn blend_gas(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    if f >= params.counts.z {
+fn blend_gas(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
         return;
     }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            blend_gas_face(f);
+        }
+    }
+}
+
+fn blend_gas_face(f: u32) {
     let wg = atomicLoad(&face_acc[gas_acc(f) + 1u]);
     if wg <= 0 {
         return;
@@ -237,17 +264,18 @@ var<workgroup> wg_pin: atomic<u32>;
 
 @compute @workgroup_size(64)
 fn classify(
-    @builtin(global_invocation_id) id: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
     if lid == 0u {
         atomicStore(&wg_air, 0u);
         atomicStore(&wg_pin, 0xffffffffu);
     }
     workgroupBarrier();
-    let c = id.x;
-    if c < cell_total() {
-        classify_cell(c);
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x >= 0 {
+        classify_cell(cell_index(c));
     }
     // one global atomic per workgroup: is there free air, and the lowest fluid cell
     workgroupBarrier();
@@ -292,12 +320,16 @@ fn classify_cell(c: u32) {
 // cells: the hydrostatic pressure carries on through them to the body's wet faces (Batty et
 // al. 2007). The marks are written as new values so that no cell reads another's result.
 @compute @workgroup_size(64)
-fn classify_exposed(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() || cell_flag[i] != CELL_ICE_ONLY {
+fn classify_exposed(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 || cell_flag[cell_index(c)] != CELL_ICE_ONLY {
         return;
     }
-    let c = cell_coord(i);
+    let i = cell_index(c);
     var exposed = false;
     for (var a = 0u; a < 3u; a++) {
         exposed = exposed || flag_at(c - unit(a)) == CELL_AIR || flag_at(c + unit(a)) == CELL_AIR;
@@ -306,11 +338,16 @@ fn classify_exposed(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 @compute @workgroup_size(64)
-fn classify_resolve(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
+fn classify_resolve(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
         return;
     }
+    let i = cell_index(c);
     let f = cell_flag[i];
     if f == CELL_ICE_EXPOSED {
         cell_flag[i] = CELL_AIR;

@@ -209,7 +209,7 @@ fn main() -> ExitCode {
 }
 
 fn csv_header(stages: &[&str]) -> String {
-    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage,burst,gas_kg,burst_kg,dissolved_kg,air_released_kg,vapour_kg,pending_air_kg,pending_vapour_kg,seeded,boiling,evaporated,volume_3h_m3,bubbles,bubble_cells,condensed_kg,collapsed,subgrid_bubbles,subgrid_slip,subgrid_rise".to_string();
+    let mut h = "step,time,dt,substeps,liquid,solid,gas,outflow,rejected,liquid_kg,solid_kg,enthalpy_j,mean_t_liquid,mean_t_solid,volume_m3,occupied_cells,kinetic_energy_j,max_speed,front_x,pressure_iters,pressure_residual,density_iters,density_residual,heat_iters,heat_residual,cfl_clamped,potential_energy_j,outside,nonfinite_stage,burst,gas_kg,burst_kg,dissolved_kg,air_released_kg,vapour_kg,pending_air_kg,pending_vapour_kg,seeded,boiling,evaporated,volume_3h_m3,bubbles,bubble_cells,condensed_kg,collapsed,subgrid_bubbles,subgrid_slip,subgrid_rise,grid_tiles,grid_fraction".to_string();
     for s in stages {
         h.push_str(&format!(",ms_{s}"));
     }
@@ -279,8 +279,12 @@ fn csv_row(r: &FluidStatsRow, stages: &[&str]) -> String {
         None => s.push_str(",,"),
     }
     s.push_str(&format!(
-        ",{},{:.5},{:.5}",
-        r.subgrid_bubbles, r.subgrid_slip, r.subgrid_rise
+        ",{},{:.5},{:.5},{},{:.4}",
+        r.subgrid_bubbles,
+        r.subgrid_slip,
+        r.subgrid_rise,
+        r.grid_tiles.0,
+        r.grid_fraction()
     ));
     for name in stages {
         match r.stage(name) {

@@ -9,7 +9,7 @@ use crate::{
     ice::stages::{IcePlan, record_coupling_response, record_coupling_velocity, record_measure},
     sim::{
         gpu::{
-            buffers::{ARGS_CELLS, ARGS_FACES, ARGS_PARTICLES},
+            buffers::{ARGS_CELLS, ARGS_GRID, ARGS_PARTICLES},
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
@@ -148,20 +148,20 @@ fn record_p2g(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     if gas {
         ctx.indirect(pass, P2G_GAS, ARGS_PARTICLES);
     }
-    ctx.indirect(pass, P2G_NORMALIZE, ARGS_FACES);
+    ctx.indirect(pass, P2G_NORMALIZE, ARGS_GRID);
     if gas {
-        ctx.indirect(pass, P2G_BLEND_GAS, ARGS_FACES);
+        ctx.indirect(pass, P2G_BLEND_GAS, ARGS_GRID);
     }
 }
 
 fn record_classify(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
-    ctx.indirect(pass, CLASSIFY, ARGS_CELLS);
-    ctx.indirect(pass, CLASSIFY_EXPOSED, ARGS_CELLS);
-    ctx.indirect(pass, CLASSIFY_RESOLVE, ARGS_CELLS);
+    ctx.indirect(pass, CLASSIFY, ARGS_GRID);
+    ctx.indirect(pass, CLASSIFY_EXPOSED, ARGS_GRID);
+    ctx.indirect(pass, CLASSIFY_RESOLVE, ARGS_GRID);
 }
 
 fn record_forces(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
-    ctx.indirect(pass, GRAVITY, ARGS_FACES);
+    ctx.indirect(pass, GRAVITY, ARGS_GRID);
 }
 
 /// The pressure projection. With ice bodies, their mass properties are measured first
@@ -195,13 +195,13 @@ fn record_pressure(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     if ice.coupled {
         record_coupling_velocity(ctx, pass);
     }
-    ctx.indirect(pass, PRESSURE_GRADIENT, ARGS_FACES);
+    ctx.indirect(pass, PRESSURE_GRADIENT, ARGS_GRID);
 }
 
 fn record_extrapolate(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let layers = [EXTRAPOLATE_1, EXTRAPOLATE_2, EXTRAPOLATE_3];
     for k in layers.iter().take(plan(world).layers as usize) {
-        ctx.indirect(pass, *k, ARGS_FACES);
+        ctx.indirect(pass, *k, ARGS_GRID);
     }
 }
 
@@ -220,9 +220,9 @@ fn record_walls(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
 /// Position correction, once per frame (direct dispatch, CPU-known sizes).
 fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let p = plan(world);
-    let (n, cells, faces) = (ctx.particles, ctx.bufs.cells, ctx.bufs.faces);
+    let (n, faces) = (ctx.particles, ctx.bufs.faces);
     record_frame_sort(ctx, pass);
-    ctx.direct(pass, CLASSIFY, groups(cells));
+    ctx.direct(pass, CLASSIFY, ctx.bufs.tiles);
     ctx.direct(pass, DENSITY_SPLAT, groups(n));
     if p.density_correction && p.iterations.1 > 0 {
         record_frame_solve(

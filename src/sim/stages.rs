@@ -7,7 +7,7 @@ use bevy::{prelude::*, render::render_resource::ComputePass};
 use super::{
     gpu::{
         FluidGpu, FramePlan,
-        buffers::{ARGS_CELLS, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES},
+        buffers::{ARGS_CELLS, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES, ARGS_TILES},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, Place, StageDef},
@@ -24,6 +24,10 @@ crate::kernels! {
     SORT_SCAN => ("sort_particles", "scan"),
     SORT_SCATTER => ("sort_particles", "scatter"),
     SORT_RECOUNT => ("sort_particles", "recount"),
+    GRID_NEAR_X => ("sort_particles", "grid_near_x"),
+    GRID_NEAR_Y => ("sort_particles", "grid_near_y"),
+    GRID_LIST => ("sort_particles", "grid_list"),
+    GRID_ARGS => ("control", "grid_args"),
     STATS_BEGIN => ("stats_reduce", "stats_begin"),
     STATS_PARTICLES => ("stats_reduce", "stats_particles"),
     STATS_CELLS => ("stats_reduce", "stats_cells"),
@@ -95,7 +99,9 @@ fn record_spawn(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     }
 }
 
-/// The substep's CFL step, then the counting sort by cell.
+/// The substep's CFL step, then the counting sort by cell, and the list of the tiles near
+/// particles that the substep's grid passes work on (`ARGS_GRID`; `grid_tile` in
+/// common.wgsl).
 fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.direct(pass, SUBSTEP_BEGIN, 1);
     ctx.indirect(pass, SORT_CLEAR, ARGS_FACES);
@@ -103,6 +109,10 @@ fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.indirect(pass, SORT_SCAN, ARGS_ONE);
     ctx.indirect(pass, SORT_SCATTER, ARGS_PARTICLES);
     ctx.indirect(pass, SORT_RECOUNT, ARGS_CELLS);
+    ctx.indirect(pass, GRID_NEAR_X, ARGS_TILES);
+    ctx.indirect(pass, GRID_NEAR_Y, ARGS_TILES);
+    ctx.indirect(pass, GRID_LIST, ARGS_TILES);
+    ctx.direct(pass, GRID_ARGS, 1);
 }
 
 /// A once-per-frame counting sort over every particle (direct dispatch), for the stages

@@ -106,6 +106,10 @@ pub struct FluidStatsRow {
     pub temperature_range: (f32, f32),
     /// Most 4×4×4 tiles any CG solve of this frame worked on (all tiles without culling).
     pub cg_active_blocks: u32,
+    /// The substeps' grid passes (transfer normalisation, classification, gravity, pressure
+    /// gradient, extrapolation): the most 4×4×4 tiles any substep of this frame worked on,
+    /// and the grid's tiles (all of them without culling, and in the first frame).
+    pub grid_tiles: (u32, u32),
     /// Optional stages that did work this frame: bit `s` for `stage_names[s]` (`heat` and `rigid`
     /// are the ones that may be culled; see [`FluidStatsRow::ran`]).
     pub stages_run: u32,
@@ -223,6 +227,11 @@ pub struct BodyRow {
 }
 
 impl FluidStatsRow {
+    /// The share of the grid's tiles the substeps' grid passes worked on (`grid_tiles`).
+    pub fn grid_fraction(&self) -> f32 {
+        self.grid_tiles.0 as f32 / self.grid_tiles.1.max(1) as f32
+    }
+
     /// Liquid mass, kg: its particles, less the mass boiling turned into vapour.
     pub fn liquid_mass(&self) -> f32 {
         let whole = self.liquid as f32 * self.particle_mass;
@@ -348,6 +357,7 @@ impl FluidStatsRow {
             finite_checks: w(32),
             temperature_range: (f(33), f(34)),
             cg_active_blocks: w(35),
+            grid_tiles: (w(84), w(85)),
             stages_run: w(36),
             gas_books: (w(39) == w(0) && w(0) > 0).then(|| {
                 let u64_at = |i: usize| w(i) as u64 | (w(i + 1) as u64) << 32;

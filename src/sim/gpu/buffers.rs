@@ -200,7 +200,12 @@ pub const ARGS_BODY: u64 = 15;
 /// Slot of the bursting flood fill's sweeps (`ARGS_BURST` in gas/bubbles.wgsl), zeroed once
 /// a round opens nothing.
 pub const ARGS_BURST: u64 = crate::solver::multigrid::ARGS_MG_TAIL + 3;
-const ARGS_WORDS: u64 = ARGS_BURST + 3;
+/// One thread per 4×4×4 tile (the grid tiles' marking and listing).
+pub const ARGS_TILES: u64 = ARGS_BURST + 3;
+/// One workgroup per grid tile this substep lists (`grid_tile` in common.wgsl): the per-cell
+/// and per-face passes of the substep.
+pub const ARGS_GRID: u64 = ARGS_TILES + 3;
+const ARGS_WORDS: u64 = ARGS_GRID + 3;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
@@ -250,7 +255,8 @@ pub struct FluidBuffers {
 
 /// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
 /// `counters_u` holds as many, as `COUNTER_VEC4S` vec4s).
-pub const COUNTER_WORDS: u64 = 64 + 6 * MAX_BODIES as u64;
+/// The last vec4 holds the grid passes' tile count (`C_GRID_TILES`).
+pub const COUNTER_WORDS: u64 = 64 + 6 * MAX_BODIES as u64 + 4;
 
 /// A storage buffer that some kernels read through a uniform view.
 fn viewed(device: &RenderDevice, label: &str, size: u64) -> Buffer {
