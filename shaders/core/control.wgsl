@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
     C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN, FLAG_MULTIGRID,
-    level_count, level_tiles, C_GRID_TILES, C_GRID_TILES_SEEN,
+    level_count, level_tiles, C_GRID_TILES, C_GRID_TILES_SEEN, C_AIR_CELLS, C_PIN_CELL,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -23,6 +23,8 @@ const ARGS_MG_TAIL: u32 = 45u;
 // one thread per tile, and one workgroup per listed grid tile (after the bursting's slot, 48)
 const ARGS_TILES: u32 = 51u;
 const ARGS_GRID: u32 = 54u;
+// the last substep's grid tiles, for the sort's clear
+const ARGS_CLEAR: u32 = 57u;
 
 fn groups(n: u32) -> u32 {
     return (n + 63u) / 64u;
@@ -71,6 +73,7 @@ fn substep_begin() {
         set_args(ARGS_BODY, 0u);
         set_args(ARGS_TILES, 0u);
         set_args(ARGS_GRID, 0u);
+        set_args(ARGS_CLEAR, 0u);
         return;
     }
     let h = params.origin_h.w;
@@ -101,6 +104,13 @@ fn substep_begin() {
     state.substep += 1u;
     state.is_active = 1u;
     atomicStore(&counters[C_MAX_SPEED], 0u);
+    // the sort clears the last substep's grid tiles (every tile in the first frame), and
+    // lists this substep's afresh
+    let listed = atomicLoad(&counters[C_GRID_TILES]);
+    set_args(ARGS_CLEAR, select(listed, tile_count(), state.step == 0u));
+    atomicStore(&counters[C_AIR_CELLS], 0u);
+    atomicStore(&counters[C_PIN_CELL], 0xffffffffu);
+    atomicStore(&counters[C_GRID_TILES], 0u);
     set_args(ARGS_PARTICLES, groups(particle_count()));
     set_args(ARGS_CELLS, groups(cell_total()));
     set_args(ARGS_FACES, groups(params.counts.z));

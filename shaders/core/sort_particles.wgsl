@@ -5,7 +5,7 @@
     dynamic_ice, off_grid, gas_on, gas_acc,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
     DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL, C_GRID_TILES, FLAG_CULL, state, partials, cg_block_slot,
-    tile_count, tile_dims, tile_cell,
+    tile_count, tile_dims, tile_cell, grid_tile, grid_coord, owned_face, NO_FACE,
 }
 
 fn particle_coord(i: u32) -> vec3<i32> {
@@ -17,36 +17,75 @@ fn particle_cell(i: u32) -> u32 {
     return cell_index(particle_coord(i));
 }
 
-// Zero the per-cell counters and the particle-to-grid accumulators.
+// Zero the per-cell counters and the particle-to-grid accumulators: `clear` on the whole
+// grid (the once-a-frame sort), `clear_tiles` on the last substep's grid tiles, the only
+// place where the accumulators can be other than zero (every particle-to-grid splat of a
+// substep or of the frame's end lands within 2 cells of particles that the substep's tiles
+// reach by more than that; see grid_list).
 @compute @workgroup_size(64)
 fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if i < cell_total() {
-        atomicStore(&cell_count[i], 0u);
-        atomicStore(&cell_weight[i], 0);
-        atomicStore(&cell_solid[i], 0u);
-        if gas_on() {
-            atomicStore(&cell_count[cell_total() + i], 0u);
-            atomicStore(&cell_weight[cell_total() + i], 0);
-        }
+        clear_cell(i);
     }
     if i < tile_count() {
         partials[cg_block_slot(i)].z = 0.0;
     }
     if i == 0u {
-        // the classification that follows counts these afresh
-        atomicStore(&counters[C_AIR_CELLS], 0u);
-        atomicStore(&counters[C_PIN_CELL], 0xffffffffu);
-        atomicStore(&counters[C_GRID_TILES], 0u);
+        clear_counters();
     }
     if i < params.counts.z {
-        for (var k = 0u; k < FACE_ACC; k++) {
-            atomicStore(&face_acc[FACE_ACC * i + k], 0);
+        clear_face(i);
+    }
+}
+
+@compute @workgroup_size(64)
+fn clear_tiles(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if lid == 0u {
+        partials[cg_block_slot(grid_tile(wg.x, nwg.x))].z = 0.0;
+    }
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
+        return;
+    }
+    clear_cell(cell_index(c));
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            clear_face(f);
         }
-        if gas_on() {
-            atomicStore(&face_acc[gas_acc(i)], 0);
-            atomicStore(&face_acc[gas_acc(i) + 1u], 0);
-        }
+    }
+}
+
+// The classification that follows counts these afresh (substep_begin zeroes them for
+// `clear_tiles`, and the tile count, which the frame's end leaves as it is: the next
+// substep clears those tiles).
+fn clear_counters() {
+    atomicStore(&counters[C_AIR_CELLS], 0u);
+    atomicStore(&counters[C_PIN_CELL], 0xffffffffu);
+}
+
+fn clear_cell(i: u32) {
+    atomicStore(&cell_count[i], 0u);
+    atomicStore(&cell_weight[i], 0);
+    atomicStore(&cell_solid[i], 0u);
+    if gas_on() {
+        atomicStore(&cell_count[cell_total() + i], 0u);
+        atomicStore(&cell_weight[cell_total() + i], 0);
+    }
+}
+
+fn clear_face(f: u32) {
+    for (var k = 0u; k < FACE_ACC; k++) {
+        atomicStore(&face_acc[FACE_ACC * f + k], 0);
+    }
+    if gas_on() {
+        atomicStore(&face_acc[gas_acc(f)], 0);
+        atomicStore(&face_acc[gas_acc(f) + 1u], 0);
     }
 }
 
@@ -139,17 +178,23 @@ fn scatter(@builtin(global_invocation_id) id: vec3<u32>) {
     sorting[cell_total() + 1u + cell_start(c) + slot] = i;
 }
 
-// After scatter the counters are zero; restore them from the start offsets.
+// After scatter the counters are zero; restore them from the start offsets, on the grid
+// tiles (no particle lies outside them).
 @compute @workgroup_size(64)
-fn recount(@builtin(global_invocation_id) id: vec3<u32>) {
-    let c = id.x;
-    if c >= cell_total() {
+fn recount(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let cc = grid_coord(wg.x, nwg.x, lid);
+    if cc.x < 0 {
         return;
     }
+    let c = cell_index(cc);
     atomicStore(&cell_count[c], cell_start(c + 1u) - cell_start(c));
 }
 
-// The grid passes' tiles (grid_tile in common.wgsl), after the sort. A tile is occupied
+// The grid passes' tiles (grid_tile in common.wgsl), after the scatter. A tile is occupied
 // where a particle on the grid (of any phase) lies in it (`count` marks it, in the .z of its
 // block-list slot, which `clear` zeroes; the .y is scratch here, which the multigrid writes
 // afresh in every solve before it reads it). `grid_list`: a tile is listed where an occupied

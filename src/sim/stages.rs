@@ -7,7 +7,7 @@ use bevy::{prelude::*, render::render_resource::ComputePass};
 use super::{
     gpu::{
         FluidGpu, FramePlan,
-        buffers::{ARGS_CELLS, ARGS_FACES, ARGS_ONE, ARGS_PARTICLES, ARGS_TILES},
+        buffers::{ARGS_CLEAR, ARGS_GRID, ARGS_ONE, ARGS_PARTICLES, ARGS_TILES},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, Place, StageDef},
@@ -19,6 +19,7 @@ crate::kernels! {
     SPAWN_BEGIN => ("spawn_particles", "spawn_begin"),
     SPAWN => ("spawn_particles", "spawn"),
     SORT_CLEAR => ("sort_particles", "clear"),
+    SORT_CLEAR_TILES => ("sort_particles", "clear_tiles"),
     SORT_COUNT => ("sort_particles", "count"),
     SORT_COUNT_FRAME => ("sort_particles", "count_frame"),
     SORT_SCAN => ("sort_particles", "scan"),
@@ -104,15 +105,15 @@ fn record_spawn(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
 /// common.wgsl).
 fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.direct(pass, SUBSTEP_BEGIN, 1);
-    ctx.indirect(pass, SORT_CLEAR, ARGS_FACES);
+    ctx.indirect(pass, SORT_CLEAR_TILES, ARGS_CLEAR);
     ctx.indirect(pass, SORT_COUNT, ARGS_PARTICLES);
     ctx.indirect(pass, SORT_SCAN, ARGS_ONE);
     ctx.indirect(pass, SORT_SCATTER, ARGS_PARTICLES);
-    ctx.indirect(pass, SORT_RECOUNT, ARGS_CELLS);
     ctx.indirect(pass, GRID_NEAR_X, ARGS_TILES);
     ctx.indirect(pass, GRID_NEAR_Y, ARGS_TILES);
     ctx.indirect(pass, GRID_LIST, ARGS_TILES);
     ctx.direct(pass, GRID_ARGS, 1);
+    ctx.indirect(pass, SORT_RECOUNT, ARGS_GRID);
 }
 
 /// A once-per-frame counting sort over every particle (direct dispatch), for the stages

@@ -211,8 +211,9 @@ mod tests {
         assert_eq!(wgsl_const(control, "ARGS_MG_TAIL"), ARGS_MG_TAIL);
         assert_eq!(wgsl_const(control, "ARGS_BODY") + 3, ARGS_MG);
         assert_eq!(wgsl_const(common, "FLAG_MULTIGRID"), FLAG_MULTIGRID as u64);
-        use crate::sim::gpu::buffers::{ARGS_GRID, ARGS_TILES};
+        use crate::sim::gpu::buffers::{ARGS_CLEAR, ARGS_GRID, ARGS_TILES};
         assert_eq!(wgsl_const(control, "ARGS_TILES"), ARGS_TILES);
+        assert_eq!(wgsl_const(control, "ARGS_CLEAR"), ARGS_CLEAR);
         assert_eq!(wgsl_const(control, "ARGS_GRID"), ARGS_GRID);
     }
 

@@ -101,7 +101,18 @@ pub struct CullEntry {
     pub particles: usize,
     /// Median CG tiles worked per solve, culled and all.
     pub tiles: (u32, u32),
+    /// With culling: the median share of the grid's tiles the substeps' grid passes worked
+    /// on, after the first frame (which works on all of them).
+    #[serde(default)]
+    pub grid_fraction: f64,
+    /// GPU ms per step of the stages made of grid passes that follow the tiles (sort, p2g,
+    /// classify, forces, extrapolate), culled and all.
+    #[serde(default)]
+    pub grid_ms: (f64, f64),
 }
+
+/// The stages whose grid passes run on the substep's tiles (`grid_tile` in common.wgsl).
+pub const GRID_STAGES: [&str; 5] = ["sort", "p2g", "classify", "forces", "extrapolate"];
 
 /// Run `scene` for `steps` with and without culling idle stages, and compare the particles.
 pub fn culling(
@@ -109,7 +120,7 @@ pub fn culling(
     scene: &crate::scene::FluidScene,
     steps: u32,
 ) -> Result<CullEntry, String> {
-    let run = |cull: bool| -> Result<(Timing, crate::stats::ParticleDump, u32), String> {
+    let run = |cull: bool| -> Result<(Timing, crate::stats::ParticleDump, u32, f64), String> {
         let mut s = scene.solver.clone();
         s.cull_idle_stages = cull;
         s.dump_every = steps;
@@ -124,10 +135,14 @@ pub fn culling(
         let mut tiles: Vec<u32> = sim.rows.iter().map(|r| r.cg_active_blocks).collect();
         tiles.sort_unstable();
         let tiles = tiles.get(tiles.len() / 2).copied().unwrap_or(0);
-        Ok((Timing::of(&sim.rows), dump, tiles))
+        let mut share: Vec<f32> = sim.rows.iter().skip(1).map(|r| r.grid_fraction()).collect();
+        share.sort_by(f32::total_cmp);
+        let share = share.get(share.len() / 2).copied().unwrap_or(1.0) as f64;
+        Ok((Timing::of(&sim.rows), dump, tiles, share))
     };
-    let (t_on, d_on, tiles_on) = run(true)?;
-    let (t_off, d_off, tiles_off) = run(false)?;
+    let (t_on, d_on, tiles_on, share) = run(true)?;
+    let (t_off, d_off, tiles_off, _) = run(false)?;
+    let grid_ms = |t: &Timing| GRID_STAGES.iter().filter_map(|s| t.stage(s)).sum::<f64>();
     if d_on.particles.len() != d_off.particles.len() {
         return Err(format!(
             "{name}: {} particles with culling, {} without",
@@ -162,6 +177,8 @@ pub fn culling(
         max_temperature_diff: dt,
         particles: d_on.particles.len(),
         tiles: (tiles_on, tiles_off),
+        grid_fraction: share,
+        grid_ms: (grid_ms(&t_on), grid_ms(&t_off)),
     })
 }
 
@@ -458,12 +475,12 @@ pub fn markdown(
         );
         let _ = writeln!(
             md,
-            "| scene | steps | GPU ms/step culled | not culled | speed-up | stages ≥ 10× cheaper (skipped, or culled to few tiles) | CG tiles worked (culled / all) | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|---|"
+            "| scene | steps | GPU ms/step culled | not culled | speed-up | stages ≥ 10× cheaper (skipped, or culled to few tiles) | CG tiles worked (culled / all) | grid tiles worked (culled) | grid stages ms culled / all | max \\|Δx\\| (m) | max \\|ΔT\\| (K) | identical |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for c in cull {
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {} / {} | {:.2e} | {:.2e} | {} |",
+                "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {} / {} | {:.0} % | {:.1} / {:.1} | {:.2e} | {:.2e} | {} |",
                 c.scene,
                 c.steps,
                 c.ms_culled,
@@ -476,6 +493,9 @@ pub fn markdown(
                 },
                 c.tiles.0,
                 c.tiles.1,
+                100.0 * c.grid_fraction,
+                c.grid_ms.0,
+                c.grid_ms.1,
                 c.max_position_diff,
                 c.max_temperature_diff,
                 if c.max_position_diff == 0.0 && c.max_temperature_diff == 0.0 {
@@ -487,11 +507,17 @@ pub fn markdown(
         }
         let _ = writeln!(
             md,
-            "\nCulling has two parts: stages with no work are skipped (heat at one uniform \
-             temperature with no emitter, the rigid stage without ice bodies), and every CG \
+            "\nCulling has three parts: stages with no work are skipped (heat at one uniform \
+             temperature with no emitter, the rigid stage without ice bodies); every CG \
              solve (pressure, position correction, heat) works only on the 4×4×4 tiles that \
-             hold an unknown. The other grid passes (classification, transfers, extrapolation, \
-             heat assembly) still cover the whole grid."
+             hold an unknown; and the substeps' grid passes (the sort's clear and recount, the \
+             transfer's normalisation, classification, gravity, the pressure gradient, \
+             extrapolation) work only on the tiles within a reach of a particle (2 tiles at \
+             CFL 1; all of them in the first frame). \"grid stages\" sums the stages that hold \
+             those passes ({}; with their particle passes: the sort's count and scatter, the \
+             splat). The pressure assembly, the heat stage, the position correction \
+             and the statistics still cover the whole grid.",
+            GRID_STAGES.join(", ")
         );
     }
     md

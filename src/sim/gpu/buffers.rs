@@ -205,7 +205,9 @@ pub const ARGS_TILES: u64 = ARGS_BURST + 3;
 /// One workgroup per grid tile this substep lists (`grid_tile` in common.wgsl): the per-cell
 /// and per-face passes of the substep.
 pub const ARGS_GRID: u64 = ARGS_TILES + 3;
-const ARGS_WORDS: u64 = ARGS_GRID + 3;
+/// The last substep's grid tiles (the sort clears them).
+pub const ARGS_CLEAR: u64 = ARGS_GRID + 3;
+const ARGS_WORDS: u64 = ARGS_CLEAR + 3;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
