@@ -12,7 +12,8 @@
 # README's test build, builds the runner with the same dependency features as the tests, so
 # nothing else is rebuilt), so the check costs
 # two crate builds and 2 x 5 short runs. With BASE_BIN=path, that runner is used as the base
-# instead of building one. Exit status 0 only when every scene matches.
+# instead of building one. SCENES="melting freezing" compares only those scenes (default: every
+# shipped one). Exit status 0 only when every scene matches.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 base=${1:-HEAD}
@@ -43,6 +44,9 @@ status=0
 printf '%-16s %-10s %-66s %s\n' scene particles "sha256 (base)" result
 for scene in assets/scenes/*.ron; do
     name=$(basename "$scene" .ron)
+    if [ -n "${SCENES:-}" ] && ! [[ " $SCENES " == *" $name "* ]]; then
+        continue
+    fi
     base_ok=1
     for side in base new; do
         "$work/phasefluid-$side" run "$scene" --steps "$steps" --dump-every "$steps" \

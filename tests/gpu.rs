@@ -680,18 +680,19 @@ fn culled_stages_change_nothing() {
 }
 
 /// The substeps' grid passes work only on the tiles near particles (issue #15 item 3), and
-/// that changes no particle, bit for bit: a dam breaks at one end of a long box, with a
-/// dynamic ice cube floating in it, run with culling and without. With culling the passes
-/// cover a part of the grid that follows the water as it spreads (all of it in the first
-/// frame); without, all of it.
+/// that changes no particle, bit for bit: a dam of warm water breaks at one end of a long
+/// box, with a dynamic ice cube melting in it, run with culling and without. With culling
+/// the passes cover a part of the grid that follows the water as it spreads (all of it in
+/// the first frame); without, all of it. The heat stage runs in both, and its accumulators
+/// share a buffer with the faces', which the sort clears on the tiles only.
 #[test]
 fn grid_passes_on_tiles_change_nothing() {
     let _g = gpu();
     let s = scene(
         "(domain: (size: (1.5, 0.25, 0.25), resolution: (48, 8, 8), capacity: 6000),
           solver: (frame_dt: 0.0166666667),
-          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.25, 0.2, 0.25)),
-                   IceBox(min: (0.08, 0.15, 0.08), max: (0.17, 0.24, 0.17), temperature: 273.15,
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.25, 0.2, 0.25), temperature: 323.15),
+                   IceBox(min: (0.08, 0.15, 0.08), max: (0.17, 0.24, 0.17), temperature: 263.15,
                           dynamic: true)])",
     );
     let run = |cull: bool| {
@@ -701,7 +702,7 @@ fn grid_passes_on_tiles_change_nothing() {
         let mut sim = HeadlessSim::new(&s, Some(settings)).unwrap_or_else(|e| panic!("{e}"));
         sim.advance(14, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         let n0 = sim.rows[0].particles;
-        assert!(sim.rows.iter().all(|r| r.liquid + r.solid == n0));
+        assert!(sim.rows.iter().all(|r| r.liquid + r.solid == n0 && r.ran("heat")));
         let fractions: Vec<f32> = sim.rows.iter().map(|r| r.grid_fraction()).collect();
         (fractions, sim.dumps.last().expect("dump").particles.clone())
     };

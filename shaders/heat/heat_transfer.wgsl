@@ -18,7 +18,7 @@
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
     counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed, is_gas,
-    gas_ratio,
+    gas_ratio, FACE_ACC,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -44,17 +44,25 @@ const HEAT_FRONT: f32 = 3.0;
 // a cell within this of T_m holds only particles at T_m (the splat's resolution is ~1e-3 K)
 const FRONT_EPS: f32 = 0.01;
 
+// The heat's words in face_acc come after the faces' (FACE_ACC per face, then the gas's two
+// per face), so that they share none with the faces': the sort clears those on the grid
+// tiles only (sort_particles.wgsl), and heat_clear clears these. The splat's five per cell
+// come first.
+fn heat_slot(c: u32) -> u32 {
+    return (FACE_ACC + 2u) * params.counts.z + 5u * c;
+}
+
 // The sharpening's accumulator and, after heat_cells, each cell's sharpened temperature (f32
 // bits): one word per cell after the five of the splat.
 fn sharp_slot(c: u32) -> u32 {
-    return 5u * cell_total() + c;
+    return heat_slot(cell_total()) + c;
 }
 
 // The sub-cell relaxation's groups: the particles whose position lies in cell c, their
 // capacity-weighted sums [C], [C (T - Tref)], [C dx], [C dy], [C dz] (d: the offset from the
 // cell's centre, in cells), fixed point; five words per cell after the sharpening's.
 fn group_slot(c: u32, k: u32) -> u32 {
-    return 6u * cell_total() + 5u * c + k;
+    return heat_slot(cell_total()) + cell_total() + 5u * c + k;
 }
 const D_SCALE: f32 = 65536.0;
 
@@ -74,7 +82,7 @@ fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     if c < cell_total() {
         for (var k = 0u; k < 5u; k++) {
-            atomicStore(&face_acc[5u * c + k], 0);
+            atomicStore(&face_acc[heat_slot(c) + k], 0);
         }
         atomicStore(&face_acc[sharp_slot(c)], 0);
         for (var k = 0u; k < 5u; k++) {
@@ -286,11 +294,11 @@ fn heat_splat(@builtin(global_invocation_id) id: vec3<u32>) {
             continue;
         }
         let ci = cell_index(c);
-        atomicAdd(&face_acc[5u * ci], i32(round(w * cap * t * T_SCALE)));
-        atomicAdd(&face_acc[5u * ci + 1u], i32(round(w * cap * W_SCALE)));
-        atomicAdd(&face_acc[5u * ci + 2u], i32(round(w * ksw * fsolid * W_SCALE)));
-        atomicAdd(&face_acc[5u * ci + 3u], i32(round(w * (1.0 - ksw) * cap * W_SCALE)));
-        atomicAdd(&face_acc[5u * ci + 4u], i32(round(w * ksw * W_SCALE)));
+        atomicAdd(&face_acc[heat_slot(ci)], i32(round(w * cap * t * T_SCALE)));
+        atomicAdd(&face_acc[heat_slot(ci) + 1u], i32(round(w * cap * W_SCALE)));
+        atomicAdd(&face_acc[heat_slot(ci) + 2u], i32(round(w * ksw * fsolid * W_SCALE)));
+        atomicAdd(&face_acc[heat_slot(ci) + 3u], i32(round(w * (1.0 - ksw) * cap * W_SCALE)));
+        atomicAdd(&face_acc[heat_slot(ci) + 4u], i32(round(w * ksw * W_SCALE)));
     }
 }
 
@@ -301,11 +309,11 @@ struct RawCell {
 }
 
 fn raw_cell(ci: u32) -> RawCell {
-    let cap = f32(atomicLoad(&face_acc[5u * ci + 1u])) / W_SCALE;
+    let cap = f32(atomicLoad(&face_acc[heat_slot(ci) + 1u])) / W_SCALE;
     if cap <= 0.0 {
         return RawCell(0.0, false);
     }
-    return RawCell(thermal.misc.x + f32(atomicLoad(&face_acc[5u * ci])) / T_SCALE / cap, true);
+    return RawCell(thermal.misc.x + f32(atomicLoad(&face_acc[heat_slot(ci)])) / T_SCALE / cap, true);
 }
 
 // Sharpening: the particle's temperature less the splat's interpolant at its position (the
@@ -380,14 +388,14 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= cell_total() {
         return;
     }
-    let cap = f32(atomicLoad(&face_acc[5u * i + 1u])) / W_SCALE;
-    let cap_m = f32(atomicLoad(&face_acc[5u * i + 3u])) / W_SCALE;
-    let w_sensible = f32(atomicLoad(&face_acc[5u * i + 4u])) / W_SCALE;
+    let cap = f32(atomicLoad(&face_acc[heat_slot(i) + 1u])) / W_SCALE;
+    let cap_m = f32(atomicLoad(&face_acc[heat_slot(i) + 3u])) / W_SCALE;
+    let w_sensible = f32(atomicLoad(&face_acc[heat_slot(i) + 4u])) / W_SCALE;
     if cap <= 0.0 {
         heat_cell[i] = vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
         return;
     }
-    let t = thermal.misc.x + f32(atomicLoad(&face_acc[5u * i])) / T_SCALE / cap;
+    let t = thermal.misc.x + f32(atomicLoad(&face_acc[heat_slot(i)])) / T_SCALE / cap;
     // the sharpened temperature (the raw splat's where sharpening is off): the solve's
     // temperature of a matter cell, and what the particles relax toward
     var ts = t;
@@ -397,7 +405,7 @@ fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
     atomicStore(&face_acc[sharp_slot(i)], bitcast<i32>(ts));
     var fs = 0.5;
     if w_sensible > 0.0 {
-        fs = clamp(f32(atomicLoad(&face_acc[5u * i + 2u])) / W_SCALE / w_sensible, 0.0, 1.0);
+        fs = clamp(f32(atomicLoad(&face_acc[heat_slot(i) + 2u])) / W_SCALE / w_sensible, 0.0, 1.0);
     }
     let k = mix(thermal.liquid.x, thermal.solid.x, fs);
     // heat capacity per volume from the particles that splat here (exactly what they hold)
