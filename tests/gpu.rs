@@ -702,7 +702,11 @@ fn grid_passes_on_tiles_change_nothing() {
         let mut sim = HeadlessSim::new(&s, Some(settings)).unwrap_or_else(|e| panic!("{e}"));
         sim.advance(14, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         let n0 = sim.rows[0].particles;
-        assert!(sim.rows.iter().all(|r| r.liquid + r.solid == n0 && r.ran("heat")));
+        assert!(
+            sim.rows
+                .iter()
+                .all(|r| r.liquid + r.solid == n0 && r.ran("heat"))
+        );
         let fractions: Vec<f32> = sim.rows.iter().map(|r| r.grid_fraction()).collect();
         (fractions, sim.dumps.last().expect("dump").particles.clone())
     };

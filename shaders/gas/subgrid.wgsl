@@ -20,7 +20,8 @@
     cell_solid, gas_acc, face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims,
     cell_index, cell_coord, cell_total, particle_count, cell_size, clamp_to_walls, face_decode, flag_at, unit,
     is_fluid, burst_gas, hash, FIXED_SCALE, CELL_SOLID, CELL_AIR, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW,
-    C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
+    C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE, grid_coord, owned_face,
+    NO_FACE,
 }
 
 // Mirrors `GpuSubgrid` in src/gas/subgrid.rs.
@@ -102,17 +103,29 @@ fn idle() -> bool {
     return state_u.is_active == 0u;
 }
 
+// Both face passes run on the substep's grid tiles (grid_tile in common.wgsl): the parcels
+// are particles, so their faces lie in them.
 @compute @workgroup_size(64)
-fn subgrid_clear(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
+fn subgrid_clear(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
     if idle() {
         return;
     }
-    if f == 0u {
+    if wg.x == 0u && lid == 0u {
         atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_SUBGRID}u);
     }
-    if f < params.counts.z {
-        atomicStore(&face_acc[gas_acc(f)], 0);
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
+        return;
+    }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            atomicStore(&face_acc[gas_acc(f)], 0);
+        }
     }
 }
 
@@ -179,11 +192,24 @@ fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
 // The drag's reaction joins the liquid's velocity before the pressure solve (walls and
 // static ice stay at rest; faces away from any fluid take nothing).
 @compute @workgroup_size(64)
-fn subgrid_push(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    if f >= params.counts.z || idle() {
+fn subgrid_push(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 || idle() {
         return;
     }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            push_face(f);
+        }
+    }
+}
+
+fn push_face(f: u32) {
     let acc = atomicLoad(&face_acc[gas_acc(f)]);
     if acc == 0 {
         return;

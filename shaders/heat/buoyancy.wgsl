@@ -6,7 +6,7 @@
 // thermal.subcell.w).
 #import phasefluid::common::{
     params, state_u, thermal, face_vel, face_beta, heat_cell, cell_index, CELL_LIQUID, CELL_AIR,
-    face_cells,
+    face_cells, grid_coord, owned_face, NO_FACE,
 }
 
 const MODE_WATER: f32 = 1.0;
@@ -31,12 +31,26 @@ fn relative_density(t_in: f32) -> f32 {
     return -thermal.subcell.w * (t - tr);
 }
 
+// On the substep's grid tiles (grid_tile in common.wgsl): liquid faces lie in them.
 @compute @workgroup_size(64)
-fn thermal_buoyancy(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    if f >= params.counts.z || state_u.dt <= 0.0 {
+fn thermal_buoyancy(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 || state_u.dt <= 0.0 {
         return;
     }
+    for (var k = 0u; k < 6u; k++) {
+        let f = owned_face(c, k);
+        if f != NO_FACE {
+            buoyancy_face(f);
+        }
+    }
+}
+
+fn buoyancy_face(f: u32) {
     let fs = face_cells(f);
     // liquid on one side at least, and the other side liquid or free air (not a wall, static
     // ice or a bubble's gas)

@@ -9,7 +9,7 @@ use bevy::{prelude::*, render::render_resource::ComputePass};
 use super::GasPlan;
 use crate::sim::{
     gpu::{
-        buffers::ARGS_BURST,
+        buffers::{ARGS_BURST, ARGS_GRID},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, Place, StageDef},
@@ -98,10 +98,9 @@ fn subgrid_on(world: &World) -> bool {
 /// Sub-grid bubbles, each substep (`shaders/gas/subgrid.wgsl`): the drag's reaction is
 /// gathered in the faces' gas momentum slots, free after the transfer's blend.
 fn record_subgrid(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
-    let faces = groups(ctx.bufs.faces);
-    ctx.direct(pass, SUBGRID_CLEAR, faces);
+    ctx.indirect(pass, SUBGRID_CLEAR, ARGS_GRID);
     ctx.direct(pass, SUBGRID_MOVE, groups(ctx.particles));
-    ctx.direct(pass, SUBGRID_PUSH, faces);
+    ctx.indirect(pass, SUBGRID_PUSH, ARGS_GRID);
 }
 
 fn releasing(world: &World) -> bool {

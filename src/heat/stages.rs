@@ -9,7 +9,7 @@ use crate::{
     sim::{
         gpu::{
             FluidGpu,
-            buffers::MAX_EMITTERS,
+            buffers::{ARGS_GRID, MAX_EMITTERS},
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
@@ -107,7 +107,7 @@ fn buoyant(world: &World) -> bool {
 
 /// Thermal buoyancy on the liquid's faces (`shaders/heat/buoyancy.wgsl`).
 fn record_buoyancy(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
-    ctx.direct(pass, THERMAL_BUOYANCY, groups(ctx.bufs.faces));
+    ctx.indirect(pass, THERMAL_BUOYANCY, ARGS_GRID);
 }
 
 fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
