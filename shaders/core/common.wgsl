@@ -154,11 +154,13 @@ const C_SUBGRID_RISE: u32 = 63u;
 // (rigid_bodies.wgsl) takes it from the body and zeroes it.
 const C_ICE_PUSH: u32 = 64u;
 const ICE_PUSH_SCALE: f32 = 4096.0;
-// Tiles the grid passes of this substep work on (the last vec4 of the counters, after the
-// ice bodies' slots; see grid_tile)
-const C_GRID_TILES: u32 = #{COUNTER_VEC4S}u * 4u - 4u;
+// Tiles the grid passes of this substep work on (after the ice bodies' slots; see grid_tile)
+const C_GRID_TILES: u32 = #{COUNTER_VEC4S}u * 4u - 16u;
 // most tiles any substep of this frame listed (statistics)
 const C_GRID_TILES_SEEN: u32 = C_GRID_TILES + 1u;
+// the multigrid's live tiles of each level of the solve being set up (multigrid.wgsl
+// mark_live), the last 12 words
+const C_MG_LIVE: u32 = #{COUNTER_VEC4S}u * 4u - 12u;
 
 // Add x to the 64-bit counter (lo, hi) at counters[c], counters[c + 1].
 fn add64(c: u32, x: u32) {

@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
     C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN, FLAG_MULTIGRID,
-    level_count, level_tiles, C_GRID_TILES, C_GRID_TILES_SEEN, C_AIR_CELLS, C_PIN_CELL,
+    level_count, level_tiles, mg_tail_level, C_MG_LIVE, C_GRID_TILES, C_GRID_TILES_SEEN, C_AIR_CELLS, C_PIN_CELL,
 }
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
@@ -183,10 +183,25 @@ fn cg_start(lid: u32, gate: bool, tol: f32, excess: f32) {
     // the blocks kernel listed the active blocks; take the count and reset it for the next solve
     let listed = atomicLoad(&counters[C_CG_BLOCKS]);
     atomicStore(&counters[C_CG_BLOCKS], 0u);
+    // the multigrid's mark_live lists each coarse level's live tiles afresh
+    for (var l = 0u; l < 12u; l++) {
+        atomicStore(&counters[C_MG_LIVE + l], 0u);
+    }
     if !done {
         atomicMax(&counters[C_CG_BLOCKS_SEEN], listed);
     }
     set_solve_args(listed, done);
+}
+
+// After the multigrid's mark_live: each coarse level above the tail sweeps one workgroup
+// per live tile (a solve already done keeps its zeros).
+@compute @workgroup_size(1)
+fn mg_live_args() {
+    let tail = min(mg_tail_level(), level_count());
+    for (var l = 1u; l < tail; l++) {
+        let slot = ARGS_MG + 3u * (l - 1u);
+        args[slot] = select(0u, atomicLoad(&counters[C_MG_LIVE + l]), args[slot] != 0u);
+    }
 }
 
 // Start of a solve inside a substep: skipped when the substep is inactive.

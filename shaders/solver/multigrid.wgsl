@@ -34,9 +34,11 @@
 // however little they hold, and on a software adapter a dispatch costs about as much as a
 // sweep over 30k cells.
 //
-// Where matter is. On a coarse level below the tail, a workgroup (a 4x4x4 tile of the level)
-// works only if an unknown of its level (diagonal > 0) lies within LIVE_REACH cells of its
-// cells (`mark_live`, once per solve, after the coarse operators). Elsewhere every value is
+// Where matter is. On a coarse level below the tail, a 4x4x4 tile of the level is swept
+// only if an unknown of its level (diagonal > 0) lies within LIVE_REACH cells of its cells:
+// `mark_live`, once per solve after the coarse operators, lists those tiles, and
+// `mg_live_args` (control.wgsl) sets the level's sweeps to one workgroup per listed tile, so
+// a sparse level launches no workgroups for its empty tiles. Elsewhere every value is
 // 0 whenever it is read, as a sweep over it would leave it: a cell with no unknown within 3
 // cells has a zero row, no coupling into it, b = 0 and r = 0, and its prolonged x draws only
 // on coarse cells whose children are all within 3 cells, so without unknowns and at 0 after
@@ -45,7 +47,7 @@
 #import phasefluid::common::{
     cg_a, cg_r, cg_z, cg_q, cg_x, cg_p, partials, mg_a, mg_b, mg_x, mg_r, state_u, unit,
     cg_block, cg_block_slot, level_dims, level_cells, level_count, level_offset, level_tiles,
-    mg_tail_level, params, identity_row,
+    mg_tail_level, params, identity_row, counters, C_MG_LIVE,
 }
 
 const NONE: u32 = 0xffffffffu;
@@ -105,8 +107,8 @@ fn b_at(lv: Level, i: u32) -> f32 {
 // See "Where matter is" above.
 const LIVE_REACH: i32 = 3;
 
-// The first of level l's workgroup marks, in the .y of the CG's block list slots (whose .x
-// hold the level-0 tiles): the coarse levels' workgroups together are fewer than the tiles.
+// The first of level l's live tiles, listed in the .y of the CG's block list slots (whose .x
+// hold the level-0 tiles): the coarse levels' tiles together are fewer than the fine ones.
 fn run_base(l: u32) -> u32 {
     var s = 0u;
     for (var m = 1u; m < l; m++) {
@@ -115,13 +117,18 @@ fn run_base(l: u32) -> u32 {
     return s;
 }
 
-fn run_slot(l: u32, wg: u32) -> u32 {
-    return cg_block_slot(run_base(l) + wg);
+fn run_slot(l: u32, k: u32) -> u32 {
+    return cg_block_slot(run_base(l) + k);
 }
 
-// Does workgroup wg of level lv work? (Level 0 runs on the CG's own tiles.)
-fn run_live(lv: Level, wg: u32) -> bool {
-    return lv.l == 0u || partials[run_slot(lv.l, wg)].y != 0.0;
+// The tile workgroup wg of a sweep over level lv works on: on level 0 the CG's (cell_of
+// reads its list), on a coarse level the wg-th of its live tiles (mark_live lists them, and
+// mg_live_args dispatches as many workgroups).
+fn run_tile(lv: Level, wg: u32) -> u32 {
+    if lv.l == 0u {
+        return wg;
+    }
+    return bitcast<u32>(partials[run_slot(lv.l, wg)].y);
 }
 
 // The cell a thread works on at its level (index NONE: none), with its coordinate: on level
@@ -167,10 +174,10 @@ struct Job {
 
 fn job(lid: u32, wg: vec3<u32>, nwg: vec3<u32>) -> Job {
     let lv = level(nwg.y - 1u);
-    if wg.y != nwg.y - 1u || !run_live(lv, wg.x) {
+    if wg.y != nwg.y - 1u {
         return Job(lv, NONE, vec3<i32>(0), false);
     }
-    let at = cell_of(lv, wg.x, lid);
+    let at = cell_of(lv, run_tile(lv, wg.x), lid);
     return Job(lv, at.i, at.c, true);
 }
 
@@ -568,8 +575,9 @@ fn mark_live(
     }
     workgroupBarrier();
     let live = atomicLoad(&live_any) != 0u;
-    if lid == 0u {
-        partials[run_slot(lv.l, wg.x)].y = select(0.0, 1.0, live);
+    if lid == 0u && live {
+        let k = atomicAdd(&counters[C_MG_LIVE + lv.l], 1u);
+        partials[run_slot(lv.l, k)].y = bitcast<f32>(wg.x);
     }
     if !live && at.i != NONE {
         mg_x[lv.off + at.i] = 0.0;

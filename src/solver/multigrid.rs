@@ -75,6 +75,7 @@ crate::kernels! {
     MG_PROLONG => ("multigrid", "prolong"),
     MG_TAIL => ("multigrid", "tail"),
     MG_MARK_LIVE => ("multigrid", "mark_live"),
+    MG_LIVE_ARGS => ("control", "mg_live_args"),
 }
 
 /// Cells per axis of level `l` of a grid of `dims` cells.
@@ -140,14 +141,17 @@ fn slot(l: u32) -> u64 {
 }
 
 /// Build the coarse operators (once per solve, after its start wrote the level slots), then
-/// mark the workgroups of the levels above the tail that hold unknowns: the V-cycle's sweeps
-/// there skip the rest (`mark_live`; the same result, bit for bit).
+/// list the tiles of the levels above the tail that hold unknowns, and dispatch the V-cycle's
+/// sweeps there on those only (`mark_live`, `mg_live_args`; the same result, bit for bit).
 pub fn record_coarsen(ctx: &StageCtx, pass: &mut ComputePass, levels: u32, tail: u32) {
     for l in 1..levels {
         ctx.indirect(pass, MG_COARSEN, slot(l));
     }
     for l in 1..tail.min(levels) {
         ctx.indirect(pass, MG_MARK_LIVE, slot(l));
+    }
+    if tail.min(levels) > 1 {
+        ctx.direct(pass, MG_LIVE_ARGS, 1);
     }
 }
 

@@ -257,8 +257,9 @@ pub struct FluidBuffers {
 
 /// Words of the GPU counters buffer (`counters`, `C_*` in common.wgsl; its uniform view
 /// `counters_u` holds as many, as `COUNTER_VEC4S` vec4s).
-/// The last vec4 holds the grid passes' tile count (`C_GRID_TILES`).
-pub const COUNTER_WORDS: u64 = 64 + 6 * MAX_BODIES as u64 + 4;
+/// Then 4 words for the grid passes' tile count (`C_GRID_TILES`), and the last 12 for the
+/// multigrid's live tiles per level (`C_MG_LIVE`).
+pub const COUNTER_WORDS: u64 = 64 + 6 * MAX_BODIES as u64 + 4 + 12;
 
 /// A storage buffer that some kernels read through a uniform view.
 fn viewed(device: &RenderDevice, label: &str, size: u64) -> Buffer {
