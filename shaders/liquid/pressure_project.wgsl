@@ -20,7 +20,7 @@
     cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
     CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
-    identity_row, grid_coord, owned_face, NO_FACE,
+    identity_row, grid_coord, owned_face, NO_FACE, grid_tile,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
@@ -79,13 +79,20 @@ fn divergence(c: vec3<i32>) -> f32 {
     return d;
 }
 
+// On the substep's grid tiles: outside them every cell is empty, and every solve's assembly
+// (this one, the position correction's, the heat's) gives an empty cell this same identity
+// row and b = 0, so it holds them already.
 @compute @workgroup_size(64)
-fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
+fn assemble(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x < 0 {
         return;
     }
-    let c = cell_coord(i);
+    let i = cell_index(c);
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     let pin = pin_cell();
@@ -298,12 +305,18 @@ fn warm_guess(j: u32) -> f32 {
 // coupled into the solve (its body term J^T M^-1 J x0 would need the coupling's passes
 // too), and where no pressure was kept (the first substep), x0 = 0 and r = b exactly: a
 // cold start, bit for bit.
+// On the substep's grid tiles (grid_tile; see `init_grid` in cg_solve.wgsl for why the rest
+// already holds x0 = 0 and r = b = 0).
 @compute @workgroup_size(64)
-fn warm_start(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    if wg.x >= tile_count() || state_u.is_active == 0u {
+fn warm_start(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if state_u.is_active == 0u {
         return;
     }
-    let i = tile_cell(wg.x, lid);
+    let i = tile_cell(grid_tile(wg.x, nwg.x), lid);
     if i == 0xffffffffu {
         return;
     }
@@ -333,12 +346,18 @@ fn warm_start(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) 
 
 // Keep this substep's solution for the next one's warm start (after the solve; an idle
 // substep keeps what the last active one left).
+// On the grid tiles: a cell outside them is empty, and was empty (so kept 0) when its tile
+// was last listed (sort_particles.wgsl, grid_list).
 @compute @workgroup_size(64)
-fn keep_pressure(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    if wg.x >= tile_count() || state_u.is_active == 0u {
+fn keep_pressure(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if state_u.is_active == 0u {
         return;
     }
-    let i = tile_cell(wg.x, lid);
+    let i = tile_cell(grid_tile(wg.x, nwg.x), lid);
     if i != 0xffffffffu {
         p_last[i] = cg_x[i] / state_u.dt;
     }

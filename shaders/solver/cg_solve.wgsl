@@ -5,7 +5,7 @@
 #import phasefluid::common::{
     cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total, cell_index,
     dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, face_index,
-    face_body, identity_row, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID,
+    face_body, identity_row, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID, grid_tile,
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 
@@ -72,6 +72,30 @@ fn blocks(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
+var<workgroup> wg_busy: atomic<u32>;
+
+// `blocks` on the substep's grid tiles, one workgroup per tile (its 64 cells at once).
+@compute @workgroup_size(64)
+fn blocks_grid(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    if lid == 0u {
+        atomicStore(&wg_busy, select(0u, 1u, (params.walls.w & FLAG_CULL) == 0u));
+    }
+    workgroupBarrier();
+    let b = grid_tile(wg.x, nwg.x);
+    let i = tile_cell(b, lid);
+    if i != 0xffffffffu && cell_active(i) {
+        atomicStore(&wg_busy, 1u);
+    }
+    workgroupBarrier();
+    if lid == 0u && atomicLoad(&wg_busy) != 0u {
+        partials[cg_block_slot(atomicAdd(&counters[C_CG_BLOCKS], 1u))].x = bitcast<f32>(b);
+    }
+}
+
 fn precond(i: u32, r: f32) -> f32 {
     return r / cg_a[i].x;
 }
@@ -123,6 +147,38 @@ fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: ve
 @compute @workgroup_size(64)
 fn init_warm(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
     init_tile(lid, wg.x, true);
+}
+
+// The pressure's solve, each substep, on the substep's grid tiles (grid_tile in common.wgsl)
+// instead of every tile. Outside them every cell is empty, and each solve (the pressure, the
+// position correction, the heat) gives an empty cell the identity row and b = 0, and leaves
+// its x, r, z, p and q at init's 0 (it is no unknown, nor reached by one), so those cells
+// already hold what init would write; only their tiles' partials need init's zeros
+// (`zero_partials`, one thread per tile, first). The block list then comes from the listed
+// tiles (`blocks_grid`): a tile outside them has no unknown.
+@compute @workgroup_size(64)
+fn zero_partials(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < tile_count() {
+        partials[id.x] = vec4<f32>(0.0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn init_grid(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    init_tile(lid, grid_tile(wg.x, nwg.x), false);
+}
+
+@compute @workgroup_size(64)
+fn init_warm_grid(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    init_tile(lid, grid_tile(wg.x, nwg.x), true);
 }
 
 fn p_at(c: vec3<i32>) -> f32 {

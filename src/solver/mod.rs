@@ -11,7 +11,7 @@ use bevy::render::render_resource::ComputePass;
 
 use crate::sim::{
     gpu::{
-        buffers::ARGS_CG,
+        buffers::{ARGS_CG, ARGS_GRID, ARGS_TILES},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, KernelDef},
@@ -27,6 +27,10 @@ crate::kernels! {
     CG_INIT => ("cg_solve", "init"),
     CG_INIT_WARM => ("cg_solve", "init_warm"),
     CG_BLOCKS => ("cg_solve", "blocks"),
+    CG_ZERO_PARTIALS => ("cg_solve", "zero_partials"),
+    CG_INIT_GRID => ("cg_solve", "init_grid"),
+    CG_INIT_WARM_GRID => ("cg_solve", "init_warm_grid"),
+    CG_BLOCKS_GRID => ("cg_solve", "blocks_grid"),
     CG_APPLY => ("cg_solve", "apply"),
     CG_UPDATE_X => ("cg_solve", "update_x"),
     CG_UPDATE_P => ("cg_solve", "update_p"),
@@ -70,13 +74,26 @@ pub fn record_cg(
 ) {
     // one workgroup per 4x4x4 tile (direct: a GPU-skipped substep's init is harmless, its
     // solve is gated off by `start`), then the list of tiles with work, one thread per tile
-    if let Some(w) = warm {
+    if start == CG_START_SUBSTEP {
+        // the pressure, each substep: on the substep's grid tiles (`init_grid` in
+        // cg_solve.wgsl says why the rest needs only its partials zeroed)
+        ctx.indirect(pass, CG_ZERO_PARTIALS, ARGS_TILES);
+        if let Some(w) = warm {
+            ctx.indirect(pass, w, ARGS_GRID);
+            ctx.indirect(pass, CG_INIT_WARM_GRID, ARGS_GRID);
+        } else {
+            ctx.indirect(pass, CG_INIT_GRID, ARGS_GRID);
+        }
+        ctx.indirect(pass, CG_BLOCKS_GRID, ARGS_GRID);
+    } else if let Some(w) = warm {
         ctx.direct(pass, w, ctx.bufs.tiles);
         ctx.direct(pass, CG_INIT_WARM, ctx.bufs.tiles);
     } else {
         ctx.direct(pass, CG_INIT, ctx.bufs.tiles);
     }
-    ctx.direct(pass, CG_BLOCKS, groups(ctx.bufs.tiles));
+    if start != CG_START_SUBSTEP {
+        ctx.direct(pass, CG_BLOCKS, groups(ctx.bufs.tiles));
+    }
     ctx.direct(pass, start, 1);
     let (levels, tail) = (ctx.mg_levels, ctx.mg_tail);
     let iterations = multigrid::budget(iterations, ctx.auto_jacobi, start == CG_START_SUBSTEP);
