@@ -442,6 +442,19 @@ fn owned_face(c: vec3<i32>, k: u32) -> u32 {
     return NO_FACE;
 }
 
+// The faces thread `lid` of grid workgroup `wg` of `nwg` works on: those its cell owns
+// (NO_FACE for the rest, and for all six where the tile overhangs the grid).
+fn grid_faces(wg: u32, nwg: u32, lid: u32) -> array<u32, 6> {
+    var fs = array<u32, 6>(NO_FACE, NO_FACE, NO_FACE, NO_FACE, NO_FACE, NO_FACE);
+    let c = grid_coord(wg, nwg, lid);
+    if c.x >= 0 {
+        for (var k = 0u; k < 6u; k++) {
+            fs[k] = owned_face(c, k);
+        }
+    }
+    return fs;
+}
+
 fn cg_block(k: u32) -> u32 {
     return bitcast<u32>(partials[cg_block_slot(k)].x);
 }

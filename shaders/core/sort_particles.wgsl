@@ -5,7 +5,7 @@
     dynamic_ice, off_grid, gas_on, gas_acc,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
     DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL, C_GRID_TILES, FLAG_CULL, state, partials, cg_block_slot,
-    tile_count, tile_dims, tile_cell, grid_tile, grid_coord, owned_face, NO_FACE,
+    tile_count, tile_dims, tile_cell, grid_tile, grid_coord, grid_faces, NO_FACE,
 }
 
 fn particle_coord(i: u32) -> vec3<i32> {
@@ -49,14 +49,13 @@ fn clear_tiles(
         partials[cg_block_slot(grid_tile(wg.x, nwg.x))].z = 0.0;
     }
     let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
+    if c.x >= 0 {
+        clear_cell(cell_index(c));
     }
-    clear_cell(cell_index(c));
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            clear_face(f);
+        if fs[k] != NO_FACE {
+            clear_face(fs[k]);
         }
     }
 }

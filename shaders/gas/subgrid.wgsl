@@ -20,7 +20,7 @@
     cell_solid, gas_acc, face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims,
     cell_index, cell_coord, cell_total, particle_count, cell_size, clamp_to_walls, face_decode, flag_at, unit,
     is_fluid, burst_gas, hash, FIXED_SCALE, CELL_SOLID, CELL_AIR, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW,
-    C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE, grid_coord, owned_face,
+    C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE, grid_faces,
     NO_FACE,
 }
 
@@ -117,14 +117,10 @@ fn subgrid_clear(
     if wg.x == 0u && lid == 0u {
         atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_SUBGRID}u);
     }
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
-    }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            atomicStore(&face_acc[gas_acc(f)], 0);
+        if fs[k] != NO_FACE {
+            atomicStore(&face_acc[gas_acc(fs[k])], 0);
         }
     }
 }
@@ -197,14 +193,13 @@ fn subgrid_push(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 || idle() {
+    if idle() {
         return;
     }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            push_face(f);
+        if fs[k] != NO_FACE {
+            push_face(fs[k]);
         }
     }
 }

@@ -6,7 +6,7 @@
 // thermal.subcell.w).
 #import phasefluid::common::{
     params, state_u, thermal, face_vel, face_beta, heat_cell, cell_index, CELL_LIQUID, CELL_AIR,
-    face_cells, grid_coord, owned_face, NO_FACE,
+    face_cells, grid_faces, NO_FACE,
 }
 
 const MODE_WATER: f32 = 1.0;
@@ -38,14 +38,13 @@ fn thermal_buoyancy(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 || state_u.dt <= 0.0 {
+    if state_u.dt <= 0.0 {
         return;
     }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            buoyancy_face(f);
+        if fs[k] != NO_FACE {
+            buoyancy_face(fs[k]);
         }
     }
 }

@@ -2,8 +2,7 @@
 // face became known at (0 = fluid or wall); pass k fills unknown faces from faces known
 // before it, so no face reads a value written in the same pass.
 #import phasefluid::common::{
-    params, face_vel, face_valid, face_decode, face_dims, face_index, unit, grid_coord, owned_face,
-    NO_FACE,
+    params, face_vel, face_valid, face_decode, face_dims, face_index, unit, grid_faces, NO_FACE,
 }
 
 // one pipeline per layer; LAYER comes from Rust as a shader def
@@ -15,14 +14,10 @@ fn extrapolate(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
-    }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE && face_valid[f] == 0xffffu {
-            extrapolate_face(f);
+        if fs[k] != NO_FACE && face_valid[fs[k]] == 0xffffu {
+            extrapolate_face(fs[k]);
         }
     }
 }

@@ -1,6 +1,6 @@
 // Stage 4: gravity and external forces on faces next to liquid or gas.
 #import phasefluid::common::{
-    params, state, face_vel, CELL_SOLID, is_fluid, face_cells, grid_coord, owned_face, NO_FACE,
+    params, state, face_vel, CELL_SOLID, is_fluid, face_cells, grid_faces, NO_FACE,
 }
 
 @compute @workgroup_size(64)
@@ -9,14 +9,10 @@ fn gravity(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
-    }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            gravity_face(f);
+        if fs[k] != NO_FACE {
+            gravity_face(fs[k]);
         }
     }
 }

@@ -20,7 +20,7 @@
     cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
     CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
-    identity_row, grid_coord, owned_face, NO_FACE, grid_tile,
+    identity_row, grid_faces, grid_coord, NO_FACE, grid_tile,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
@@ -252,14 +252,10 @@ fn gradient(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
-    }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            gradient_face(f);
+        if fs[k] != NO_FACE {
+            gradient_face(fs[k]);
         }
     }
 }

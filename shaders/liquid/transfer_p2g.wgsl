@@ -8,7 +8,7 @@
     FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
     CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
     off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
-    grid_coord, owned_face, NO_FACE,
+    grid_faces, grid_coord, NO_FACE,
 }
 #import phasefluid::two_phase::liquid_fraction
 
@@ -157,14 +157,10 @@ fn normalize(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
-    }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            normalize_face(f);
+        if fs[k] != NO_FACE {
+            normalize_face(fs[k]);
         }
     }
 }
@@ -214,14 +210,10 @@ fn blend_gas(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
-        return;
-    }
+    let fs = grid_faces(wg.x, nwg.x, lid);
     for (var k = 0u; k < 6u; k++) {
-        let f = owned_face(c, k);
-        if f != NO_FACE {
-            blend_gas_face(f);
+        if fs[k] != NO_FACE {
+            blend_gas_face(fs[k]);
         }
     }
 }
