@@ -196,8 +196,8 @@ fn recount(
 // The grid passes' tiles (grid_tile in common.wgsl), after the scatter. A tile is occupied
 // where a particle on the grid (of any phase) lies in it (`count` marks it, in the .z of its
 // block-list slot, which `clear` zeroes; the .y is scratch here, which the multigrid writes
-// afresh in every solve before it reads it). `grid_list`: a tile is listed where an occupied
-// tile lies within
+// afresh in every solve before it reads it). `grid_near_x`, `grid_near_y` and `grid_list`
+// widen the marks one axis at a time: a tile is listed where an occupied tile lies within
 // `grid_reach()` tiles (Chebyshev), or every tile in the first frame or without culling.
 //
 // Why the tiles left out change no particle, bit for bit. A particle lies at least
@@ -205,7 +205,10 @@ fn recount(
 // 2 cells of its path (the transfers' stencils), and its path is at most about cfl cells
 // long (the CFL step is sized from the last substep's speeds, so allow 2 cfl). Inside the
 // listed tiles every face and cell is recomputed each substep from the accumulators, which
-// `clear` zeroes on the whole grid; only a listed face next to an unlisted one may read a
+// are zero wherever no splat reached since the last clear (`clear_tiles` clears the last
+// substep's tiles, which cover every splat since; the frame's end clears the whole grid
+// before its own splats, which its next substep's tiles cover), and the heat keeps its own
+// words apart (heat_slot); only a listed face next to an unlisted one may read a
 // stale value there, in the extrapolation (one face deeper per layer) and in the
 // classification's neighbour test (one cell). So the stale values reach no particle while
 // 4 grid_reach() >= 2 ceil(cfl) + layers + 3. What an unlisted tile holds is what the
@@ -213,8 +216,10 @@ fn recount(
 // the whole grid: its cells were last classified when no particle was in them (a tile with
 // particles stays listed the substep after, since no particle crosses 4 grid_reach() cells
 // in one), so they are air, as the whole grid makes empty cells; its faces hold no
-// particle weight, so their ice share is 0 (face_beta 1). The first frame lists every tile,
-// so that no buffer's initial zeros stand in for that.
+// particle weight, so their ice share is 0 (face_beta 1); every solve gives their cells the
+// identity row and leaves their CG vectors at 0 (cg_solve.wgsl, init_grid). The first frame
+// lists every tile, so that no buffer's initial zeros stand in for that.
+
 // Reach of the grid tiles, in tiles (see above).
 fn grid_reach() -> i32 {
     let cells = 2.0 * ceil(params.solver.y) + f32(params.walls.z) + 3.0;
