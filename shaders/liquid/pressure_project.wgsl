@@ -20,7 +20,7 @@
     cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
     CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
-    identity_row, grid_faces, grid_coord, NO_FACE, grid_tile,
+    identity_row, grid_tile,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
@@ -79,20 +79,15 @@ fn divergence(c: vec3<i32>) -> f32 {
     return d;
 }
 
-// On the substep's grid tiles: outside them every cell is empty, and every solve's assembly
-// (this one, the position correction's, the heat's) gives an empty cell this same identity
-// row and b = 0, so it holds them already.
+// Over the whole grid: with the tile list (in `partials`) this kernel would bind 9 storage
+// buffers, past WebGPU's default 8 per stage.
 @compute @workgroup_size(64)
-fn assemble(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let c = grid_coord(wg.x, nwg.x, lid);
-    if c.x < 0 {
+fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= cell_total() {
         return;
     }
-    let i = cell_index(c);
+    let c = cell_coord(i);
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     let pin = pin_cell();
@@ -246,17 +241,11 @@ fn solution_at(c: vec3<i32>) -> f32 {
     return cg_x[cell_index(c)];
 }
 
+// Over every face, like `assemble` (the tile list would make it 9 storage buffers).
 @compute @workgroup_size(64)
-fn gradient(
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-) {
-    let fs = grid_faces(wg.x, nwg.x, lid);
-    for (var k = 0u; k < 6u; k++) {
-        if fs[k] != NO_FACE {
-            gradient_face(fs[k]);
-        }
+fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < params.counts.z {
+        gradient_face(id.x);
     }
 }
 
