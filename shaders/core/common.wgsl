@@ -418,13 +418,32 @@ fn grid_tile(wg: u32, nwg: u32) -> u32 {
     return bitcast<u32>(partials[cg_block_slot(wg)].w);
 }
 
-// Cell of thread `lid` of grid workgroup `wg` of `nwg`; x = -1 where the tile overhangs the grid.
-fn grid_coord(wg: u32, nwg: u32, lid: u32) -> vec3<i32> {
-    let c = tile_coord(grid_tile(wg, nwg), lid);
+// The same list, copied into the words of face_acc after the faces', the gas's and the
+// heat's: for the kernels that bind face_acc but not partials, and have no storage binding
+// to spare under WebGPU's default 8 (the pressure's assembly and gradient).
+fn grid_list_word(k: u32) -> u32 {
+    return (FACE_ACC + 2u) * params.counts.z + 11u * cell_total() + k;
+}
+
+fn grid_tile_acc(wg: u32, nwg: u32) -> u32 {
+    if nwg >= tile_count() {
+        return wg;
+    }
+    return u32(atomicLoad(&face_acc[grid_list_word(wg)]));
+}
+
+// Cell of thread `lid` of tile `t`; x = -1 where the tile overhangs the grid.
+fn tile_cell_coord(t: u32, lid: u32) -> vec3<i32> {
+    let c = tile_coord(t, lid);
     if any(c >= params.dims.xyz) {
         return vec3<i32>(-1);
     }
     return vec3<i32>(c);
+}
+
+// Cell of thread `lid` of grid workgroup `wg` of `nwg`; x = -1 where the tile overhangs the grid.
+fn grid_coord(wg: u32, nwg: u32, lid: u32) -> vec3<i32> {
+    return tile_cell_coord(grid_tile(wg, nwg), lid);
 }
 
 // Face k (0..5) that cell c owns: its low face on axis k (k < 3) and, on the grid's high side
@@ -445,8 +464,12 @@ fn owned_face(c: vec3<i32>, k: u32) -> u32 {
 // The faces thread `lid` of grid workgroup `wg` of `nwg` works on: those its cell owns
 // (NO_FACE for the rest, and for all six where the tile overhangs the grid).
 fn grid_faces(wg: u32, nwg: u32, lid: u32) -> array<u32, 6> {
+    return cell_faces(grid_coord(wg, nwg, lid));
+}
+
+// The faces cell c owns (all NO_FACE where c.x < 0).
+fn cell_faces(c: vec3<i32>) -> array<u32, 6> {
     var fs = array<u32, 6>(NO_FACE, NO_FACE, NO_FACE, NO_FACE, NO_FACE, NO_FACE);
-    let c = grid_coord(wg, nwg, lid);
     if c.x >= 0 {
         for (var k = 0u; k < 6u; k++) {
             fs[k] = owned_face(c, k);

@@ -5,7 +5,7 @@
     dynamic_ice, off_grid, gas_on, gas_acc,
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
     DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL, C_GRID_TILES, FLAG_CULL, state, partials, cg_block_slot,
-    tile_count, tile_dims, tile_cell, grid_tile, grid_coord, grid_faces, NO_FACE,
+    tile_count, tile_dims, tile_cell, grid_tile, grid_coord, grid_faces, NO_FACE, grid_list_word,
 }
 
 fn particle_coord(i: u32) -> vec3<i32> {
@@ -270,7 +270,9 @@ fn grid_list(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let all = (params.walls.w & FLAG_CULL) == 0u || state.step == 0u;
     if all || near_along(t, 2u, 2u) {
-        partials[cg_block_slot(atomicAdd(&counters[C_GRID_TILES], 1u))].w = bitcast<f32>(t);
+        let k = atomicAdd(&counters[C_GRID_TILES], 1u);
+        partials[cg_block_slot(k)].w = bitcast<f32>(t);
+        atomicStore(&face_acc[grid_list_word(k)], i32(t));
     } else {
         // an unlisted tile holds no particle: it is free air (classify counts the rest)
         atomicAdd(&counters[C_AIR_CELLS], 1u);

@@ -20,7 +20,7 @@
     cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
     face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
     CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
-    identity_row, grid_tile,
+    identity_row, grid_tile, grid_tile_acc, tile_cell_coord, cell_faces, NO_FACE,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}
@@ -79,15 +79,21 @@ fn divergence(c: vec3<i32>) -> f32 {
     return d;
 }
 
-// Over the whole grid: with the tile list (in `partials`) this kernel would bind 9 storage
-// buffers, past WebGPU's default 8 per stage.
+// On the substep's grid tiles (the list's copy in face_acc: partials would be a 9th storage
+// binding). Outside them every cell is empty, and every solve's assembly (this one, the
+// position correction's, the heat's) gives an empty cell this same identity row and b = 0,
+// so it holds them already.
 @compute @workgroup_size(64)
-fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
+fn assemble(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = tile_cell_coord(grid_tile_acc(wg.x, nwg.x), lid);
+    if c.x < 0 {
         return;
     }
-    let c = cell_coord(i);
+    let i = cell_index(c);
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     let pin = pin_cell();
@@ -241,11 +247,18 @@ fn solution_at(c: vec3<i32>) -> f32 {
     return cg_x[cell_index(c)];
 }
 
-// Over every face, like `assemble` (the tile list would make it 9 storage buffers).
+// On the grid tiles, like `assemble` (through the list's copy in face_acc).
 @compute @workgroup_size(64)
-fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x < params.counts.z {
-        gradient_face(id.x);
+fn gradient(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let fs = cell_faces(tile_cell_coord(grid_tile_acc(wg.x, nwg.x), lid));
+    for (var k = 0u; k < 6u; k++) {
+        if fs[k] != NO_FACE {
+            gradient_face(fs[k]);
+        }
     }
 }
 

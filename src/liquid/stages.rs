@@ -9,7 +9,7 @@ use crate::{
     ice::stages::{IcePlan, record_coupling_response, record_coupling_velocity, record_measure},
     sim::{
         gpu::{
-            buffers::{ARGS_CELLS, ARGS_FACES, ARGS_GRID, ARGS_PARTICLES},
+            buffers::{ARGS_GRID, ARGS_PARTICLES},
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
@@ -176,7 +176,7 @@ fn record_pressure(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     if ice.rigid {
         record_measure(ctx, pass);
     }
-    ctx.indirect(pass, PRESSURE_ASSEMBLE, ARGS_CELLS);
+    ctx.indirect(pass, PRESSURE_ASSEMBLE, ARGS_GRID);
     let coupling: &dyn Fn(&StageCtx, &mut ComputePass) = &record_coupling_response;
     let before_apply = ice.coupled.then_some(coupling);
     let warm = plan.warm_start.then_some(PRESSURE_WARM_START);
@@ -195,7 +195,7 @@ fn record_pressure(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     if ice.coupled {
         record_coupling_velocity(ctx, pass);
     }
-    ctx.indirect(pass, PRESSURE_GRADIENT, ARGS_FACES);
+    ctx.indirect(pass, PRESSURE_GRADIENT, ARGS_GRID);
 }
 
 fn record_extrapolate(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {

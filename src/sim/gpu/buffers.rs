@@ -335,8 +335,9 @@ impl FluidBuffers {
             ("face_vel", 4 * faces),
             ("face_old", 4 * faces),
             // 4 accumulators per face (FACE_ACC in common.wgsl), then 2 per face for the gas,
-            // then the heat stage's 11 per cell (heat_slot in heat_transfer.wgsl)
-            ("face_acc", 24 * faces + 44 * cells),
+            // then the heat stage's 11 per cell (heat_slot in heat_transfer.wgsl), then a copy
+            // of the grid tiles' list (grid_tile_acc in common.wgsl)
+            ("face_acc", 24 * faces + 44 * cells + 4 * tiles),
             ("face_valid", 4 * faces),
             // all particles, then gas particles, per cell
             ("cell_count", 8 * cells),
