@@ -405,8 +405,8 @@ fn tile_cell(t: u32, lid: u32) -> u32 {
 // The grid passes' tiles (issue #15 item 3). Each substep, after the sort, `grid_list`
 // (sort_particles.wgsl) lists the tiles within `grid_reach()` tiles of a particle, in the .w
 // of the CG's block-list slots, and the per-cell and per-face passes of the substep (the
-// transfer's normalisation, classification, gravity, the pressure solve's set-up, extrapolation)
-// run one workgroup per listed tile (`ARGS_GRID`). A dispatch of every tile (the
+// transfer's normalisation, classification, gravity, the pressure solve's assembly and
+// set-up, the pressure gradient, extrapolation) run one workgroup per listed tile (`ARGS_GRID`). A dispatch of every tile (the
 // once-a-frame stages' direct ones, or a full list) takes tile k as workgroup k: any order of
 // the tiles gives the same bits, since these passes write each cell or face from values no
 // other thread of the pass writes. Why the tiles left out are never read where it matters is

@@ -511,13 +511,12 @@ pub fn markdown(
              temperature with no emitter, the rigid stage without ice bodies); every CG \
              solve (pressure, position correction, heat) works only on the 4×4×4 tiles that \
              hold an unknown; and the substeps' grid passes (the sort's clear and recount, the \
-             transfer's normalisation, classification, gravity, the pressure solve's set-up, \
-             extrapolation, thermal buoyancy) work only on \
+             transfer's normalisation, classification, gravity, the pressure solve's assembly \
+             and set-up, the pressure gradient, extrapolation, thermal buoyancy) work only on \
              the tiles within a reach of a particle (2 tiles at CFL 1; all of them in the first \
              frame). \"grid stages\" sums the stages made mostly of those passes ({}; with \
-             their particle passes: the sort's count and scatter, the splat). The pressure \
-             assembly and gradient, and the once-a-frame stages (position correction, heat, \
-             statistics), still cover the whole grid.",
+             their particle passes: the sort's count and scatter, the splat). The once-a-frame \
+             stages (position correction, heat, statistics) still cover the whole grid.",
             GRID_STAGES.join(", ")
         );
     }
