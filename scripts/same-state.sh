@@ -12,8 +12,9 @@
 # README's test build, builds the runner with the same dependency features as the tests, so
 # nothing else is rebuilt), so the check costs
 # two crate builds and 2 x 5 short runs. With BASE_BIN=path, that runner is used as the base
-# instead of building one. SCENES="melting freezing" compares only those scenes (default: every
-# shipped one). Exit status 0 only when every scene matches.
+# instead of building one, and NEW_BIN=path likewise for the working tree's (a release build
+# of it, say: the GPU work is the same). SCENES="melting freezing" compares only those scenes
+# (default: every shipped one). Exit status 0 only when every scene matches.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 base=${1:-HEAD}
@@ -36,9 +37,13 @@ else
     git worktree remove --force "$wt"
 fi
 
-echo "== building the runner from the working tree"
-cargo test --quiet --no-run --features viewer >/dev/null 2>&1 || cargo test --no-run --features viewer
-cp target/debug/phasefluid "$work/phasefluid-new"
+if [ -n "${NEW_BIN:-}" ]; then
+    [ "$NEW_BIN" -ef "$work/phasefluid-new" ] || cp "$NEW_BIN" "$work/phasefluid-new"
+else
+    echo "== building the runner from the working tree"
+    cargo test --quiet --no-run --features viewer >/dev/null 2>&1 || cargo test --no-run --features viewer
+    cp target/debug/phasefluid "$work/phasefluid-new"
+fi
 
 status=0
 printf '%-16s %-10s %-66s %s\n' scene particles "sha256 (base)" result

@@ -725,6 +725,62 @@ fn grid_passes_on_tiles_change_nothing() {
     }
 }
 
+/// The once-a-frame stages (position correction, heat, statistics) work on the last
+/// substep's grid tiles too, and the heat resets the cells of a tile that has left them
+/// (`heat_reset` in heat_transfer.wgsl): the thermal buoyancy of the next frame reads
+/// `heat_cell` on its own tiles, and where a tile last held matter frames ago it must read
+/// what the whole grid would hold there now (an empty cell), not that old temperature. Two
+/// warm blobs fall down a narrow column, 0.8 m apart, with the tiles' reach at its smallest
+/// (CFL 2 with one extrapolation layer: 2 tiles): the lower one leaves a tile's reach within
+/// a frame, and the upper one falls into that tile frames later. With culling and without,
+/// the particles are the same, bit for bit. Measured at this commit: with `heat_reset` left
+/// out, they first differ at frame 34.
+#[test]
+fn once_a_frame_stages_on_tiles_change_nothing() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.025, 1.7, 0.025), resolution: (4, 272, 4), capacity: 4000,
+                   materials: (thermal_buoyancy: Some(Water))),
+          solver: (frame_dt: 0.0166666667, cfl: 2.0, max_substeps: 8, extrapolation_layers: 1),
+          bodies: [LiquidBox(min: (0.0, 0.80, 0.0), max: (0.025, 0.85, 0.025), temperature: 333.15),
+                   LiquidBox(min: (0.0, 1.60, 0.0), max: (0.025, 1.65, 0.025), temperature: 313.15)])",
+    );
+    let frames = 36;
+    let run = |cull: bool| {
+        let mut settings = s.solver.clone();
+        settings.cull_idle_stages = cull;
+        settings.dump_every = frames;
+        let mut sim = HeadlessSim::new(&s, Some(settings)).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(frames, |_| {})
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            sim.rows.iter().all(|r| r.ran("heat")),
+            "the heat runs every frame"
+        );
+        let fastest = sim.rows.iter().map(|r| r.max_speed).fold(0.0, f32::max);
+        (
+            fastest,
+            sim.rows.clone(),
+            sim.dumps.last().expect("dump").particles.clone(),
+        )
+    };
+    let (fastest, culled, a) = run(true);
+    let (_, _, b) = run(false);
+    // 2 tiles (8 cells of 6.25 mm) a frame: the lower blob outruns the tiles' reach
+    assert!(
+        fastest * (1.0 / 60.0) > 8.0 * 0.00625,
+        "the blobs fall fast enough to leave a tile's reach within a frame: {fastest} m/s"
+    );
+    assert!(
+        culled[1..].iter().all(|r| r.grid_fraction() < 0.5),
+        "the tiles follow the two blobs"
+    );
+    assert_eq!(a.len(), b.len());
+    for (p, q) in a.iter().zip(&b) {
+        assert_eq!(p, q, "working on tiles changed a particle");
+    }
+}
+
 /// Water under a trapped layer of gas at 1000:1, from a jittered start, in a closed box with
 /// no free air (the pressure problem is pure Neumann): it stays at rest, max|u| <= 0.05
 /// sqrt(gH) over the last quarter of 0.5 s (issue #16's tolerance, for 5 s in `validate`),

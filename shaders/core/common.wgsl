@@ -425,6 +425,16 @@ fn grid_list_word(k: u32) -> u32 {
     return (FACE_ACC + 2u) * params.counts.z + 11u * cell_total() + k;
 }
 
+// A word of flags per tile after the list's copy: TILE_LISTED, which grid_list sets on the
+// tiles it lists and clears on the rest (so between substeps it says whether a tile is in
+// the last active substep's list), and TILE_HEAT (heat_transfer.wgsl, heat_reset).
+fn tile_flags_word(t: u32) -> u32 {
+    return grid_list_word(tile_count()) + t;
+}
+
+const TILE_LISTED: i32 = 1;
+const TILE_HEAT: i32 = 2;
+
 fn grid_tile_acc(wg: u32, nwg: u32) -> u32 {
     if nwg >= tile_count() {
         return wg;

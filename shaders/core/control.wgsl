@@ -25,6 +25,8 @@ const ARGS_TILES: u32 = 51u;
 const ARGS_GRID: u32 = 54u;
 // the last substep's grid tiles, for the sort's clear
 const ARGS_CLEAR: u32 = 57u;
+// the once-a-frame stages' grid tiles (end_args)
+const ARGS_END: u32 = 60u;
 
 fn groups(n: u32) -> u32 {
     return (n + 63u) / 64u;
@@ -124,6 +126,18 @@ fn grid_args() {
     let n = select(0u, atomicLoad(&counters[C_GRID_TILES]), state.is_active != 0u);
     set_args(ARGS_GRID, n);
     atomicMax(&counters[C_GRID_TILES_SEEN], n);
+}
+
+// First of the once-a-frame stages (the position correction's frame sort): they run on the
+// last active substep's grid tiles. An idle substep zeroes ARGS_GRID but leaves the list and
+// its count (substep_begin returns first), and the first frame lists every tile. Every
+// particle lies within them by the substeps' margin less one substep's path and the
+// correction's half-cell shift, which leaves 3.5 cells at least (grid_reach in
+// sort_particles.wgsl): the heat's splat, its neighbour reads and the correction's stencils
+// need no more.
+@compute @workgroup_size(1)
+fn end_args() {
+    set_args(ARGS_END, atomicLoad(&counters[C_GRID_TILES]));
 }
 
 var<workgroup> red: array<vec3<f32>, 64>;

@@ -6,6 +6,7 @@
     to_grid, dims, cell_index, cell_total, particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS,
     DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL, C_GRID_TILES, FLAG_CULL, state, partials, cg_block_slot,
     tile_count, tile_dims, tile_cell, grid_tile, grid_coord, grid_faces, NO_FACE, grid_list_word,
+    tile_flags_word, TILE_LISTED,
 }
 
 fn particle_coord(i: u32) -> vec3<i32> {
@@ -17,28 +18,11 @@ fn particle_cell(i: u32) -> u32 {
     return cell_index(particle_coord(i));
 }
 
-// Zero the per-cell counters and the particle-to-grid accumulators: `clear` on the whole
-// grid (the once-a-frame sort), `clear_tiles` on the last substep's grid tiles, the only
-// place where the accumulators can be other than zero (every particle-to-grid splat of a
+// Zero the per-cell counters and the particle-to-grid accumulators on the last substep's grid
+// tiles, the only place where they can be other than zero: every particle-to-grid splat of a
 // substep or of the frame's end lands within 2 cells of particles that the substep's tiles
-// reach by more than that; see grid_list).
-@compute @workgroup_size(64)
-fn clear(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i < cell_total() {
-        clear_cell(i);
-    }
-    if i < tile_count() {
-        partials[cg_block_slot(i)].z = 0.0;
-    }
-    if i == 0u {
-        clear_counters();
-    }
-    if i < params.counts.z {
-        clear_face(i);
-    }
-}
-
+// reach by more than that (see grid_list). The sort runs it on ARGS_CLEAR (every tile in the
+// first frame), the frame's end on ARGS_END (clear_marks).
 @compute @workgroup_size(64)
 fn clear_tiles(
     @builtin(local_invocation_index) lid: u32,
@@ -58,14 +42,6 @@ fn clear_tiles(
             clear_face(fs[k]);
         }
     }
-}
-
-// The classification that follows counts these afresh (substep_begin zeroes them for
-// `clear_tiles`, and the tile count, which the frame's end leaves as it is: the next
-// substep clears those tiles).
-fn clear_counters() {
-    atomicStore(&counters[C_AIR_CELLS], 0u);
-    atomicStore(&counters[C_PIN_CELL], 0xffffffffu);
 }
 
 fn clear_cell(i: u32) {
@@ -195,7 +171,7 @@ fn recount(
 
 // The grid passes' tiles (grid_tile in common.wgsl), after the scatter. A tile is occupied
 // where a particle on the grid (of any phase) lies in it (`count` marks it, in the .z of its
-// block-list slot, which `clear` zeroes; the .y is scratch here, which the multigrid writes
+// block-list slot, which `clear_tiles` and `clear_marks` zero; the .y is scratch here, which the multigrid writes
 // afresh in every solve before it reads it). `grid_near_x`, `grid_near_y` and `grid_list`
 // widen the marks one axis at a time: a tile is listed where an occupied tile lies within
 // `grid_reach()` tiles (Chebyshev), or every tile in the first frame or without culling.
@@ -206,18 +182,20 @@ fn recount(
 // long (the CFL step is sized from the last substep's speeds, so allow 2 cfl). Inside the
 // listed tiles every face and cell is recomputed each substep from the accumulators, which
 // are zero wherever no splat reached since the last clear (`clear_tiles` clears the last
-// substep's tiles, which cover every splat since; the frame's end clears the whole grid
+// substep's tiles, which cover every splat since; the frame's end clears the same tiles
 // before its own splats, which its next substep's tiles cover), and the heat keeps its own
 // words apart (heat_slot); only a listed face next to an unlisted one may read a
 // stale value there, in the extrapolation (one face deeper per layer) and in the
 // classification's neighbour test (one cell). So the stale values reach no particle while
 // 4 grid_reach() >= 2 ceil(cfl) + layers + 3. What an unlisted tile holds is what the
-// whole grid would hold there where the assembly and the once-a-frame stages read it over
-// the whole grid: its cells were last classified when no particle was in them (a tile with
+// whole grid would hold there where a pass over the whole grid reads it (the multigrid's
+// coarsening, the statistics): its cells were last classified when no particle was in them (a tile with
 // particles stays listed the substep after, since no particle crosses 4 grid_reach() cells
 // in one), so they are air, as the whole grid makes empty cells; its faces hold no
 // particle weight, so their ice share is 0 (face_beta 1); every solve gives their cells the
-// identity row and leaves their CG vectors at 0 (cg_solve.wgsl, init_grid). The first frame
+// identity row and leaves their CG vectors at 0 (cg_solve.wgsl, init_grid); the once-a-frame
+// stages run on the last substep's tiles too (end_args in control.wgsl), and the heat resets
+// what it wrote on tiles that have left them (heat_reset). The first frame
 // lists every tile, so that no buffer's initial zeros stand in for that.
 
 // Reach of the grid tiles, in tiles (see above).
@@ -273,8 +251,22 @@ fn grid_list(@builtin(global_invocation_id) id: vec3<u32>) {
         let k = atomicAdd(&counters[C_GRID_TILES], 1u);
         partials[cg_block_slot(k)].w = bitcast<f32>(t);
         atomicStore(&face_acc[grid_list_word(k)], i32(t));
+        atomicOr(&face_acc[tile_flags_word(t)], TILE_LISTED);
     } else {
         // an unlisted tile holds no particle: it is free air (classify counts the rest)
         atomicAdd(&counters[C_AIR_CELLS], 1u);
+        atomicAnd(&face_acc[tile_flags_word(t)], ~TILE_LISTED);
+    }
+}
+
+// The frame's end clears the tiles' occupancy marks everywhere (grid_near_y leaves its
+// y-widened marks on tiles it does not list), then the accumulators on the last substep's
+// tiles (clear_tiles on ARGS_END): nothing outside them was splatted since they were last
+// cleared. The counters C_AIR_CELLS and C_PIN_CELL that the classification adds to are
+// left as they are: only the pressure reads them, after substep_begin has reset them.
+@compute @workgroup_size(64)
+fn clear_marks(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < tile_count() {
+        partials[cg_block_slot(id.x)].z = 0.0;
     }
 }

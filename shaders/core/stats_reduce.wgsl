@@ -4,7 +4,7 @@
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, bodies, body_slots, counters, partials, p_vel, p_phase, p_pos, p_temp, cell_weight, cell_count,
     cell_total, cell_coord, cell_index, in_grid, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS,
-    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_GRID_TILES_SEEN, tile_count, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
+    C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_GRID_TILES_SEEN, tile_count, grid_tile, tile_cell_coord, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW, PHASE_BURST, C_BURST, gas_ratio, C_BUBBLES, C_BUBBLE_CELLS, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
 }
 
 @group(3) @binding(1) var<storage, read_write> stats_out: array<u32>;
@@ -111,16 +111,32 @@ fn block_density(c: vec3<i32>) -> f32 {
     return sum / n / FIXED_SCALE / params.material.z;
 }
 
-// partials[offset + wg] = (fill volume in cells, the same at the 3-cell scale: density less
+// partials[offset + tile] = (fill volume in cells, the same at the 3-cell scale: density less
 // the over-density of the 3x3x3 block mean, so sampling noise of the particles within a few
-// cells does not read as lost volume)
+// cells does not read as lost volume), on the frame's grid tiles (ARGS_END). A cell outside
+// them adds exactly 0 to both (no weight within a cell of it), so its tile's slot keeps the
+// zero that stats_zero_tiles writes first, and stats_finish's fixed-order sum over every
+// tile's slot is the same, bit for bit, as over every tile's cells.
 @compute @workgroup_size(64)
-fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    let i = id.x;
+fn stats_zero_tiles(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < tile_count() {
+        partials[2u * groups(particle_count()) + id.x] = vec4<f32>(0.0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn stats_cells(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let t = grid_tile(wg.x, nwg.x);
+    let c = tile_cell_coord(t, lid);
     var v = vec2<f32>(0.0);
-    if i < cell_total() {
+    if c.x >= 0 {
+        let i = cell_index(c);
         let w = f32(atomicLoad(&cell_weight[i])) / FIXED_SCALE / params.material.z;
-        v = vec2<f32>(min(w, 1.0), w - max(block_density(cell_coord(i)) - 1.0, 0.0));
+        v = vec2<f32>(min(w, 1.0), w - max(block_density(c) - 1.0, 0.0));
         if atomicLoad(&cell_count[i]) > 0u {
             atomicAdd(&counters[C_OCCUPIED], 1u);
         }
@@ -134,14 +150,14 @@ fn stats_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invo
         workgroupBarrier();
     }
     if lid == 0u {
-        partials[2u * groups(particle_count()) + wg.x] = vec4<f32>(red[0], 0.0, 0.0);
+        partials[2u * groups(particle_count()) + t] = vec4<f32>(red[0], 0.0, 0.0);
     }
 }
 
 @compute @workgroup_size(64)
 fn stats_finish(@builtin(local_invocation_index) lid: u32) {
     let pg = groups(particle_count());
-    let cg = groups(cell_total());
+    let cg = tile_count();
     var a = vec4<f32>(0.0);
     var b = vec4<f32>(0.0);
     for (var i = lid; i < pg; i += 64u) {

@@ -18,7 +18,7 @@
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
     cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
     counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed, is_gas,
-    gas_ratio, FACE_ACC,
+    gas_ratio, FACE_ACC, grid_coord, tile_cell, tile_count, tile_flags_word, TILE_LISTED, TILE_HEAT,
 }
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
@@ -72,22 +72,71 @@ fn kernel(d2: f32) -> f32 {
     return max(0.0, 1.0 - d2 / (r * r));
 }
 
+// Each heat substep, first: the stage ran, and the range of the particles' temperatures
+// starts afresh (heat_splat widens it).
+@compute @workgroup_size(1)
+fn heat_begin() {
+    atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_HEAT}u);
+    atomicStore(&counters[C_T_MIN], 0x7f7fffffu);
+    atomicStore(&counters[C_T_MAX], 0u);
+}
+
+// The grid passes run on the frame's grid tiles (ARGS_END: the last active substep's, which
+// every particle's splat and update stay within; end_args in control.wgsl). Outside them no
+// cell holds matter, so heat_cells would make it the empty cell (none_cell), heat_assemble
+// its identity row, and heat_front nothing. The accumulators are cleared here before each
+// splat, and nothing reads them outside the tiles; the empty cells are what heat_reset keeps.
 @compute @workgroup_size(64)
-fn heat_clear(@builtin(global_invocation_id) id: vec3<u32>) {
-    let c = id.x;
-    if c == 0u {
-        atomicOr(&counters[C_STAGES_RUN], 1u << #{STAGE_HEAT}u);
-        atomicStore(&counters[C_T_MIN], 0x7f7fffffu);
-        atomicStore(&counters[C_T_MAX], 0u);
+fn heat_clear(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let cc = grid_coord(wg.x, nwg.x, lid);
+    if cc.x < 0 {
+        return;
     }
-    if c < cell_total() {
-        for (var k = 0u; k < 5u; k++) {
-            atomicStore(&face_acc[heat_slot(c) + k], 0);
+    let c = cell_index(cc);
+    for (var k = 0u; k < 5u; k++) {
+        atomicStore(&face_acc[heat_slot(c) + k], 0);
+    }
+    atomicStore(&face_acc[sharp_slot(c)], 0);
+    for (var k = 0u; k < 5u; k++) {
+        atomicStore(&face_acc[group_slot(c, k)], 0);
+    }
+}
+
+// What heat_cells makes of a cell that holds no matter: free air at the air temperature.
+fn none_cell() -> vec4<f32> {
+    return vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
+}
+
+// Once a frame, before the heat substeps, one thread per tile: a tile that the last heat
+// stage ran on (TILE_HEAT) and that has left the frame's tiles (TILE_LISTED clear) holds no
+// matter now, so its cells become the empty cell, as heat_cells over the whole grid would
+// make them. So every cell outside the frame's tiles is the empty cell (or, never written,
+// zero, which every reader takes for one: .w is HEAT_NONE), and the thermal buoyancy, which
+// reads heat_cell on the next frame's substep tiles, reads the same as without the tiles.
+@compute @workgroup_size(64)
+fn heat_reset(@builtin(global_invocation_id) id: vec3<u32>) {
+    let t = id.x;
+    if t >= tile_count() {
+        return;
+    }
+    let w = atomicLoad(&face_acc[tile_flags_word(t)]);
+    let listed = (w & TILE_LISTED) != 0;
+    if (w & TILE_HEAT) != 0 && !listed {
+        for (var k = 0u; k < 64u; k++) {
+            let i = tile_cell(t, k);
+            if i != 0xffffffffu {
+                heat_cell[i] = none_cell();
+            }
         }
-        atomicStore(&face_acc[sharp_slot(c)], 0);
-        for (var k = 0u; k < 5u; k++) {
-            atomicStore(&face_acc[group_slot(c, k)], 0);
-        }
+    }
+    if listed {
+        atomicOr(&face_acc[tile_flags_word(t)], TILE_HEAT);
+    } else {
+        atomicAnd(&face_acc[tile_flags_word(t)], ~TILE_HEAT);
     }
 }
 
@@ -383,16 +432,23 @@ fn emitter_count() -> u32 {
 }
 
 @compute @workgroup_size(64)
-fn heat_cells(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
-        return;
+fn heat_cells(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x >= 0 {
+        heat_cell_at(cell_index(c));
     }
+}
+
+fn heat_cell_at(i: u32) {
     let cap = f32(atomicLoad(&face_acc[heat_slot(i) + 1u])) / W_SCALE;
     let cap_m = f32(atomicLoad(&face_acc[heat_slot(i) + 3u])) / W_SCALE;
     let w_sensible = f32(atomicLoad(&face_acc[heat_slot(i) + 4u])) / W_SCALE;
     if cap <= 0.0 {
-        heat_cell[i] = vec4<f32>(params.material.w, thermal.phase.z, 0.0, HEAT_NONE);
+        heat_cell[i] = none_cell();
         return;
     }
     let t = thermal.misc.x + f32(atomicLoad(&face_acc[heat_slot(i)])) / T_SCALE / cap;
@@ -513,11 +569,18 @@ fn power_density(x: vec3<f32>) -> f32 {
 }
 
 @compute @workgroup_size(64)
-fn heat_assemble(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
-        return;
+fn heat_assemble(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x >= 0 {
+        assemble_cell(cell_index(c));
     }
+}
+
+fn assemble_cell(i: u32) {
     let me = heat_cell[i];
     if me.w != HEAT_MATTER {
         cg_a[i] = vec4<f32>(1.0, 0.0, 0.0, 0.0);
@@ -552,11 +615,18 @@ fn solved_temperature(j: u32) -> f32 {
 // (capacity C_m), which the particle update below stores as their latent heat. Its
 // neighbours lost exactly this, so heat is conserved.
 @compute @workgroup_size(64)
-fn heat_front(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
-        return;
+fn heat_front(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x >= 0 {
+        front_cell(cell_index(c));
     }
+}
+
+fn front_cell(i: u32) {
     let me = heat_cell[i];
     if me.w != HEAT_FRONT {
         return;

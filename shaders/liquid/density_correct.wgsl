@@ -9,15 +9,24 @@
     params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total,
     cell_index, face_index, face_beta, flag_at, in_grid, unit, p_pos, p_phase, particle_count,
     interp_face, to_grid, clamp_to_walls, cell_size, FIXED_SCALE, CELL_SOLID, CELL_AIR,
-    PHASE_SOLID, is_fluid, off_grid, gas_on, face_cells,
+    PHASE_SOLID, is_fluid, off_grid, gas_on, face_cells, grid_coord, grid_faces, NO_FACE,
 }
 
+// On the frame's grid tiles (ARGS_END; cg_solve.wgsl says why the cells outside them need
+// nothing written).
 @compute @workgroup_size(64)
-fn assemble(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= cell_total() {
-        return;
+fn assemble(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let c = grid_coord(wg.x, nwg.x, lid);
+    if c.x >= 0 {
+        assemble_cell(cell_index(c));
     }
+}
+
+fn assemble_cell(i: u32) {
     var a = vec4<f32>(1.0, 0.0, 0.0, 0.0);
     var b = 0.0;
     if is_fluid(cell_flag[i]) {
@@ -105,13 +114,23 @@ fn psi_at(c: vec3<i32>) -> f32 {
     return cg_x[cell_index(c)];
 }
 
-// Displacement (in cells) on faces, stored in face_old, which G2P no longer needs.
+// Displacement (in cells) on faces, stored in face_old, which G2P no longer needs; on the
+// frame's grid tiles, whose faces every shift reads (a particle lies 3 cells inside them).
 @compute @workgroup_size(64)
-fn gradient(@builtin(global_invocation_id) id: vec3<u32>) {
-    let f = id.x;
-    if f >= params.counts.z {
-        return;
+fn gradient(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let fs = grid_faces(wg.x, nwg.x, lid);
+    for (var k = 0u; k < 6u; k++) {
+        if fs[k] != NO_FACE {
+            gradient_face(fs[k]);
+        }
     }
+}
+
+fn gradient_face(f: u32) {
     let fs = face_cells(f);
     var d = 0.0;
     if fs.fl != CELL_SOLID && fs.fh != CELL_SOLID && (is_fluid(fs.fl) || is_fluid(fs.fh))

@@ -51,30 +51,12 @@ fn cell_active(i: u32) -> bool {
     return false;
 }
 
-// One thread per tile: list the tiles that hold an unknown, so that apply / update_x /
-// update_p run only there. Their partials keep the tile's slot, and an idle tile's slot keeps init's exact zero, so the
-// fixed-order reductions in control.wgsl sum the same numbers as without culling.
-@compute @workgroup_size(64)
-fn blocks(@builtin(global_invocation_id) id: vec3<u32>) {
-    let b = id.x;
-    if b >= tile_count() {
-        return;
-    }
-    var busy = (params.walls.w & FLAG_CULL) == 0u;
-    for (var k = 0u; k < 64u && !busy; k++) {
-        let i = tile_cell(b, k);
-        if i != 0xffffffffu && cell_active(i) {
-            busy = true;
-        }
-    }
-    if busy {
-        partials[cg_block_slot(atomicAdd(&counters[C_CG_BLOCKS], 1u))].x = bitcast<f32>(b);
-    }
-}
-
 var<workgroup> wg_busy: atomic<u32>;
 
-// `blocks` on the substep's grid tiles, one workgroup per tile (its 64 cells at once).
+// List the grid tiles that hold an unknown (one workgroup per tile, its 64 cells at once), so
+// that apply / update_x / update_p run only there. Their partials keep the tile's slot, and
+// an idle tile's slot keeps init's exact zero, so the fixed-order reductions in control.wgsl
+// sum the same numbers as without culling.
 @compute @workgroup_size(64)
 fn blocks_grid(
     @builtin(local_invocation_index) lid: u32,
@@ -139,19 +121,10 @@ fn init_tile(lid: u32, wg: u32, warm: bool) {
     reduce_store(lid, wg, v);
 }
 
-@compute @workgroup_size(64)
-fn init(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    init_tile(lid, wg.x, false);
-}
-
-@compute @workgroup_size(64)
-fn init_warm(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wg: vec3<u32>) {
-    init_tile(lid, wg.x, true);
-}
-
-// The pressure's solve, each substep, on the substep's grid tiles (grid_tile in common.wgsl)
-// instead of every tile. Outside them every cell is empty, and each solve (the pressure, the
-// position correction, the heat) gives an empty cell the identity row and b = 0, and leaves
+// Every solve runs on grid tiles (grid_tile in common.wgsl) instead of every tile: the
+// pressure on the substep's, the once-a-frame solves on the last active substep's. Outside
+// them every cell is empty, and each solve (the pressure, the position correction, the heat)
+// gives an empty cell the identity row and b = 0, and leaves
 // its x, r, z, p and q at init's 0 (it is no unknown, nor reached by one), so those cells
 // already hold what init would write; only their tiles' partials need init's zeros
 // (`zero_partials`, one thread per tile, first). The block list then comes from the listed

@@ -9,7 +9,7 @@ use crate::{
     sim::{
         gpu::{
             FluidGpu,
-            buffers::{ARGS_GRID, MAX_EMITTERS},
+            buffers::{ARGS_END, ARGS_GRID, MAX_EMITTERS},
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
@@ -18,6 +18,8 @@ use crate::{
 };
 
 crate::kernels! {
+    HEAT_BEGIN => ("heat_transfer", "heat_begin"),
+    HEAT_RESET => ("heat_transfer", "heat_reset"),
     HEAT_CLEAR => ("heat_transfer", "heat_clear"),
     HEAT_GROUP_SPLAT => ("heat_transfer", "heat_group_splat"),
     HEAT_RELAX => ("heat_transfer", "heat_relax"),
@@ -115,9 +117,13 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
         .get_resource::<HeatPlan>()
         .copied()
         .unwrap_or_default();
-    let (n, cells) = (ctx.particles, ctx.bufs.cells);
+    // the particle passes over every particle, the grid passes on the frame's grid tiles
+    // (ARGS_END, set by the position correction's frame sort, which runs first)
+    let n = ctx.particles;
+    ctx.direct(pass, HEAT_RESET, groups(ctx.bufs.tiles));
     for _ in 0..plan.substeps {
-        ctx.direct(pass, HEAT_CLEAR, groups(cells));
+        ctx.direct(pass, HEAT_BEGIN, 1);
+        ctx.indirect(pass, HEAT_CLEAR, ARGS_END);
         if plan.relax {
             ctx.direct(pass, HEAT_GROUP_SPLAT, groups(n));
             ctx.direct(pass, HEAT_RELAX, groups(n));
@@ -126,7 +132,7 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
         if plan.sharpen {
             ctx.direct(pass, HEAT_RESIDUAL, groups(n));
         }
-        ctx.direct(pass, HEAT_CELLS, groups(cells));
+        ctx.indirect(pass, HEAT_CELLS, ARGS_END);
         record_frame_solve(
             ctx,
             pass,
@@ -135,7 +141,7 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
             CG_FINISH_HEAT,
             plan.iterations,
         );
-        ctx.direct(pass, HEAT_FRONT, groups(cells));
+        ctx.indirect(pass, HEAT_FRONT, ARGS_END);
         ctx.direct(pass, HEAT_UPDATE, groups(n));
     }
 }

@@ -9,7 +9,7 @@ use crate::{
     ice::stages::{IcePlan, record_coupling_response, record_coupling_velocity, record_measure},
     sim::{
         gpu::{
-            buffers::{ARGS_GRID, ARGS_PARTICLES},
+            buffers::{ARGS_END, ARGS_GRID, ARGS_PARTICLES},
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
@@ -217,12 +217,13 @@ fn record_walls(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.indirect(pass, WALLS, ARGS_PARTICLES);
 }
 
-/// Position correction, once per frame (direct dispatch, CPU-known sizes).
+/// Position correction, once per frame: its particle passes over every particle, its grid
+/// passes on the last active substep's grid tiles (`ARGS_END`, set by the frame sort).
 fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let p = plan(world);
-    let (n, faces) = (ctx.particles, ctx.bufs.faces);
+    let n = ctx.particles;
     record_frame_sort(ctx, pass);
-    ctx.direct(pass, CLASSIFY, ctx.bufs.tiles);
+    ctx.indirect(pass, CLASSIFY, ARGS_END);
     ctx.direct(pass, DENSITY_SPLAT, groups(n));
     if p.density_correction && p.iterations.1 > 0 {
         record_frame_solve(
@@ -233,7 +234,7 @@ fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
             CG_FINISH_DENSITY,
             p.iterations.1,
         );
-        ctx.direct(pass, DENSITY_GRADIENT, groups(faces));
+        ctx.indirect(pass, DENSITY_GRADIENT, ARGS_END);
         ctx.direct(pass, DENSITY_SHIFT, groups(n));
     }
 }

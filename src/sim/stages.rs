@@ -7,7 +7,7 @@ use bevy::{prelude::*, render::render_resource::ComputePass};
 use super::{
     gpu::{
         FluidGpu, FramePlan,
-        buffers::{ARGS_CLEAR, ARGS_GRID, ARGS_ONE, ARGS_PARTICLES, ARGS_TILES},
+        buffers::{ARGS_CLEAR, ARGS_END, ARGS_GRID, ARGS_ONE, ARGS_PARTICLES, ARGS_TILES},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, Place, StageDef},
@@ -18,7 +18,8 @@ crate::kernels! {
     SUBSTEP_BEGIN => ("control", "substep_begin"),
     SPAWN_BEGIN => ("spawn_particles", "spawn_begin"),
     SPAWN => ("spawn_particles", "spawn"),
-    SORT_CLEAR => ("sort_particles", "clear"),
+    END_ARGS => ("control", "end_args"),
+    SORT_CLEAR_MARKS => ("sort_particles", "clear_marks"),
     SORT_CLEAR_TILES => ("sort_particles", "clear_tiles"),
     SORT_COUNT => ("sort_particles", "count"),
     SORT_COUNT_FRAME => ("sort_particles", "count_frame"),
@@ -31,6 +32,7 @@ crate::kernels! {
     GRID_ARGS => ("control", "grid_args"),
     STATS_BEGIN => ("stats_reduce", "stats_begin"),
     STATS_PARTICLES => ("stats_reduce", "stats_particles"),
+    STATS_ZERO_TILES => ("stats_reduce", "stats_zero_tiles"),
     STATS_CELLS => ("stats_reduce", "stats_cells"),
     STATS_FINISH => ("stats_reduce", "stats_finish"),
     DUMP => ("stats_reduce", "dump"),
@@ -116,11 +118,13 @@ fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.indirect(pass, SORT_RECOUNT, ARGS_GRID);
 }
 
-/// A once-per-frame counting sort over every particle (direct dispatch), for the stages
-/// after the substeps.
+/// A once-per-frame count of every particle by cell, for the stages after the substeps,
+/// which run on the last active substep's grid tiles (`ARGS_END`, set here first:
+/// `end_args` in control.wgsl says why they hold every particle).
 pub fn record_frame_sort(ctx: &StageCtx, pass: &mut ComputePass) {
-    let (cells, faces) = (ctx.bufs.cells, ctx.bufs.faces);
-    ctx.direct(pass, SORT_CLEAR, groups(faces.max(cells)));
+    ctx.direct(pass, END_ARGS, 1);
+    ctx.direct(pass, SORT_CLEAR_MARKS, groups(ctx.bufs.tiles));
+    ctx.indirect(pass, SORT_CLEAR_TILES, ARGS_END);
     ctx.direct(pass, SORT_COUNT_FRAME, groups(ctx.particles));
 }
 
@@ -129,7 +133,10 @@ fn record_stats(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let n = ctx.particles;
     ctx.direct(pass, STATS_BEGIN, 1);
     ctx.direct(pass, STATS_PARTICLES, groups(n));
-    ctx.direct(pass, STATS_CELLS, groups(ctx.bufs.cells));
+    // the cells on the frame's grid tiles (ARGS_END, set by the position correction's frame
+    // sort; stats_cells says why that sums the same as every cell)
+    ctx.direct(pass, STATS_ZERO_TILES, groups(ctx.bufs.tiles));
+    ctx.indirect(pass, STATS_CELLS, ARGS_END);
     ctx.direct(pass, STATS_FINISH, 1);
     if plan(world).dump {
         ctx.direct(pass, DUMP, groups(n));

@@ -11,7 +11,7 @@ use bevy::render::render_resource::ComputePass;
 
 use crate::sim::{
     gpu::{
-        buffers::{ARGS_CG, ARGS_GRID, ARGS_TILES},
+        buffers::{ARGS_CG, ARGS_END, ARGS_GRID, ARGS_TILES},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, KernelDef},
@@ -24,9 +24,6 @@ crate::kernels! {
     CG_FIRST => ("control", "cg_first"),
     CG_ALPHA => ("control", "cg_alpha"),
     CG_BETA => ("control", "cg_beta"),
-    CG_INIT => ("cg_solve", "init"),
-    CG_INIT_WARM => ("cg_solve", "init_warm"),
-    CG_BLOCKS => ("cg_solve", "blocks"),
     CG_ZERO_PARTIALS => ("cg_solve", "zero_partials"),
     CG_INIT_GRID => ("cg_solve", "init_grid"),
     CG_INIT_WARM_GRID => ("cg_solve", "init_warm_grid"),
@@ -72,28 +69,24 @@ pub fn record_cg(
     before_apply: BeforeApply,
     warm: Option<KernelDef>,
 ) {
-    // one workgroup per 4x4x4 tile (direct: a GPU-skipped substep's init is harmless, its
-    // solve is gated off by `start`), then the list of tiles with work, one thread per tile
-    if start == CG_START_SUBSTEP {
-        // the pressure, each substep: on the substep's grid tiles (`init_grid` in
-        // cg_solve.wgsl says why the rest needs only its partials zeroed)
+    // on the grid tiles: the substep's for the pressure, the last active substep's for the
+    // once-a-frame solves (`init_grid` in cg_solve.wgsl says why the rest needs only its
+    // partials zeroed); then the list of tiles with work, one workgroup per tile. An idle
+    // substep zeroes ARGS_TILES, so the frame's end zeroes the partials by direct dispatch.
+    let grid = if start == CG_START_SUBSTEP {
         ctx.indirect(pass, CG_ZERO_PARTIALS, ARGS_TILES);
-        if let Some(w) = warm {
-            ctx.indirect(pass, w, ARGS_GRID);
-            ctx.indirect(pass, CG_INIT_WARM_GRID, ARGS_GRID);
-        } else {
-            ctx.indirect(pass, CG_INIT_GRID, ARGS_GRID);
-        }
-        ctx.indirect(pass, CG_BLOCKS_GRID, ARGS_GRID);
-    } else if let Some(w) = warm {
-        ctx.direct(pass, w, ctx.bufs.tiles);
-        ctx.direct(pass, CG_INIT_WARM, ctx.bufs.tiles);
+        ARGS_GRID
     } else {
-        ctx.direct(pass, CG_INIT, ctx.bufs.tiles);
+        ctx.direct(pass, CG_ZERO_PARTIALS, groups(ctx.bufs.tiles));
+        ARGS_END
+    };
+    if let Some(w) = warm {
+        ctx.indirect(pass, w, grid);
+        ctx.indirect(pass, CG_INIT_WARM_GRID, grid);
+    } else {
+        ctx.indirect(pass, CG_INIT_GRID, grid);
     }
-    if start != CG_START_SUBSTEP {
-        ctx.direct(pass, CG_BLOCKS, groups(ctx.bufs.tiles));
-    }
+    ctx.indirect(pass, CG_BLOCKS_GRID, grid);
     ctx.direct(pass, start, 1);
     let (levels, tail) = (ctx.mg_levels, ctx.mg_tail);
     let iterations = multigrid::budget(iterations, ctx.auto_jacobi, start == CG_START_SUBSTEP);
@@ -120,7 +113,8 @@ pub fn record_cg(
     }
 }
 
-/// A once-per-frame solve over every cell (direct dispatch): assemble, solve (from `start`:
+/// A once-per-frame solve on the last active substep's grid tiles (`ARGS_END`, which the
+/// frame sort sets): assemble (one workgroup per tile), solve (from `start`:
 /// [`CG_START_DENSITY`] or [`CG_START_HEAT`], which pick the tolerance), finish.
 pub fn record_frame_solve(
     ctx: &StageCtx,
@@ -130,7 +124,7 @@ pub fn record_frame_solve(
     finish: KernelDef,
     iterations: u32,
 ) {
-    ctx.direct(pass, assemble, groups(ctx.bufs.cells));
+    ctx.indirect(pass, assemble, ARGS_END);
     record_cg(ctx, pass, start, iterations, None, None);
     ctx.direct(pass, finish, 1);
 }

@@ -105,14 +105,24 @@ pub struct CullEntry {
     /// on, after the first frame (which works on all of them).
     #[serde(default)]
     pub grid_fraction: f64,
-    /// GPU ms per step of the stages made of grid passes that follow the tiles (sort, p2g,
-    /// classify, forces, extrapolate), culled and all.
+    /// GPU ms per step of the stages made of grid passes that follow the tiles
+    /// ([`GRID_STAGES`]), culled and all.
     #[serde(default)]
     pub grid_ms: (f64, f64),
 }
 
-/// The stages whose grid passes run on the substep's tiles (`grid_tile` in common.wgsl).
-pub const GRID_STAGES: [&str; 5] = ["sort", "p2g", "classify", "forces", "extrapolate"];
+/// The stages whose grid passes run on the grid tiles (`grid_tile` in common.wgsl): the
+/// substep's, and the once-a-frame stages on the last substep's (`end_args` in control.wgsl).
+pub const GRID_STAGES: [&str; 8] = [
+    "sort",
+    "p2g",
+    "classify",
+    "forces",
+    "extrapolate",
+    "correct",
+    "heat",
+    "stats",
+];
 
 /// Run `scene` for `steps` with and without culling idle stages, and compare the particles.
 pub fn culling(
@@ -514,9 +524,11 @@ pub fn markdown(
              transfer's normalisation, classification, gravity, the pressure solve's assembly \
              and set-up, the pressure gradient, extrapolation, thermal buoyancy) work only on \
              the tiles within a reach of a particle (2 tiles at CFL 1; all of them in the first \
-             frame). \"grid stages\" sums the stages made mostly of those passes ({}; with \
-             their particle passes: the sort's count and scatter, the splat). The once-a-frame \
-             stages (position correction, heat, statistics) still cover the whole grid.",
+             frame), and the once-a-frame stages (position correction, heat, statistics) on \
+             the last substep's tiles. \"grid stages\" sums the stages made mostly of those \
+             passes ({}; with their particle passes: the sort's count and scatter, the splats, \
+             the heat's particle update). The gas's once-a-frame stages (bursting, release, \
+             condensation) still cover the whole grid.",
             GRID_STAGES.join(", ")
         );
     }

@@ -207,7 +207,10 @@ pub const ARGS_TILES: u64 = ARGS_BURST + 3;
 pub const ARGS_GRID: u64 = ARGS_TILES + 3;
 /// The last substep's grid tiles (the sort clears them).
 pub const ARGS_CLEAR: u64 = ARGS_GRID + 3;
-const ARGS_WORDS: u64 = ARGS_CLEAR + 3;
+/// The once-a-frame stages' grid tiles: the last active substep's (`end_args` in
+/// control.wgsl; an idle substep zeroes `ARGS_GRID` but leaves the list).
+pub const ARGS_END: u64 = ARGS_CLEAR + 3;
+const ARGS_WORDS: u64 = ARGS_END + 3;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
@@ -336,8 +339,9 @@ impl FluidBuffers {
             ("face_old", 4 * faces),
             // 4 accumulators per face (FACE_ACC in common.wgsl), then 2 per face for the gas,
             // then the heat stage's 11 per cell (heat_slot in heat_transfer.wgsl), then a copy
-            // of the grid tiles' list (grid_tile_acc in common.wgsl)
-            ("face_acc", 24 * faces + 44 * cells + 4 * tiles),
+            // of the grid tiles' list (grid_tile_acc in common.wgsl), then a word of flags
+            // per tile (tile_flags in common.wgsl)
+            ("face_acc", 24 * faces + 44 * cells + 8 * tiles),
             ("face_valid", 4 * faces),
             // all particles, then gas particles, per cell
             ("cell_count", 8 * cells),
