@@ -781,6 +781,47 @@ fn once_a_frame_stages_on_tiles_change_nothing() {
     }
 }
 
+/// A cube of ice released at rest under water, two cells above the floor, rises (issue #17
+/// item 8): its net buoyancy (rho_water / rho_ice - 1) g = 0.87 m/s^2 over the ice's mass,
+/// less with the water it must carry along. The first 0.2 s give its mean acceleration
+/// 2 dy / t^2, which must lie between 0.3 m/s^2 (an added mass of 1.5 times the water it
+/// displaces, more than a cube's 0.6-0.7 in open water) and 0.87 m/s^2 (no added mass).
+/// The ice's share of a face was its splatted volume over the weight of the face's ice and
+/// water together, which is less than the ice's volume where the two lattices overlap: the
+/// faces then held about 0.9 of the cube, less than the 0.918 its weight needs, and it sank
+/// (to the floor within 0.3 s).
+#[test]
+fn submerged_ice_rises_at_its_net_buoyancy() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.4, 0.45, 0.4), resolution: (16, 18, 16), capacity: 60000),
+          solver: (frame_dt: 0.016666668),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.4, 0.3, 0.4), temperature: 273.15),
+                   IceBox(min: (0.15, 0.05, 0.15), max: (0.25, 0.15, 0.25), temperature: 273.15,
+                          dynamic: true)])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let centre = |r: &phasefluid::stats::FluidStatsRow| r.bodies.first().expect("a body").center.y;
+    let first = sim.rows.first().expect("rows");
+    let last = sim.rows.last().expect("rows");
+    let n0 = first.particles;
+    assert!(
+        sim.rows.iter().all(|r| r.liquid + r.solid == n0),
+        "no particle lost"
+    );
+    // the first row is after one frame; the cube started at rest with its centre at 0.1 m
+    let t = last.time as f64;
+    let dy = (centre(last) - 0.1) as f64;
+    let a = 2.0 * dy / (t * t);
+    assert!(
+        (0.3..=0.87).contains(&a),
+        "mean acceleration over {t:.3} s: {a:.3} m/s^2 (centre {:.4} m after one frame, {:.4} m at the end)",
+        centre(first),
+        centre(last)
+    );
+}
+
 /// Water under a trapped layer of gas at 1000:1, from a jittered start, in a closed box with
 /// no free air (the pressure problem is pure Neumann): it stays at rest, max|u| <= 0.05
 /// sqrt(gH) over the last quarter of 0.5 s (issue #16's tolerance, for 5 s in `validate`),

@@ -148,6 +148,7 @@ fn on_closed_wall(axis: u32, c: vec3<i32>) -> bool {
 // operator away from vanishing weights.
 const PHI_EPS: f32 = 1e-3;
 
+
 // Divide the liquid's momentum by its weight; set each face's liquid share 1 - phi (phi: the
 // dynamic ice's share of the face's particle volume); faces reached only by ice move with
 // their body. Remember which faces received particles.
@@ -177,7 +178,7 @@ fn normalize_face(f: u32) {
         let rest = params.material.z * FIXED_SCALE;
         phi = f32(wi) / f32(wi + w);
         if w > 0 {
-            phi = f32(wi) / max(f32(wi + w), rest);
+            phi = min(f32(wi) / rest, 1.0);
         }
         if phi < PHI_EPS {
             phi = 0.0;
