@@ -128,8 +128,8 @@ fn grid_args() {
     atomicMax(&counters[C_GRID_TILES_SEEN], n);
 }
 
-// First of the once-a-frame stages (the position correction's frame sort): they run on the
-// last active substep's grid tiles. An idle substep zeroes ARGS_GRID but leaves the list and
+// Recorded first by each once-a-frame stage that works on grid tiles (the position
+// correction, the heat, the statistics): they run on the last active substep's grid tiles. An idle substep zeroes ARGS_GRID but leaves the list and
 // its count (substep_begin returns first), and the first frame lists every tile. Every
 // particle lies within them by the substeps' margin less one substep's path and the
 // correction's half-cell shift, which leaves 3.5 cells at least (grid_reach in

@@ -13,6 +13,7 @@ use crate::{
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
+        stages::record_end_args,
     },
     solver::{CG_START_HEAT, record_frame_solve},
 };
@@ -118,8 +119,8 @@ fn record_heat(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
         .copied()
         .unwrap_or_default();
     // the particle passes over every particle, the grid passes on the frame's grid tiles
-    // (ARGS_END, set by the position correction's frame sort, which runs first)
     let n = ctx.particles;
+    record_end_args(ctx, pass);
     ctx.direct(pass, HEAT_RESET, groups(ctx.bufs.tiles));
     for _ in 0..plan.substeps {
         ctx.direct(pass, HEAT_BEGIN, 1);

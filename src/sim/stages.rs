@@ -118,11 +118,18 @@ fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.indirect(pass, SORT_RECOUNT, ARGS_GRID);
 }
 
-/// A once-per-frame count of every particle by cell, for the stages after the substeps,
-/// which run on the last active substep's grid tiles (`ARGS_END`, set here first:
-/// `end_args` in control.wgsl says why they hold every particle).
-pub fn record_frame_sort(ctx: &StageCtx, pass: &mut ComputePass) {
+/// The once-a-frame stages' grid tiles, the last active substep's (`ARGS_END`; `end_args` in
+/// control.wgsl says why they hold every particle). Each once-a-frame stage that works on
+/// them records this first (it reads a count that nothing changes after the substeps), so
+/// none depends on another feature's stage having run.
+pub fn record_end_args(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.direct(pass, END_ARGS, 1);
+}
+
+/// A once-per-frame count of every particle by cell, for the stages after the substeps,
+/// on the last active substep's grid tiles ([`record_end_args`]).
+pub fn record_frame_sort(ctx: &StageCtx, pass: &mut ComputePass) {
+    record_end_args(ctx, pass);
     ctx.direct(pass, SORT_CLEAR_MARKS, groups(ctx.bufs.tiles));
     ctx.indirect(pass, SORT_CLEAR_TILES, ARGS_END);
     ctx.direct(pass, SORT_COUNT_FRAME, groups(ctx.particles));
@@ -133,8 +140,9 @@ fn record_stats(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let n = ctx.particles;
     ctx.direct(pass, STATS_BEGIN, 1);
     ctx.direct(pass, STATS_PARTICLES, groups(n));
-    // the cells on the frame's grid tiles (ARGS_END, set by the position correction's frame
-    // sort; stats_cells says why that sums the same as every cell)
+    // the cells on the frame's grid tiles (stats_cells says why that sums the same as every
+    // cell)
+    record_end_args(ctx, pass);
     ctx.direct(pass, STATS_ZERO_TILES, groups(ctx.bufs.tiles));
     ctx.indirect(pass, STATS_CELLS, ARGS_END);
     ctx.direct(pass, STATS_FINISH, 1);

@@ -114,7 +114,7 @@ pub fn record_cg(
 }
 
 /// A once-per-frame solve on the last active substep's grid tiles (`ARGS_END`, which the
-/// frame sort sets): assemble (one workgroup per tile), solve (from `start`:
+/// calling stage has set: `record_end_args`): assemble (one workgroup per tile), solve (from `start`:
 /// [`CG_START_DENSITY`] or [`CG_START_HEAT`], which pick the tolerance), finish.
 pub fn record_frame_solve(
     ctx: &StageCtx,
