@@ -783,8 +783,9 @@ fn once_a_frame_stages_on_tiles_change_nothing() {
 
 /// A cube of ice released at rest under water, two cells above the floor, rises (issue #17
 /// item 8): its net buoyancy (rho_water / rho_ice - 1) g = 0.87 m/s^2 over the ice's mass,
-/// less with the water it must carry along. The first 0.2 s give its mean acceleration
-/// 2 dy / t^2, which must lie between 0.3 m/s^2 (an added mass of 1.5 times the water it
+/// less with the water it must carry along. The first 0.2 s give its mean acceleration (a
+/// constant acceleration from rest, fitted to the first and last frames), which must lie
+/// between 0.3 m/s^2 (an added mass of 1.5 times the water it
 /// displaces, more than a cube's 0.6-0.7 in open water) and 0.87 m/s^2 (no added mass).
 /// The ice's share of a face was its splatted volume over the weight of the face's ice and
 /// water together, which is less than the ice's volume where the two lattices overlap: the
@@ -792,16 +793,41 @@ fn once_a_frame_stages_on_tiles_change_nothing() {
 /// (to the floor within 0.3 s).
 #[test]
 fn submerged_ice_rises_at_its_net_buoyancy() {
+    let (a, detail) = mean_rise_acceleration(0.05, 12);
+    assert!((0.3..=0.87).contains(&a), "{detail}");
+}
+
+/// The same cube released lying on the floor, under water, rises too (issue #17 item 8). Its
+/// cells next to the floor held only ice, and the continuity of those cells kept it there
+/// at any buoyancy (a suction cup): it could leave only if water flowed in beneath it. The
+/// pressure solve gives the liquid a film share of the faces along the floor that the ice
+/// covers (pressure_project `liquid_share`), and the body the buoyancy of the volume that
+/// only the floor's faces hold (rigid_bodies `wall_weight`); with either one alone it stays.
+/// Leaving a wall, it carries more water than in open water, so its mean acceleration over
+/// 0.33 s must lie between 0.15 m/s^2 (an added mass of 4.5 times the water it displaces)
+/// and the 0.87 m/s^2 of no added mass. It measures about 0.3.
+#[test]
+fn ice_lying_on_the_floor_under_water_rises() {
+    let (a, detail) = mean_rise_acceleration(0.0, 20);
+    assert!((0.15..=0.87).contains(&a), "{detail}");
+}
+
+/// A 0.1 m cube of dynamic ice released at rest with its lower face `bottom` above the floor
+/// of a 0.4 m tank under 0.3 m of water: its mean acceleration 2 dy / t^2 over `frames`
+/// frames, and a line that describes the run.
+fn mean_rise_acceleration(bottom: f32, frames: u32) -> (f64, String) {
     let _g = gpu();
-    let s = scene(
+    let s = scene(&format!(
         "(domain: (size: (0.4, 0.45, 0.4), resolution: (16, 18, 16), capacity: 60000),
           solver: (frame_dt: 0.016666668),
           bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.4, 0.3, 0.4), temperature: 273.15),
-                   IceBox(min: (0.15, 0.05, 0.15), max: (0.25, 0.15, 0.25), temperature: 273.15,
+                   IceBox(min: (0.15, {bottom}, 0.15), max: (0.25, {top}, 0.25), temperature: 273.15,
                           dynamic: true)])",
-    );
+        top = bottom + 0.1
+    ));
     let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
-    sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(frames, |_| {})
+        .unwrap_or_else(|e| panic!("{e}"));
     let centre = |r: &phasefluid::stats::FluidStatsRow| r.bodies.first().expect("a body").center.y;
     let first = sim.rows.first().expect("rows");
     let last = sim.rows.last().expect("rows");
@@ -810,16 +836,18 @@ fn submerged_ice_rises_at_its_net_buoyancy() {
         sim.rows.iter().all(|r| r.liquid + r.solid == n0),
         "no particle lost"
     );
-    // the first row is after one frame; the cube started at rest with its centre at 0.1 m
-    let t = last.time as f64;
-    let dy = (centre(last) - 0.1) as f64;
-    let a = 2.0 * dy / (t * t);
-    assert!(
-        (0.3..=0.87).contains(&a),
+    // the cube started at rest at t = 0; the first row is after one frame, so with
+    // y = y0 + a t^2 / 2 the two rows give a without y0 (the centre of the ice lattice's
+    // particles is not quite the box's)
+    let (t1, t) = (first.time as f64, last.time as f64);
+    let dy = (centre(last) - centre(first)) as f64;
+    let a = 2.0 * dy / (t * t - t1 * t1);
+    let detail = format!(
         "mean acceleration over {t:.3} s: {a:.3} m/s^2 (centre {:.4} m after one frame, {:.4} m at the end)",
         centre(first),
         centre(last)
     );
+    (a, detail)
 }
 
 /// Water under a trapped layer of gas at 1000:1, from a jittered start, in a closed box with

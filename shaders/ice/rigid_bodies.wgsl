@@ -12,7 +12,7 @@
 #import phasefluid::common::{
     params, state, counters, bodies, p_pos, p_vel, p_phase, particle_count, cell_size, dims,
     wall_open, body_of, body_slots, tile_dims, BODY_DYNAMIC, PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN,
-    C_ICE_PUSH, ICE_PUSH_SCALE,
+    C_ICE_PUSH, ICE_PUSH_SCALE, to_grid, unit, flag_at, CELL_SOLID,
 }
 
 // The liquid's push on body b since the last measure (advect_particles keep_out_of_ice), in
@@ -30,8 +30,34 @@ const THREADS: u32 = 128u;
 // Coulomb friction coefficient of ice against the domain walls.
 const WALL_FRICTION: f32 = 0.1;
 // per-thread sums: n, sum r (3), sum r r^T (6: xx yy zz xy xz yz), bounding box min (3) and
-// max (3) of r
-var<workgroup> red: array<array<f32, 16>, 128>;
+// max (3) of r, then the wall weight w (3) and its moment r x w (3) (`wall_weight`)
+const SUMS: u32 = 22u;
+var<workgroup> red: array<array<f32, SUMS>, 128>;
+
+// The part of an ice particle's splat that falls on faces next to a closed wall or a solid,
+// per axis, times gravity along it. The pressure gradient acts on interior faces only, so
+// the body's volume that those faces hold (their ice share) is missing from its buoyancy:
+// for a body lying on a floor, the half-cell layer under its lowest cell centres, an eighth
+// of a 4-cell cube. Summed over the body, -rho_liquid h^3 / (rest weight) times this is the
+// hydrostatic force on that volume.
+fn wall_weight(x: vec3<f32>, vol: f32) -> vec3<f32> {
+    let g = to_grid(x);
+    let c = vec3<i32>(floor(g));
+    var w = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        let e = unit(a);
+        let t = g[a] - f32(c[a]);
+        var k = 0.0;
+        if flag_at(c - e) == CELL_SOLID {
+            k += 1.0 - t;
+        }
+        if flag_at(c + e) == CELL_SOLID {
+            k += t;
+        }
+        w[a] = k * vol * params.gravity_dt[a];
+    }
+    return w;
+}
 
 fn quat_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(
@@ -97,8 +123,8 @@ fn measure(@builtin(local_invocation_index) lid: u32) {
     var groups = 0u;
     for (var b = 0u; b < body_slots(); b++) {
         let ref_c = bodies[b].com.xyz;
-        var acc: array<f32, 16>;
-        for (var k = 0u; k < 10u; k++) {
+        var acc: array<f32, SUMS>;
+        for (var k = 0u; k < SUMS; k++) {
             acc[k] = 0.0;
         }
         for (var k = 10u; k < 13u; k++) {
@@ -126,12 +152,21 @@ fn measure(@builtin(local_invocation_index) lid: u32) {
             acc[13] = max(acc[13], r.x);
             acc[14] = max(acc[14], r.y);
             acc[15] = max(acc[15], r.z);
+            let w = wall_weight(p_pos[i].xyz, 1.0 / params.rigid.x);
+            let rw = cross(r, w);
+            for (var k = 0u; k < 3u; k++) {
+                acc[16u + k] += w[k];
+                acc[19u + k] += rw[k];
+            }
         }
         red[lid] = acc;
         workgroupBarrier();
         for (var stride = THREADS / 2u; stride > 0u; stride = stride / 2u) {
             if lid < stride {
                 for (var k = 0u; k < 10u; k++) {
+                    red[lid][k] += red[lid + stride][k];
+                }
+                for (var k = 16u; k < SUMS; k++) {
                     red[lid][k] += red[lid + stride][k];
                 }
                 for (var k = 10u; k < 13u; k++) {
@@ -180,8 +215,13 @@ fn measure(@builtin(local_invocation_index) lid: u32) {
                 if body.vel.w == BODY_DYNAMIC {
                     // gravity, the reaction of the liquid the body pushed out of its way last
                     // substep, then the pressure solve's push (coupling.wgsl)
-                    body.vel = vec4<f32>(body.vel.xyz + params.gravity_dt.xyz * dt - push[0] / cnt, body.vel.w);
-                    body.omega = vec4<f32>(body.omega.xyz - inv_inertia_of(inv, push[1] * m_p), body.omega.w);
+                    // and the buoyancy of the volume that only wall faces hold (wall_weight)
+                    let wall_w = vec3<f32>(t[16], t[17], t[18]);
+                    let k_wall = params.material.x * h * h * h / params.material.z * dt;
+                    let wall_f = -k_wall * wall_w;
+                    let wall_t = -k_wall * (vec3<f32>(t[19], t[20], t[21]) - cross(d, wall_w));
+                    body.vel = vec4<f32>(body.vel.xyz + params.gravity_dt.xyz * dt - push[0] / cnt + wall_f / (cnt * m_p), body.vel.w);
+                    body.omega = vec4<f32>(body.omega.xyz - inv_inertia_of(inv, push[1] * m_p - wall_t), body.omega.w);
                     // tiles that hold a face the body's ice reaches: its box and 2 cells more
                     let g_lo = (com + body.lo.xyz - params.origin_h.xyz) / h - vec3<f32>(2.0);
                     let g_hi = (com + body.hi.xyz - params.origin_h.xyz) / h + vec3<f32>(2.0);

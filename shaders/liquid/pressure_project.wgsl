@@ -62,8 +62,37 @@ fn face_flux(f: u32) -> f32 {
     if b < 0 {
         return face_vel[f];
     }
-    let phi = face_phi(f);
-    return (1.0 - phi) * face_vel[f] + phi * rigid_face_velocity(u32(b), f);
+    return liquid_share(f) * face_vel[f] + face_phi(f) * rigid_face_velocity(u32(b), f);
+}
+
+// Liquid share of a face that dynamic ice pressed against a wall leaves to the unresolved
+// film between them (see `liquid_share`).
+const FILM_SHARE: f32 = 0.25;
+
+// The liquid's share of face f: 1 - phi, except in the layer of cells along a wall or solid,
+// where a face parallel to it that ice covers keeps FILM_SHARE for the liquid. Ice lying on
+// a floor fills the cells next to it, and a rigid body can leave a wall only if liquid flows
+// in beneath it: with every face of those cells all ice their continuity held the body to the
+// wall, at any buoyancy (a suction cup). A real body on a floor rests on a film of liquid
+// thinner than a cell. The film adds to the face's liquid; the ice's share phi, and so the
+// body's buoyancy and the pressure's push on it, are unchanged.
+fn liquid_share(f: u32) -> f32 {
+    let beta = face_beta[f];
+    if beta >= FILM_SHARE || face_body(f) < 0 {
+        return beta;
+    }
+    let fs = face_cells(f);
+    for (var b = 0u; b < 3u; b++) {
+        if b == fs.axis {
+            continue;
+        }
+        let e = unit(b);
+        if (flag_at(fs.lo - e) == CELL_SOLID && flag_at(fs.hi - e) == CELL_SOLID)
+            || (flag_at(fs.lo + e) == CELL_SOLID && flag_at(fs.hi + e) == CELL_SOLID) {
+            return FILM_SHARE;
+        }
+    }
+    return beta;
 }
 
 fn divergence(c: vec3<i32>) -> f32 {
@@ -173,14 +202,14 @@ fn beta_operator(c: vec3<i32>, pin: u32) -> vec4<f32> {
     for (var ax = 0u; ax < 3u; ax++) {
         let e = unit(ax);
         let fm = flag_at(c - e);
-        let bm = face_beta[face_index(ax, c)] * face_weight(face_index(ax, c), c - e, c);
+        let bm = liquid_share(face_index(ax, c)) * face_weight(face_index(ax, c), c - e, c);
         if fm == CELL_AIR || (is_fluid(fm) && cell_index(c - e) == pin) {
             a.x += bm / air_theta(c, c - e);
         } else if fm != CELL_SOLID {
             a.x += bm;
         }
         let fp = flag_at(c + e);
-        let bp = face_beta[face_index(ax, c + e)] * face_weight(face_index(ax, c + e), c, c + e);
+        let bp = liquid_share(face_index(ax, c + e)) * face_weight(face_index(ax, c + e), c, c + e);
         let p_pinned = is_fluid(fp) && cell_index(c + e) == pin;
         if fp == CELL_AIR || p_pinned {
             a.x += bp / air_theta(c, c + e);
@@ -278,7 +307,7 @@ fn gradient_face(f: u32) {
             s_lo = s_hi * (1.0 - 1.0 / air_theta(fs.hi, fs.lo));
         }
         let b = face_body(f);
-        if b >= 0 && face_beta[f] <= 0.0 {
+        if b >= 0 && liquid_share(f) <= 0.0 {
             // all ice: the face moves with its body (couple_velocity set its velocity)
             face_vel[f] = rigid_face_velocity(u32(b), f);
         } else {
