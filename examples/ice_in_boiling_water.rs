@@ -1,9 +1,9 @@
 //! Ice in boiling water (paper Fig. 9): a pot boils on a burner (its bottom wall held at
 //! 250 °C); at 1.5 s a 6 cm block of ice at −15 °C drops in and melts. Vapour condenses back
-//! wherever the melt water has cooled the pot below the boiling point. At this size the
-//! burner's heat dwarfs the ice's, so the boil goes on while the ice melts (measured in
-//! docs/GAS.md, `validate ice-in-boiling`); turn the burner down (`↓`) or off (`B`) while the
-//! ice melts, and the bubbles stop reaching the surface; turn it back on and the pot boils
+//! wherever the melt water has cooled the pot below the boiling point. With heat this fast
+//! the block melts within half a second of reaching the water, and the boil only dips while
+//! it does (measured in docs/GAS.md, `validate ice-in-boiling`); turn the burner down (`↓`) or
+//! off (`B`), and the bubbles stop reaching the surface; turn it back on and the pot boils
 //! again. The water holds no dissolved air here, so every bubble is vapour. Heat runs 5·10³
 //! times faster than physical (`assets/scenes/ice_in_boiling_water.ron`).
 //!
