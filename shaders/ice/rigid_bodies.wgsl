@@ -39,7 +39,9 @@ var<workgroup> red: array<array<f32, SUMS>, 128>;
 // the body's volume that those faces hold (their ice share) is missing from its buoyancy:
 // for a body lying on a floor, the half-cell layer under its lowest cell centres, an eighth
 // of a 4-cell cube. Summed over the body, -rho_liquid h^3 / (rest weight) times this is the
-// hydrostatic force on that volume.
+// hydrostatic force on that volume. It assumes liquid around that volume: a body in air
+// within a cell of a floor or lid gets the same lift (an eighth of its volume's water weight
+// for a 4-cell cube lying on a dry floor), which the wall's contact then takes up.
 fn wall_weight(x: vec3<f32>, vol: f32) -> vec3<f32> {
     let g = to_grid(x);
     let c = vec3<i32>(floor(g));
