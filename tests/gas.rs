@@ -1,0 +1,222 @@
+//! Headless GPU tests of the gas (lavapipe): trapped gas at 1000:1, sub-grid and large
+//! bubbles, bursting, dissolved air, condensation and the `GasInjector`.
+//!
+//! The tests share one GPU and run one at a time.
+
+mod common;
+
+use bevy::prelude::*;
+use common::{assert_all_pass, gpu, scene};
+use phasefluid::{
+    headless::HeadlessSim,
+    validate::{self, Size},
+};
+
+/// Water under a trapped layer of gas at 1000:1, from a jittered start, in a closed box with
+/// no free air (the pressure problem is pure Neumann): it stays at rest, max|u| <= 0.05
+/// sqrt(gH) over the last quarter of 0.5 s (issue #16's tolerance, for 5 s in `validate`),
+/// with no NaN, nothing burst and every kilogram accounted for (REFERENCE.md §4: u = 0).
+#[test]
+fn trapped_gas_layer_stays_at_rest() {
+    let _g = gpu();
+    let rep = validate::two_phase_rest(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
+/// Sub-grid bubbles (paper §5.3, eq. 13 and 16): bubbles of 1 mm injected into still water
+/// slip through it at the Schiller–Naumann terminal velocity (0.208 m/s, within 2 %), rise
+/// faster than that because their drag lifts the water (two-way coupling), and burst at the
+/// surface; under a closed lid they join the trapped gas layer instead and nothing bursts.
+/// Every particle stays in one phase and no gas is made or lost (`validate subgrid-bubbles`).
+#[test]
+fn subgrid_bubbles_rise_at_terminal_velocity_and_join_large_bubbles() {
+    let _g = gpu();
+    let rep = validate::subgrid_bubbles(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
+/// Gas that touches free air bursts in the same frame, all of it: the flood fill from the
+/// air reaches every gas cell of a layer open above, no gas particle is simulated after, and
+/// each one is counted as burst (none lost, no liquid touched). A bubble under water does
+/// not burst, and rises: after 0.2 s its gas is higher than where it started by more than
+/// a bubble radius (buoyancy at 1000:1; it would sink or stay without the variable-density
+/// solve), and its gas is still all there.
+#[test]
+fn gas_bursts_at_free_air_and_bubbles_rise() {
+    let _g = gpu();
+    let open = scene(
+        "(domain: (size: (0.2, 0.2, 0.2), resolution: (8, 8, 8), capacity: 5000),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.2, 0.1, 0.2)),
+            GasBox(min: (0.0, 0.1, 0.0), max: (0.2, 0.15, 0.2)),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&open, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(3, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let gas0 = 8 * 8 * 2 * 8;
+    for r in &sim.rows {
+        assert_eq!(
+            r.gas + r.burst,
+            gas0,
+            "step {}: gas created or lost",
+            r.step
+        );
+        assert_eq!(r.liquid, 8 * 8 * 4 * 8, "step {}: liquid changed", r.step);
+        assert!(r.ran("burst"));
+    }
+    let first = &sim.rows[0];
+    assert_eq!(first.gas, 0, "the open layer bursts in its first frame");
+    assert_eq!(
+        (first.bubbles, first.bubble_cells),
+        (0, 0),
+        "no bubble stays"
+    );
+    assert!((first.burst_mass() - gas0 as f32 * first.gas_particle_mass).abs() < 1e-9);
+    let expected = 1.204 / 998.2 * first.particle_mass;
+    assert!((first.gas_particle_mass / expected - 1.0).abs() < 1e-5);
+
+    let bubble = scene(
+        "(domain: (size: (0.16, 0.24, 0.16), resolution: (8, 12, 8), capacity: 20000),
+          solver: (dump_every: 12),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.2, 0.16)),
+            GasSphere(center: (0.08, 0.06, 0.08), radius: 0.04),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&bubble, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let n_gas = sim.rows[0].gas;
+    assert!(n_gas > 0);
+    assert_eq!(sim.rows[0].bubbles, 1, "one submerged bubble");
+    assert!(sim.rows[0].bubble_cells > 0);
+    for r in &sim.rows {
+        assert_eq!(
+            r.gas, n_gas,
+            "step {}: the submerged bubble lost gas",
+            r.step
+        );
+        assert_eq!(r.burst, 0);
+        assert!(r.max_speed.is_finite() && r.nonfinite_stage.is_none());
+    }
+    let d = sim.dumps.last().expect("dump");
+    let ys: Vec<f32> = d
+        .particles
+        .iter()
+        .filter(|p| p[0] == 2.0)
+        .map(|p| p[2])
+        .collect();
+    let mean = ys.iter().sum::<f32>() / ys.len() as f32;
+    assert!(
+        mean > 0.06 + 0.04,
+        "gas centroid at y = {mean} m after 0.2 s, started at 0.06 m"
+    );
+}
+
+/// The statistics' bubble count is the number of closed gas regions: under water, an L of
+/// two joined gas boxes and a third box apart are two bubbles, of the cells they fill (2³ +
+/// 3·1·1 + 2³ = 19 cells of gas only), and a layer open to the air above is none.
+#[test]
+fn bubbles_are_counted_by_connected_region() {
+    let _g = gpu();
+    let s = scene(
+        "(domain: (size: (0.16, 0.24, 0.16), resolution: (8, 12, 8), capacity: 20000),
+          bodies: [
+            LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.2, 0.16)),
+            GasBox(min: (0.02, 0.04, 0.02), max: (0.06, 0.08, 0.06)),
+            GasBox(min: (0.06, 0.04, 0.02), max: (0.12, 0.06, 0.04)),
+            GasBox(min: (0.02, 0.04, 0.10), max: (0.06, 0.08, 0.14)),
+          ])",
+    );
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(1, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let r = &sim.rows[0];
+    assert_eq!(r.gas, 19 * 8, "every gas particle spawned");
+    assert_eq!(
+        r.bubbles, 2,
+        "{} bubbles in {} cells",
+        r.bubbles, r.bubble_cells
+    );
+    assert_eq!(r.bubble_cells, 19);
+}
+
+/// Dissolved air (issue #16, eq. 10-12 with REFERENCE.md §3's T⊖ = 298.15 K): water heated
+/// evenly from 20 °C to 76 °C gives up its air as Henry's law with van 't Hoff dependence
+/// says, within the issue's 1 % at every step (the law evaluated in Rust, at the GPU's mean
+/// temperature), starting saturated; and a pot boiling hard from 96 °C, whose vapour fills the
+/// seed pool within frames, keeps every kilogram of air and vapour booked at every step (to
+/// 1e-6 of the total mass; the integer parts exactly).
+#[test]
+fn dissolved_air_follows_henry_and_the_books_close() {
+    let _g = gpu();
+    for rep in [
+        validate::henry_release(Size::Small),
+        validate::gas_balance(Size::Small),
+    ] {
+        let rep = rep.unwrap_or_else(|e| panic!("{e}"));
+        assert_all_pass(&rep);
+    }
+}
+
+/// Condensation (issue #16 item 4): vapour from a superheated layer condenses in water 20 K
+/// below the boiling point; the energy sum (enthalpy, stored heat, the vapour's latent heat)
+/// holds within 5 % of the latent heat carried, most of the vapour condenses, no particle is
+/// left above T_b, and the books close (validate::condensation).
+#[test]
+fn vapour_condenses_in_cold_water_and_gives_its_heat_back() {
+    let _g = gpu();
+    let rep = validate::condensation(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    println!("{}", rep.table.join("\n"));
+    assert_all_pass(&rep);
+}
+
+/// `GasInjector` (issue #16 item 5): a scene injector releases its rate of gas (3e-4 m³/s in
+/// particles of (h/2)³ = 1e-6 m³ at 60 frames per second: 5 a frame), none is lost, switching
+/// it off stops it, and a negative rate is refused with an error naming the field.
+#[test]
+fn gas_injector_releases_its_rate_and_refuses_bad_input() {
+    use phasefluid::gas::GasInjector;
+    let _g = gpu();
+    let text = |rate: f32| {
+        format!(
+            "(domain: (size: (0.16, 0.16, 0.16), resolution: (8, 8, 8), capacity: 20000),
+              bodies: [
+                LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.12, 0.16)),
+                GasInjector(center: (0.08, 0.03, 0.08), size: (0.04, 0.02, 0.04), rate: {rate:e},
+                            velocity: (0.0, 0.1, 0.0)),
+              ])"
+        )
+    };
+    let mut sim = HeadlessSim::new(&scene(&text(3e-4)), None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(10, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let released: Vec<u32> = sim.rows.iter().map(|r| r.gas + r.burst).collect();
+    let last = *released.last().expect("rows");
+    assert!(last >= 5 * 8 && last <= 5 * 10, "released {released:?}");
+    for w in released.windows(2) {
+        assert!(w[1] == w[0] || w[1] == w[0] + 5, "5 a frame: {released:?}");
+    }
+    for mut inj in sim
+        .app
+        .world_mut()
+        .query::<&mut GasInjector>()
+        .iter_mut(sim.app.world_mut())
+    {
+        inj.enabled = false;
+    }
+    sim.advance(6, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let after: Vec<u32> = sim
+        .rows
+        .iter()
+        .rev()
+        .take(4)
+        .map(|r| r.gas + r.burst)
+        .collect();
+    assert!(
+        after.iter().all(|&n| n == after[0]),
+        "switched off: {after:?}"
+    );
+
+    let err = HeadlessSim::new(&scene(&text(-1.0)), None)
+        .and_then(|mut s| s.advance(3, |_| {}))
+        .expect_err("a negative rate is refused");
+    assert!(err.contains("GasInjector.rate"), "{err}");
+}
