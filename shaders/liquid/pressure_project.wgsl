@@ -327,7 +327,7 @@ fn warm_guess(j: u32) -> f32 {
     return p_last[j] * state_u.dt;
 }
 
-// Warm start, after assemble and before the solver's `init_warm`: x0 from the last
+// Warm start, after assemble and before the solver's `init_warm_grid`: x0 from the last
 // substep's pressure, and r = b - A x0 (the operator's 7 points). While dynamic ice is
 // coupled into the solve (its body term J^T M^-1 J x0 would need the coupling's passes
 // too), and where no pressure was kept (the first substep), x0 = 0 and r = b exactly: a

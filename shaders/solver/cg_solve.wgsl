@@ -89,7 +89,7 @@ fn multigrid() -> bool {
 // x = 0, r = b, z = M^-1 r, p = z; partials = (r.z, b.b, r.r). With the multigrid, z and p
 // are 0 here (so is q, everywhere: the V-cycle's restriction reads it around the active
 // tiles) and partials (0, b.b, r.r): the V-cycle and cg_first make z and r.z, update_p
-// makes p. Started warm (`init_warm`), x and r are what the solve's warm start left them,
+// makes p. Started warm (`init_warm_grid`), x and r are what the solve's warm start left them,
 // x0 and b - A x0; the convergence test stays relative to b.
 fn init_tile(lid: u32, wg: u32, warm: bool) {
     if wg >= tile_count() {
