@@ -35,6 +35,18 @@ fn subgrid_bubbles_rise_at_terminal_velocity_and_join_large_bubbles() {
     assert_all_pass(&rep);
 }
 
+/// The IISPH pressure between sub-grid bubbles (paper §5.3): four bubbles that rise in
+/// single file to a closed lid would pile onto one another there (1.27 of the rest density
+/// without the pressure, which the case also checks); with the shipped iterations none
+/// exceeds the rest density by more than 1 % in any frame, and no gas is made or lost
+/// (`validate subgrid-crowd`).
+#[test]
+fn subgrid_bubbles_do_not_pile_up_under_a_lid() {
+    let _g = gpu();
+    let rep = validate::subgrid_crowd(Size::Small).unwrap_or_else(|e| panic!("{e}"));
+    assert_all_pass(&rep);
+}
+
 /// Gas that touches free air bursts in the same frame, all of it: the flood fill from the
 /// air reaches every gas cell of a layer open above, no gas particle is simulated after, and
 /// each one is counted as burst (none lost, no liquid touched). A bubble under water does

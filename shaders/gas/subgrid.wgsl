@@ -13,12 +13,13 @@
 // stiff drag of so light a particle is integrated implicitly.
 //
 // Per substep (stage `subgrid`, before the pressure): `subgrid_clear`, `subgrid_move`,
-// `subgrid_push`. Per frame (in the `burst` stage, after the bubbles are counted):
+// `subgrid_push`, the IISPH pressure between the bubbles (`iisph_link`, `iisph_density`,
+// `iisph_sum` and `iisph_pressure` per iteration, `iisph_force`), `subgrid_advance`. Per frame (in the `burst` stage, after the bubbles are counted):
 // `subgrid_mode` (which also counts the bubbles for the statistics).
 #import phasefluid::common::{
     params, state_u, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, cell_weight,
     cell_solid, gas_acc, face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims,
-    cell_index, cell_coord, cell_total, particle_count, cell_size, clamp_to_walls, face_decode, flag_at, unit,
+    cell_index, cell_coord, cell_total, in_grid, particle_count, cell_size, clamp_to_walls, face_decode, flag_at, unit,
     is_fluid, burst_gas, hash, FIXED_SCALE, CELL_SOLID, CELL_AIR, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW,
     C_MAX_SPEED, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE, grid_faces,
     NO_FACE,
@@ -127,8 +128,9 @@ fn subgrid_clear(
 
 // One substep of a bubble parcel: m dv/dt = (rho_g - rho_l) V g + K (u - v), with u the
 // liquid's velocity at the parcel (this substep's transfer, before gravity) and K the
-// parcel's drag per unit slip at its terminal slip, implicit in v; then x += dt v. The
-// drag's impulse, taken from the liquid, is splatted to the faces around the parcel.
+// parcel's drag per unit slip at its terminal slip, implicit in v. The drag's impulse, taken
+// from the liquid, is splatted to the faces around the parcel. The parcel moves later, in
+// `subgrid_advance`, after the IISPH pressure between the bubbles.
 @compute @workgroup_size(64)
 fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -160,7 +162,430 @@ fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
             }
         }
     }
-    var gn = to_grid(x + dt * v);
+    // a bubble keeps the slip its drag saw in p_pos.w (no body holds gas; subgrid_mode
+    // zeroes it when the particle leaves the sub-grid)
+    p_pos[i].w = dot(v - u, up_dir());
+    p_vel[i] = vec4<f32>(v, p_vel[i].w);
+}
+
+// ---- The IISPH pressure between the bubbles (paper §5.3; Ihmsen et al. 2014) ----
+//
+// The parcels are SPH particles of volume V / rho_0 (V a liquid particle's volume, rho_0 =
+// `lattice_density` in src/gas/subgrid.rs: the liquid's rest lattice, so the pressure holds
+// the parcels no closer than the liquid's own particles), with the cubic spline of support
+// h (one cell). The density is the bubbles' alone, and the pressure is clamped at zero: it
+// pushes crowded parcels apart and never pulls. Relaxed Jacobi, omega = 1/2, from p = 0
+// each substep (`mode.y` iterations). Each substep the bubbles are chained by cell, in
+// descending index order so that every sum over neighbours adds in one order and a run
+// repeats bit for bit: `iisph_link` chains them in any order (`sub_head` word 2c, bubble
+// index + 1, 0 empty; successors in the .w of the second scratch vec4) and keeps the largest
+// index + 1 (word 2c + 1); `iisph_order` gives each bubble the next smaller index of its cell
+// (the .w of the third). `subgrid_advance` clears the heads its bubbles used, so all are
+// empty between substeps. Scratch per bubble (`sub_iisph`, three vec4s):
+//   3i:     d_ii (xyz), a_ii
+//   3i + 1: sum_j d_ij p_j (xyz), the last iterate's pressure (iisph_sum copies it); until
+//           `iisph_density`, the any-order successor
+//   3i + 2: density, advected density, pressure, ordered successor and held axes (bits)
+@group(3) @binding(14) var<storage, read_write> sub_head: array<atomic<u32>>;
+@group(3) @binding(15) var<storage, read_write> sub_iisph: array<vec4<f32>>;
+@group(3) @binding(0) var<storage, read_write> args: array<u32>;
+
+// The passes over the bubbles alone (ARGS_BUBBLES in src/sim/gpu/buffers.rs): `iisph_link`
+// lists them after the chain heads (`list_word`: the count, then the indices, in any order;
+// each pass's result depends on its own bubble only), `iisph_args` sizes the dispatch, and
+// `subgrid_advance` zeroes the count.
+const ARGS_BUBBLES: u32 = 63u;
+
+fn list_word() -> u32 {
+    return 2u * cell_total();
+}
+
+// The bubble of thread k of a list pass (NOT_LISTED past the list).
+const NOT_LISTED: u32 = 0xffffffffu;
+
+fn listed(k: u32) -> u32 {
+    if k >= atomicLoad(&sub_head[list_word()]) {
+        return NOT_LISTED;
+    }
+    return atomicLoad(&sub_head[list_word() + 1u + k]);
+}
+
+const OMEGA: f32 = 0.5;
+// A chain longer than this is cut (it cannot happen while the heads are cleared; a guard
+// against a loop if they were not)
+const CHAIN_MAX: u32 = 512u;
+
+fn iisph_iterations() -> u32 {
+    return u32(subgrid.mode.y);
+}
+
+// The parcel's SPH volume: its volume over the rest density.
+fn sph_volume() -> f32 {
+    return params.material.y / params.material.x * subgrid.mode.z;
+}
+
+fn bubble_cell(x: vec3<f32>) -> vec3<i32> {
+    return clamp(vec3<i32>(floor(to_grid(x))), vec3<i32>(0), dims() - vec3<i32>(1));
+}
+
+// The chain word (third scratch vec4's .w): the successor + 1 in the low 29 bits, and above
+// them the axes along which walls or ice hold the bubble this substep (`free_axes`).
+const CHAIN_BITS: u32 = 0x1fffffffu;
+
+fn chain_next(j: u32) -> u32 {
+    return bitcast<u32>(sub_iisph[3u * j + 2u].w) & CHAIN_BITS;
+}
+
+// 1 along the axes bubble j can move along this substep, 0 where a wall or ice holds it: the
+// pressure does not move it there, so its neighbours must make the room.
+fn free_axes(j: u32) -> vec3<f32> {
+    let held = bitcast<u32>(sub_iisph[3u * j + 2u].w) >> 29u;
+    return select(vec3<f32>(1.0), vec3<f32>(0.0), (vec3<u32>(held) & vec3<u32>(1u, 2u, 4u)) != vec3<u32>(0u));
+}
+
+fn neighbour_cell(c: vec3<i32>, k: u32) -> vec3<i32> {
+    return c + vec3<i32>(i32(k % 3u), i32((k / 3u) % 3u), i32(k / 9u)) - vec3<i32>(1);
+}
+
+// Cubic spline of support h (`kernel` in src/gas/subgrid.rs).
+fn kernel_w(r: f32) -> f32 {
+    let h = cell_size();
+    let q = r / h;
+    let sigma = 8.0 / (PI * h * h * h);
+    if q >= 1.0 {
+        return 0.0;
+    }
+    if q <= 0.5 {
+        return sigma * (6.0 * q * q * q - 6.0 * q * q + 1.0);
+    }
+    let t = 1.0 - q;
+    return 2.0 * sigma * t * t * t;
+}
+
+// The gradient at x_i of W(|x_i - x_j|), d = x_i - x_j (zero for parcels at one point).
+fn grad_w(d: vec3<f32>) -> vec3<f32> {
+    let h = cell_size();
+    let r = length(d);
+    let q = r / h;
+    if q >= 1.0 {
+        return vec3<f32>(0.0);
+    }
+    let sigma = 8.0 / (PI * h * h * h);
+    var mag = sigma / h * (12.0 * q - 18.0 * q * q);
+    if q > 0.5 {
+        let t = 1.0 - q;
+        mag = 6.0 * sigma / h * t * t;
+    } else if q > 1.0 / 3.0 {
+        mag = sigma / h * (12.0 * q - 18.0 * q * q);
+    }
+    if r <= 1e-6 * h {
+        return vec3<f32>(0.0);
+    }
+    return -mag * d / r;
+}
+
+fn iisph_bubble(i: u32) -> bool {
+    return i < particle_count() && p_phase[i] == PHASE_BUBBLE && !idle() && iisph_iterations() > 0u;
+}
+
+// The velocity v of a bubble at x less what a closed wall or ice would stop this substep:
+// along a closed wall's normal it reaches the wall's clamp (clamp_to_walls) and no further;
+// along each axis whose move enters ice, nothing (as `subgrid_advance` moves it).
+fn unblocked_velocity(x: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+    let dt = state_u.dt;
+    let h = cell_size();
+    let g = to_grid(x);
+    let gn = to_grid(x + dt * v);
+    let gc = clamp_to_walls(gn);
+    var w = v;
+    for (var a = 0u; a < 3u; a++) {
+        if gc[a] != gn[a] {
+            w[a] = (gc[a] - g[a]) * h / dt;
+        }
+    }
+    if solid_at(gc) {
+        var at = g;
+        for (var a = 0u; a < 3u; a++) {
+            var t = at;
+            t[a] = gc[a];
+            if solid_at(t) {
+                w[a] = 0.0;
+            } else {
+                at = t;
+            }
+        }
+    }
+    return w;
+}
+
+// Chain each bubble into its cell, and take from its velocity what walls and ice will stop,
+// so that the pressure sees the moves the bubbles can make (a bubble held at the lid does
+// not make room for one rising under it).
+@compute @workgroup_size(64)
+fn iisph_link(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if !iisph_bubble(i) {
+        return;
+    }
+    let v = p_vel[i].xyz;
+    let w = unblocked_velocity(p_pos[i].xyz, v);
+    var held = 0u;
+    for (var a = 0u; a < 3u; a++) {
+        if w[a] != v[a] {
+            held |= 1u << a;
+        }
+    }
+    p_vel[i] = vec4<f32>(w, p_vel[i].w);
+    let c = cell_index(bubble_cell(p_pos[i].xyz));
+    let prev = atomicExchange(&sub_head[2u * c], i + 1u);
+    atomicMax(&sub_head[2u * c + 1u], i + 1u);
+    let k = atomicAdd(&sub_head[list_word()], 1u);
+    atomicStore(&sub_head[list_word() + 1u + k], i);
+    sub_iisph[3u * i + 1u] = vec4<f32>(0.0, 0.0, 0.0, bitcast<f32>(prev));
+    sub_iisph[3u * i + 2u] = vec4<f32>(0.0, 0.0, 0.0, bitcast<f32>(held << 29u));
+}
+
+// One thread per listed bubble for the passes that follow.
+@compute @workgroup_size(1)
+fn iisph_args() {
+    args[ARGS_BUBBLES] = (atomicLoad(&sub_head[list_word()]) + 63u) / 64u;
+    args[ARGS_BUBBLES + 1u] = 1u;
+    args[ARGS_BUBBLES + 2u] = 1u;
+}
+
+// Each bubble's successor in its cell's ordered chain: the largest index below its own.
+@compute @workgroup_size(64)
+fn iisph_order(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = listed(id.x);
+    if !iisph_bubble(i) {
+        return;
+    }
+    let c = cell_index(bubble_cell(p_pos[i].xyz));
+    var link = atomicLoad(&sub_head[2u * c]);
+    var below = 0u;
+    var guard = 0u;
+    loop {
+        if link == 0u || guard >= CHAIN_MAX {
+            break;
+        }
+        let j = link - 1u;
+        link = bitcast<u32>(sub_iisph[3u * j + 1u].w);
+        guard++;
+        if j < i {
+            below = max(below, j + 1u);
+        }
+    }
+    let held = bitcast<u32>(sub_iisph[3u * i + 2u].w) & ~CHAIN_BITS;
+    sub_iisph[3u * i + 2u].w = bitcast<f32>(held | below);
+}
+
+// Density, its advected value under the velocities from the drag, d_ii and a_ii.
+@compute @workgroup_size(64)
+fn iisph_density(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = listed(id.x);
+    if !iisph_bubble(i) {
+        return;
+    }
+    let dt = state_u.dt;
+    let vp = sph_volume();
+    let xi = p_pos[i].xyz;
+    let vi = p_vel[i].xyz;
+    let ci = bubble_cell(xi);
+    var rho = vp * kernel_w(0.0);
+    var s = vec3<f32>(0.0);
+    var g2 = 0.0;
+    var div = 0.0;
+    for (var k = 0u; k < 27u; k++) {
+        let c = neighbour_cell(ci, k);
+        if !in_grid(c) {
+            continue;
+        }
+        var link = atomicLoad(&sub_head[2u * cell_index(c) + 1u]);
+        var guard = 0u;
+        loop {
+            if link == 0u || guard >= CHAIN_MAX {
+                break;
+            }
+            let j = link - 1u;
+            link = chain_next(j);
+            guard++;
+            let d = xi - p_pos[j].xyz;
+            if j == i || dot(d, d) >= cell_size() * cell_size() {
+                continue;
+            }
+            let gw = grad_w(d);
+            rho += vp * kernel_w(length(d));
+            s += vp * gw;
+            g2 += dot(free_axes(j) * gw, gw);
+            div += vp * dot(vi - p_vel[j].xyz, gw);
+        }
+    }
+    let dii = -dt * dt * free_axes(i) * s / (rho * rho);
+    let aii = dot(dii, s) - dt * dt * vp * vp / (rho * rho) * g2;
+    sub_iisph[3u * i] = vec4<f32>(dii, aii);
+    sub_iisph[3u * i + 1u] = vec4<f32>(0.0);
+    let next = sub_iisph[3u * i + 2u].w;
+    sub_iisph[3u * i + 2u] = vec4<f32>(rho, rho + dt * div, 0.0, next);
+}
+
+// sum_j d_ij p_j, d_ij = -dt^2 V / rho_j^2 grad W_ij, from the last iterate; and a copy of
+// this bubble's pressure for the update to read.
+@compute @workgroup_size(64)
+fn iisph_sum(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = listed(id.x);
+    if !iisph_bubble(i) {
+        return;
+    }
+    let dt = state_u.dt;
+    let vp = sph_volume();
+    let xi = p_pos[i].xyz;
+    let ci = bubble_cell(xi);
+    var s = vec3<f32>(0.0);
+    for (var k = 0u; k < 27u; k++) {
+        let c = neighbour_cell(ci, k);
+        if !in_grid(c) {
+            continue;
+        }
+        var link = atomicLoad(&sub_head[2u * cell_index(c) + 1u]);
+        var guard = 0u;
+        loop {
+            if link == 0u || guard >= CHAIN_MAX {
+                break;
+            }
+            let j = link - 1u;
+            link = chain_next(j);
+            guard++;
+            let d = xi - p_pos[j].xyz;
+            if j == i || dot(d, d) >= cell_size() * cell_size() {
+                continue;
+            }
+            let cj = sub_iisph[3u * j + 2u];
+            s -= dt * dt * vp * cj.z / (cj.x * cj.x) * grad_w(d);
+        }
+    }
+    sub_iisph[3u * i + 1u] = vec4<f32>(free_axes(i) * s, sub_iisph[3u * i + 2u].z);
+}
+
+// The relaxed Jacobi update of the pressure, clamped at zero:
+// p_i = (1 - w) p_i + w / a_ii (rho_0 - rho_adv_i - sum_j V (sum_k d_ik p_k - d_jj p_j
+//        - sum_{k != i} d_jk p_k) . grad W_ij), rho_0 = 1.
+@compute @workgroup_size(64)
+fn iisph_pressure(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = listed(id.x);
+    if !iisph_bubble(i) {
+        return;
+    }
+    let dt = state_u.dt;
+    let vp = sph_volume();
+    let xi = p_pos[i].xyz;
+    let ci = bubble_cell(xi);
+    let ai = sub_iisph[3u * i];
+    let bi = sub_iisph[3u * i + 1u];
+    let ri = sub_iisph[3u * i + 2u];
+    var sum = 0.0;
+    for (var k = 0u; k < 27u; k++) {
+        let c = neighbour_cell(ci, k);
+        if !in_grid(c) {
+            continue;
+        }
+        var link = atomicLoad(&sub_head[2u * cell_index(c) + 1u]);
+        var guard = 0u;
+        loop {
+            if link == 0u || guard >= CHAIN_MAX {
+                break;
+            }
+            let j = link - 1u;
+            link = chain_next(j);
+            guard++;
+            let d = xi - p_pos[j].xyz;
+            if j == i || dot(d, d) >= cell_size() * cell_size() {
+                continue;
+            }
+            let gw = grad_w(d);
+            let aj = sub_iisph[3u * j];
+            let bj = sub_iisph[3u * j + 1u];
+            // d_ji = -dt^2 V / rho_i^2 grad W_ji = dt^2 V / rho_i^2 grad W_ij
+            let dji = dt * dt * vp / (ri.x * ri.x) * free_axes(j) * gw;
+            sum += vp * dot(bi.xyz - aj.xyz * bj.w - (bj.xyz - dji * bi.w), gw);
+        }
+    }
+    var p = 0.0;
+    if ai.w < -1e-30 {
+        p = max(0.0, (1.0 - OMEGA) * bi.w + OMEGA / ai.w * (1.0 - ri.y - sum));
+    }
+    sub_iisph[3u * i + 2u].z = p;
+}
+
+// The pressure's acceleration, -sum_j V (p_i / rho_i^2 + p_j / rho_j^2) grad W_ij, joins
+// the velocity (the pair forces cancel: the bubbles' momentum is unchanged).
+@compute @workgroup_size(64)
+fn iisph_force(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = listed(id.x);
+    if !iisph_bubble(i) {
+        return;
+    }
+    let dt = state_u.dt;
+    let vp = sph_volume();
+    let xi = p_pos[i].xyz;
+    let ci = bubble_cell(xi);
+    let ri = sub_iisph[3u * i + 2u];
+    let pi = ri.z / (ri.x * ri.x);
+    var acc = vec3<f32>(0.0);
+    for (var k = 0u; k < 27u; k++) {
+        let c = neighbour_cell(ci, k);
+        if !in_grid(c) {
+            continue;
+        }
+        var link = atomicLoad(&sub_head[2u * cell_index(c) + 1u]);
+        var guard = 0u;
+        loop {
+            if link == 0u || guard >= CHAIN_MAX {
+                break;
+            }
+            let j = link - 1u;
+            link = chain_next(j);
+            guard++;
+            let d = xi - p_pos[j].xyz;
+            if j == i || dot(d, d) >= cell_size() * cell_size() {
+                continue;
+            }
+            let rj = sub_iisph[3u * j + 2u];
+            acc -= vp * (pi + rj.z / (rj.x * rj.x)) * grad_w(d);
+        }
+    }
+    if pi > 0.0 || any(acc != vec3<f32>(0.0)) {
+        p_vel[i] = vec4<f32>(p_vel[i].xyz + dt * free_axes(i) * acc, p_vel[i].w);
+    }
+}
+
+fn solid_at(gc: vec3<f32>) -> bool {
+    let nd = vec3<f32>(dims());
+    return atomicLoad(&cell_solid[cell_index(vec3<i32>(floor(min(gc, nd - vec3<f32>(1e-3)))))]) > 0u;
+}
+
+// x += dt v, within the closed walls; through an open wall the bubble leaves. Ice (static or
+// a body) in the way stops the velocity along each axis that would enter it, so a bubble
+// under ice slides along it. Each bubble first clears its cell's chain head.
+@compute @workgroup_size(64)
+fn subgrid_advance(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i == 0u && iisph_iterations() > 0u {
+        atomicStore(&sub_head[list_word()], 0u);
+    }
+    if i >= particle_count() || p_phase[i] != PHASE_BUBBLE || idle() {
+        return;
+    }
+    let x = p_pos[i].xyz;
+    if iisph_iterations() > 0u {
+        let c = cell_index(bubble_cell(x));
+        atomicStore(&sub_head[2u * c], 0u);
+        atomicStore(&sub_head[2u * c + 1u], 0u);
+    }
+    let dt = state_u.dt;
+    let h = cell_size();
+    let v = p_vel[i].xyz;
+    let g = to_grid(x);
+    let gn = to_grid(x + dt * v);
     let nd = vec3<f32>(dims());
     let gc = clamp_to_walls(gn);
     if any(gc < vec3<f32>(0.0)) || any(gc > nd) {
@@ -169,18 +594,21 @@ fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     var vn = v;
-    let cn = cell_index(vec3<i32>(floor(min(gc, nd - vec3<f32>(1e-3)))));
-    if atomicLoad(&cell_solid[cn]) > 0u {
-        // ice (static or a body) in the way: the bubble waits under it
-        gn = g;
-        vn = vec3<f32>(0.0);
-    } else {
-        gn = gc;
+    var at = gc;
+    if solid_at(gc) {
+        // slide: take the move one axis at a time, dropping each part that enters ice
+        at = g;
+        for (var a = 0u; a < 3u; a++) {
+            var t = at;
+            t[a] = gc[a];
+            if solid_at(t) {
+                vn[a] = 0.0;
+            } else {
+                at = t;
+            }
+        }
     }
-    // a bubble keeps the slip its drag saw in p_pos.w (no body holds gas; subgrid_mode
-    // zeroes it when the particle leaves the sub-grid)
-    let slip = dot(v - u, up_dir());
-    p_pos[i] = vec4<f32>(params.origin_h.xyz + gn * h, slip);
+    p_pos[i] = vec4<f32>(params.origin_h.xyz + at * h, p_pos[i].w);
     p_vel[i] = vec4<f32>(vn, p_vel[i].w);
     atomicMax(&counters[C_MAX_SPEED], bitcast<u32>(length(vn)));
 }

@@ -105,6 +105,8 @@ pub struct GasPlan {
     pub release: bool,
     /// Record the sub-grid bubbles' kernels.
     pub subgrid: bool,
+    /// IISPH iterations between the sub-grid bubbles, each substep (0: none recorded).
+    pub subgrid_iterations: u32,
 }
 
 /// The slots reserved for seeded gas particles in this domain generation (main world).
@@ -222,5 +224,6 @@ fn prepare_gas(
         active: run,
         release: run && frame.release.is_some(),
         subgrid: run && frame.subgrid.is_some(),
+        subgrid_iterations: frame.subgrid.map_or(0, |s| s.mode[1] as u32),
     };
 }

@@ -9,7 +9,7 @@ use bevy::{prelude::*, render::render_resource::ComputePass};
 use super::GasPlan;
 use crate::sim::{
     gpu::{
-        buffers::{ARGS_BURST, ARGS_GRID},
+        buffers::{ARGS_BUBBLES, ARGS_BURST, ARGS_GRID},
         dispatch::{StageCtx, groups},
     },
     registry::{FluidRegistry, Place, StageDef},
@@ -48,6 +48,14 @@ crate::kernels! {
     SUBGRID_CLEAR => ("subgrid", "subgrid_clear"),
     SUBGRID_MOVE => ("subgrid", "subgrid_move"),
     SUBGRID_PUSH => ("subgrid", "subgrid_push"),
+    IISPH_LINK => ("subgrid", "iisph_link"),
+    IISPH_ARGS => ("subgrid", "iisph_args"),
+    IISPH_ORDER => ("subgrid", "iisph_order"),
+    IISPH_DENSITY => ("subgrid", "iisph_density"),
+    IISPH_SUM => ("subgrid", "iisph_sum"),
+    IISPH_PRESSURE => ("subgrid", "iisph_pressure"),
+    IISPH_FORCE => ("subgrid", "iisph_force"),
+    SUBGRID_ADVANCE => ("subgrid", "subgrid_advance"),
     SUBGRID_MODE => ("subgrid", "subgrid_mode"),
 }
 
@@ -96,11 +104,30 @@ fn subgrid_on(world: &World) -> bool {
 }
 
 /// Sub-grid bubbles, each substep (`shaders/gas/subgrid.wgsl`): the drag's reaction is
-/// gathered in the faces' gas momentum slots, free after the transfer's blend.
-fn record_subgrid(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
+/// gathered in the faces' gas momentum slots, free after the transfer's blend; then the
+/// IISPH pressure between the bubbles (its iterations, where the scene asks for any), and
+/// the bubbles move.
+fn record_subgrid(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    let n = groups(ctx.particles);
     ctx.indirect(pass, SUBGRID_CLEAR, ARGS_GRID);
-    ctx.direct(pass, SUBGRID_MOVE, groups(ctx.particles));
+    ctx.direct(pass, SUBGRID_MOVE, n);
     ctx.indirect(pass, SUBGRID_PUSH, ARGS_GRID);
+    let iterations = world
+        .get_resource::<GasPlan>()
+        .map_or(0, |p| p.subgrid_iterations);
+    if iterations > 0 {
+        // the bubbles listed, then passes over the list alone
+        ctx.direct(pass, IISPH_LINK, n);
+        ctx.direct(pass, IISPH_ARGS, 1);
+        ctx.indirect(pass, IISPH_ORDER, ARGS_BUBBLES);
+        ctx.indirect(pass, IISPH_DENSITY, ARGS_BUBBLES);
+        for _ in 0..iterations {
+            ctx.indirect(pass, IISPH_SUM, ARGS_BUBBLES);
+            ctx.indirect(pass, IISPH_PRESSURE, ARGS_BUBBLES);
+        }
+        ctx.indirect(pass, IISPH_FORCE, ARGS_BUBBLES);
+    }
+    ctx.direct(pass, SUBGRID_ADVANCE, n);
 }
 
 fn releasing(world: &World) -> bool {
@@ -166,14 +193,27 @@ fn record_burst(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
 
 #[cfg(test)]
 mod tests {
-    /// The WGSL's indirect slot is the one Rust allocates.
+    /// The WGSL's indirect slots are the ones Rust allocates.
     #[test]
     fn burst_slot_matches() {
-        let src = include_str!("../../shaders/gas/bubbles.wgsl");
+        assert_eq!(
+            slot(include_str!("../../shaders/gas/bubbles.wgsl"), "ARGS_BURST"),
+            super::ARGS_BURST
+        );
+        assert_eq!(
+            slot(
+                include_str!("../../shaders/gas/subgrid.wgsl"),
+                "ARGS_BUBBLES"
+            ),
+            super::ARGS_BUBBLES
+        );
+    }
+
+    fn slot(src: &str, name: &str) -> u64 {
         let line = src
             .lines()
-            .find(|l| l.starts_with("const ARGS_BURST"))
-            .expect("ARGS_BURST in bubbles.wgsl");
+            .find(|l| l.starts_with(&format!("const {name}")))
+            .expect("the slot's constant");
         let v: u64 = line
             .split('=')
             .nth(1)
@@ -185,6 +225,6 @@ mod tests {
                     .ok()
             })
             .expect("a u32 literal");
-        assert_eq!(v, super::ARGS_BURST);
+        v
     }
 }

@@ -28,8 +28,9 @@
 //!   bubble of radius R ([`terminal_velocity`]), whatever N is.
 //! - **Integration.** A bubble's inertia is a thousandth of its buoyancy's scale, so the drag
 //!   is implicit: m (v' − v)/Δt = (ρ_g − ρ_l) V g + K (u − v'), with K the parcel's drag per
-//!   unit slip at its terminal slip (found by bisection on the GPU). Then x += Δt v'. It runs
-//!   every substep, before the pressure solve.
+//!   unit slip at its terminal slip (found by bisection on the GPU). Then the pressure
+//!   between the bubbles (below), and x += Δt v. It runs every substep, before the liquid's
+//!   pressure solve.
 //! - **Two-way coupling.** The drag's impulse is taken from the liquid: it is splatted to the
 //!   faces around the parcel (trilinear), as a velocity change of ρ_l h³ of liquid per face,
 //!   before the pressure solve, which spreads it. So a rising bubble lifts the water, and
@@ -39,10 +40,21 @@
 //! - **Bursting.** A bubble in a cell less than half full of liquid, next to free air, has
 //!   reached the surface and is removed ("we directly delete it"), booked as large bubbles'
 //!   gas is.
-//! - **Not built:** the paper's IISPH pressure between sub-grid bubbles (they do not push each
-//!   other apart; in the dilute bubbly water of the scenes they rarely meet, and four in a
-//!   cell gather into grid gas); the added mass of the liquid around a bubble; bubbles
-//!   bouncing off ice (a bubble whose next cell holds ice waits under it).
+//! - **The pressure between bubbles** (the paper's IISPH, Ihmsen et al. 2014). Each substep,
+//!   after the drag, the bubbles are SPH particles among themselves: the cubic spline of
+//!   support h ([`kernel`]), a parcel's volume over the rest density ([`lattice_density`]: a
+//!   parcel among the liquid's own particles, at their spacing h/2), and a pressure clamped at
+//!   zero, found by [`SubgridBubbles::pressure_iterations`] relaxed Jacobi iterations from zero
+//!   (ω = ½). It only pushes crowded parcels apart; dilute bubbles have no pressure at all.
+//!   Walls and ice enter as the axes along which they hold a bubble this substep: the
+//!   pressure does not move it there, so its neighbours make the room (without this, four
+//!   bubbles under a lid stayed 5 % over the rest density whatever the iterations). The pair
+//!   forces cancel, so the bubbles' momentum is unchanged. The neighbours are found through
+//!   a chain per cell built each substep (`sub_head`), which the bubbles clear again before
+//!   they move. `validate subgrid-crowd` measures it.
+//! - **Ice.** A bubble whose move would enter ice (static or a body) keeps the parts of it
+//!   along the axes that stay clear, so it slides along the ice's underside.
+//! - **Not built:** the added mass of the liquid around a bubble; bubbles bouncing off ice.
 //!
 //! Heat and condensation treat a sub-grid bubble as any gas particle: it splats its own heat
 //! capacity, takes its cell's temperature, and its vapour condenses in subcooled water.
@@ -64,6 +76,9 @@ pub struct SubgridBubbles {
     /// Liquid share of its cell at which a gas particle becomes a sub-grid bubble, 0.5..=1
     /// (0.6: up to five gas particles with a cell's eight liquid ones).
     pub enter_liquid_share: f32,
+    /// Relaxed Jacobi iterations of the IISPH pressure between the bubbles, each substep,
+    /// 0..=32 (0: no pressure; the bubbles may then pile onto one another).
+    pub pressure_iterations: u32,
 }
 
 impl Default for SubgridBubbles {
@@ -73,6 +88,7 @@ impl Default for SubgridBubbles {
             radius_max: 1.5e-3,
             liquid_viscosity: 1.0016e-3,
             enter_liquid_share: 0.6,
+            pressure_iterations: 4,
         }
     }
 }
@@ -104,8 +120,48 @@ impl SubgridBubbles {
                 self.enter_liquid_share
             ));
         }
+        if self.pressure_iterations > MAX_PRESSURE_ITERATIONS {
+            return Err(format!(
+                "materials.subgrid_bubbles.pressure_iterations = {}: must be at most {MAX_PRESSURE_ITERATIONS} (4)",
+                self.pressure_iterations
+            ));
+        }
         Ok(())
     }
+}
+
+/// Most IISPH iterations a substep records.
+pub const MAX_PRESSURE_ITERATIONS: u32 = 32;
+
+/// The SPH kernel of the bubbles' pressure: the cubic spline of support `h` (one cell,
+/// twice the particles' spacing), W(q) = σ (6q³ − 6q² + 1) for q = r/h ≤ ½ and 2σ (1 − q)³
+/// up to 1, σ = 8/(π h³). In units of 1/h³; `kernel(q)` mirrors `kernel_w` in
+/// `shaders/gas/subgrid.wgsl`.
+pub fn kernel(q: f64) -> f64 {
+    let sigma = 8.0 / std::f64::consts::PI;
+    if q >= 1.0 {
+        0.0
+    } else if q <= 0.5 {
+        sigma * (6.0 * q.powi(3) - 6.0 * q * q + 1.0)
+    } else {
+        2.0 * sigma * (1.0 - q).powi(3)
+    }
+}
+
+/// The SPH density Σ V W of a particle inside the liquid's rest lattice (spacing h/2, each
+/// particle h³/8), in units of the rest density: the bubbles' rest density, so that the
+/// pressure holds parcels no closer than the liquid's own particles (1.0005 for this kernel).
+pub fn lattice_density() -> f64 {
+    let mut sum = 0.0;
+    for i in -2i32..=2 {
+        for j in -2i32..=2 {
+            for k in -2i32..=2 {
+                let q = 0.5 * ((i * i + j * j + k * k) as f64).sqrt();
+                sum += kernel(q) / 8.0;
+            }
+        }
+    }
+    sum
 }
 
 /// Mirrors `Subgrid` in `shaders/gas/subgrid.wgsl`.
@@ -114,7 +170,7 @@ impl SubgridBubbles {
 pub struct GpuSubgrid {
     /// radius min, radius max (m), liquid viscosity (Pa·s), -
     pub bubble: [f32; 4],
-    /// enter liquid share, -, -, -
+    /// enter liquid share, IISPH iterations, 1 / rest density (`lattice_density`), -
     pub mode: [f32; 4],
 }
 
@@ -123,7 +179,12 @@ impl GpuSubgrid {
     pub fn new(s: &SubgridBubbles) -> Self {
         Self {
             bubble: [s.radius_min, s.radius_max, s.liquid_viscosity, 0.0],
-            mode: [s.enter_liquid_share, 0.0, 0.0, 0.0],
+            mode: [
+                s.enter_liquid_share,
+                s.pressure_iterations as f32,
+                (1.0 / lattice_density()) as f32,
+                0.0,
+            ],
         }
     }
 }
@@ -180,6 +241,23 @@ mod tests {
         assert!((0.1..0.4).contains(&u), "{u}");
     }
 
+    /// The kernel is normalised (4π ∫ W r² dr = 1 over its support), and the liquid's rest
+    /// lattice sums to its rest density within a fraction of a percent: the rest density the
+    /// pressure holds is the one a parcel has among the liquid's own particles.
+    #[test]
+    fn bubble_kernel_is_normalised() {
+        let n = 100_000;
+        let integral: f64 = (0..n)
+            .map(|k| {
+                let q = (k as f64 + 0.5) / n as f64;
+                4.0 * std::f64::consts::PI * kernel(q) * q * q / n as f64
+            })
+            .sum();
+        assert!((integral - 1.0).abs() < 1e-6, "{integral}");
+        let rest = lattice_density();
+        assert!((rest - 1.0).abs() < 0.01, "{rest}");
+    }
+
     #[test]
     fn bad_values_name_the_field() {
         let s = SubgridBubbles {
@@ -192,6 +270,11 @@ mod tests {
             ..default()
         };
         assert!(s.validate().unwrap_err().contains("liquid_viscosity"));
+        let s = SubgridBubbles {
+            pressure_iterations: 100,
+            ..default()
+        };
+        assert!(s.validate().unwrap_err().contains("pressure_iterations"));
         assert!(SubgridBubbles::default().validate().is_ok());
     }
 }

@@ -179,6 +179,10 @@ pub(crate) fn publish_frame(
 /// `params.walls.w` bit: the domain holds gas (`FLAG_GAS` in common.wgsl).
 pub const FLAG_GAS: u32 = 16;
 
+/// `params.walls.w` bit, read on the CPU only: the domain has sub-grid bubbles, so its
+/// buffers hold their IISPH scratch (`sub_head`, `sub_iisph`).
+pub const FLAG_SUBGRID: u32 = 32;
+
 /// The preconditioner's `params.walls.w` bits (the particle count settles `Auto` later,
 /// in the render world's prepare: [`crate::solver::multigrid::settle_auto`]).
 fn multigrid_flags(p: crate::settings::Preconditioner, dims: [u32; 3]) -> u32 {
@@ -216,7 +220,12 @@ pub fn gpu_params(d: &FluidDomain, origin: Vec3, s: &PhaseFluidSettings) -> GpuP
             s.extrapolation_layers,
             u32::from(s.keep_real_time)
                 | (u32::from(s.cull_idle_stages) << 1)
-                | multigrid_flags(s.preconditioner, [r.x, r.y, r.z]),
+                | multigrid_flags(s.preconditioner, [r.x, r.y, r.z])
+                | if d.materials.subgrid_bubbles.is_some() {
+                    FLAG_SUBGRID
+                } else {
+                    0
+                },
         ],
         material: [
             d.materials.liquid_density,

@@ -25,8 +25,8 @@ use domain::FluidDomain;
 use gpu::{FluidFrame, FluidShared, pipelines::ReflectedLayouts};
 use registry::{FluidRegistry, Registry, RegistryAppExt};
 
+pub use frame::{FLAG_SUBGRID, gpu_params, gpu_thermal};
 pub(crate) use frame::{configure_domain, publish_frame};
-pub use frame::{gpu_params, gpu_thermal};
 pub(crate) use readback::ReadbackBuffers;
 pub use spawn::FluidSpawnerState;
 pub(crate) use spawn::{PendingSpawns, plan_one, plan_spawns};

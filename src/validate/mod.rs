@@ -28,7 +28,7 @@ pub use heat::{
     wall_slab_mean, wall_slab_theta,
 };
 pub use ice::{ice_drop, ice_float};
-pub use subgrid::subgrid_bubbles;
+pub use subgrid::{subgrid_bubbles, subgrid_crowd};
 
 /// The shipped tank-at-rest scene.
 pub const TANK_AT_REST: &str = include_str!("../../assets/scenes/tank_at_rest.ron");
@@ -293,6 +293,7 @@ pub const CASES: &[Case] = &[
     case("condensation", Group::Validation, condensation),
     case("ice-in-boiling", Group::Validation, ice_in_boiling),
     case("subgrid-bubbles", Group::Validation, subgrid_bubbles),
+    case("subgrid-crowd", Group::Validation, subgrid_crowd),
     case("lock-exchange", Group::Validation, lock_exchange),
     case("dam-break-cfl1", Group::Hard, |s| {
         hard::dam_break_cfl(s, 1.0)

@@ -206,3 +206,174 @@ pub fn subgrid_bubbles(size: Size) -> Result<CaseReport, String> {
         timing: Timing::of(&all_rows),
     })
 }
+
+/// A column of sub-grid bubbles under the closed lid of a box full of water: `n` cells a
+/// side, 1 cm cells, four gas particles one above the other (two cells up from the floor,
+/// one lattice site each) on one vertical line, with the given IISPH iterations.
+fn crowd_scene(n: u32, iterations: u32) -> String {
+    let h = 0.01f32;
+    let side = n as f32 * h;
+    let (x, z) = ((n / 2) as f32 * h, (n / 2) as f32 * h);
+    let gas: String = (0..4)
+        .map(|k| {
+            let y = k as f32 * 0.5 * h;
+            format!(
+                "\n        GasBox(min: ({x}, {y}, {z}), max: ({}, {}, {})),",
+                x + 0.5 * h,
+                y + 0.5 * h,
+                z + 0.5 * h
+            )
+        })
+        .collect();
+    format!(
+        "(
+    domain: (size: ({side}, {side}, {side}), resolution: ({n}, {n}, {n}), capacity: {cap},
+             materials: (subgrid_bubbles: Some((radius_min: {RADIUS:e}, radius_max: {RADIUS:e},
+                                                pressure_iterations: {iterations})))),
+    solver: (frame_dt: 0.016666668, check_finite: true, dump_every: 1),
+    bodies: [
+        LiquidBox(min: (0.0, 0.0, 0.0), max: ({side}, {side}, {side})),{gas}
+    ],
+)",
+        cap = n * n * n * 9,
+    )
+}
+
+/// The largest SPH density of any sub-grid bubble among the others (the kernel and rest
+/// density of the GPU's pressure, [`crate::gas::subgrid::kernel`]), in units of the rest
+/// density, and the number of bubbles, of one particle dump.
+fn bubble_density(dump: &crate::stats::ParticleDump, h: f64) -> (f64, usize) {
+    let bubbles: Vec<[f64; 3]> = dump
+        .particles
+        .iter()
+        .filter(|p| p[0] as u32 == 3)
+        .map(|p| [p[1] as f64, p[2] as f64, p[3] as f64])
+        .collect();
+    let rest = crate::gas::subgrid::lattice_density();
+    let max = bubbles
+        .iter()
+        .map(|a| {
+            bubbles
+                .iter()
+                .map(|b| {
+                    let r = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
+                        .sqrt();
+                    crate::gas::subgrid::kernel(r / h) / 8.0
+                })
+                .sum::<f64>()
+                / rest
+        })
+        .fold(0.0, f64::max);
+    (max, bubbles.len())
+}
+
+/// subgrid-crowd: the IISPH pressure between sub-grid bubbles (paper §5.3). Four bubbles rise
+/// in single file to the closed lid of a box full of water (no free air: they cannot burst),
+/// where the lid stops them at one point. Without a pressure they pile onto one another
+/// there, four parcels in the room of one: SPH density 1.27 of the rest density (that of a
+/// parcel among the liquid's own particles). With the shipped iterations the pressure must
+/// hold every bubble within 1 % of the rest density (IISPH's usual target, Ihmsen et al.
+/// 2014) in every frame while two or more are sub-grid; one and two iterations are reported
+/// beside it. The run without the pressure must crowd past 1.2, or the case could not tell.
+/// The gas count never changes (none is made or lost), and nothing is NaN.
+pub fn subgrid_crowd(size: Size) -> Result<CaseReport, String> {
+    let (n, seconds) = match size {
+        Size::Full => (12u32, 1.0f32),
+        Size::Small => (8, 0.6),
+        Size::Sweep(s) => (s.cells, 1.0),
+    };
+    let case = "subgrid-crowd";
+    let h = 0.01f64;
+    let mut metrics = Vec::new();
+    let mut table = vec!["run | t (s) | sub-grid bubbles | grid gas | max density / rest".into()];
+    let mut adapter = String::new();
+    let mut all_rows = Vec::new();
+    let shipped = crate::gas::subgrid::SubgridBubbles::default().pressure_iterations;
+    // no pressure, one and two iterations (reported), and the default (held to the bound)
+    for iterations in [0u32, 1, 2, shipped] {
+        let run = if iterations == 0 {
+            "no_pressure".to_string()
+        } else {
+            format!("iisph_{iterations}")
+        };
+        let scene = parse(&crowd_scene(n, iterations), case)?;
+        let steps = (seconds / scene.solver.frame_dt).round() as u32;
+        let mut sim = start(&scene, size)?;
+        sim.advance(steps, |_| {})?;
+        let rows = &sim.rows;
+        let mut worst = 0.0f64;
+        let mut crowded_frames = 0usize;
+        for d in &sim.dumps {
+            let (rho, count) = bubble_density(d, h);
+            if count >= 2 {
+                crowded_frames += 1;
+                worst = worst.max(rho);
+            }
+            if d.step % 6 == 0 {
+                let r = rows.iter().find(|r| r.step == d.step);
+                table.push(format!(
+                    "{run} | {:.3} | {count} | {} | {rho:.4}",
+                    r.map_or(f32::NAN, |r| r.time),
+                    r.map_or(0, |r| r.gas.saturating_sub(r.subgrid_bubbles)),
+                ));
+            }
+        }
+        let gas0 = rows.first().map_or(0, |r| r.gas + r.burst);
+        let books = rows
+            .iter()
+            .map(|r| (r.gas as i64 + r.burst as i64 - gas0 as i64).abs())
+            .max()
+            .unwrap_or(0) as f64;
+        let m = |name: &str, v: f64, tol: Option<f64>, src: &str| {
+            Metric::new(case, &format!("{run}_{name}"), v, tol, src)
+        };
+        metrics.push(m(
+            "books",
+            books,
+            Some(0.0),
+            "a sealed box: no gas is made or lost",
+        ));
+        metrics.push(nonfinite_metric(case, rows, "no NaN"));
+        metrics.push(m(
+            "bubble_frames",
+            crowded_frames as f64,
+            None,
+            "frames with two or more sub-grid bubbles",
+        ));
+        if iterations == 0 {
+            metrics.push(m(
+                "max_density",
+                worst,
+                None,
+                "without a pressure the parcels pile up at the lid",
+            ));
+            metrics.push(m(
+                "did_not_crowd",
+                if worst > 1.2 { 0.0 } else { 1.0 },
+                Some(0.0),
+                "the case can fail: without the pressure the bubbles crowd past 1.2 of the rest density",
+            ));
+        } else {
+            metrics.push(m(
+                "max_density_excess",
+                worst - 1.0,
+                (iterations == shipped).then_some(0.01),
+                "IISPH holds the bubbles at the rest density (1 %, Ihmsen et al. 2014)",
+            ));
+            metrics.push(m(
+                "no_bubble_frames",
+                if crowded_frames == 0 { 1.0 } else { 0.0 },
+                Some(0.0),
+                "two or more bubbles were sub-grid in some frame",
+            ));
+        }
+        adapter = sim.adapter();
+        all_rows.extend(sim.rows.iter().cloned());
+    }
+    Ok(CaseReport {
+        metrics,
+        table,
+        adapter,
+        timing: Timing::of(&all_rows),
+    })
+}

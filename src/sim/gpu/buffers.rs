@@ -210,7 +210,10 @@ pub const ARGS_CLEAR: u64 = ARGS_GRID + 3;
 /// The once-a-frame stages' grid tiles: the last active substep's (`end_args` in
 /// control.wgsl; an idle substep zeroes `ARGS_GRID` but leaves the list).
 pub const ARGS_END: u64 = ARGS_CLEAR + 3;
-const ARGS_WORDS: u64 = ARGS_END + 3;
+/// One thread per sub-grid bubble this substep (`ARGS_BUBBLES` in gas/subgrid.wgsl): the
+/// IISPH passes.
+pub const ARGS_BUBBLES: u64 = ARGS_END + 3;
+const ARGS_WORDS: u64 = ARGS_BUBBLES + 3;
 
 /// Byte offset of an indirect slot.
 pub fn args_offset(slot: u64) -> u64 {
@@ -295,6 +298,7 @@ impl FluidBuffers {
         let cap = params.counts[1] as u64;
         let groups_p = cap.div_ceil(64);
         let groups_c = cells.div_ceil(64);
+        let has_subgrid = params.walls[3] & crate::sim::FLAG_SUBGRID != 0;
         // the CG's 4x4x4 tiles (tile_count in common.wgsl)
         let tiles = params.dims[..3]
             .iter()
@@ -379,6 +383,18 @@ impl FluidBuffers {
             ("seed_free", 4 * cap),
             // the gas books' reduction partials, two per particle workgroup
             ("gas_partials", 32 * groups_p),
+            // the sub-grid bubbles' IISPH (shaders/gas/subgrid.wgsl), only in a domain that
+            // has them: two chain heads per cell, the bubble count and list; three vec4s per
+            // particle
+            (
+                "sub_head",
+                if has_subgrid {
+                    4 * (2 * cells + 1 + cap)
+                } else {
+                    0
+                },
+            ),
+            ("sub_iisph", if has_subgrid { 48 * cap } else { 0 }),
         ]
         .into_iter()
         .map(|(name, s)| (name, storage(device, &format!("phasefluid/{name}"), s)))
