@@ -39,7 +39,7 @@
 //! | dynamic ice rigid bodies (two-way coupling through the pressure solve) | yes; floats (`ice-float`), rises from under water and from lying on a floor, but `ice-drop` fails (plunge, tilt, floor contact from 100 mm; docs/ICE_FLOAT_EXPERIMENTS.md) |
 //! | MultiFLIP gas at 1000:1, bubbles that burst at free air (`docs/GAS.md`) | first part: bubbles break up as they rise |
 //! | dissolved air (Henry's law), boiling, nucleation and seeding, condensation, `GasInjector` (`docs/GAS.md`) | yes; ice in the boiling pot does not stop the boil (at heat ×5000 the block melts within 0.4 s and the surface vapour dips by a fifth: docs/GAS.md) |
-//! | sub-grid bubbles with buoyancy and drag, two-way, joining large bubbles (`materials.subgrid_bubbles`, `docs/GAS.md`) | yes; no IISPH pressure between bubbles |
+//! | sub-grid bubbles with buoyancy, drag and the IISPH pressure between them, two-way, joining large bubbles (`materials.subgrid_bubbles`, `docs/GAS.md`) | yes |
 //! | thermal buoyancy: warm liquid rises, cold sinks (`materials.thermal_buoyancy`, water's density law; validation `lock-exchange`) | yes; off by default |
 #![warn(missing_docs)]
 
