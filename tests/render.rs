@@ -212,3 +212,75 @@ fn melting_ice_shrinks_on_screen() {
         "the melt water is drawn as liquid"
     );
 }
+
+/// A large bubble shows as a cavity in the liquid (issue #16 item 7): the liquid surface is
+/// extracted from the liquid alone, so a bubble's gas leaves a closed surface inside it,
+/// which the translucent view shows. The same tank is drawn at its first frame with a
+/// bubble 6 cm across and without one: the pictures differ over the bubble's screen box (at
+/// least a quarter of its pixels) and nowhere else (the liquid outside the bubble is the
+/// same lattice in both).
+#[test]
+fn a_bubble_shows_as_a_cavity_in_the_liquid() {
+    let _g = gpu();
+    let (centre, r) = (Vec3::new(0.08, 0.06, 0.08), 0.03);
+    let tank = |gas: &str| {
+        FluidScene::from_ron(
+            &format!(
+                "(domain: (size: (0.16, 0.16, 0.16), resolution: (16, 16, 16), capacity: 40000),
+                  camera: Some((eye: (0.08, 0.07, 0.4), target: (0.08, 0.06, 0.08))),
+                  bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.12, 0.16)), {gas}])"
+            ),
+            "cavity-test.ron",
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let frame = |scene: &FluidScene| {
+        let shaded = FrameCapture {
+            width: W,
+            height: H,
+            ..default()
+        };
+        let mut sim =
+            HeadlessSim::with_frames(scene, None, Some(shaded)).unwrap_or_else(|e| panic!("{e}"));
+        sim.app.world_mut().insert_resource(FluidSurfaceSettings {
+            subdivisions: 1,
+            ..default()
+        });
+        sim.capture().unwrap_or_else(|e| panic!("{e}"))
+    };
+    let bubble = tank(&format!(
+        "GasSphere(center: ({}, {}, {}), radius: {r})",
+        centre.x, centre.y, centre.z
+    ));
+    let with = frame(&bubble);
+    let without = frame(&tank(""));
+    let cam = bubble.camera_transform();
+    let (x0, y0, x1, y1) = screen_rect(&cam, centre - Vec3::splat(r), centre + Vec3::splat(r));
+    assert!(
+        x1 - x0 > 10 && y1 - y0 > 10,
+        "bubble box {x0},{y0}..{x1},{y1}"
+    );
+    let (mut inside, mut inside_differ, mut outside_differ) = (0usize, 0usize, 0usize);
+    for (x, y, p) in with.enumerate_pixels() {
+        let q = without.get_pixel(x, y);
+        let differs = p.0[..3]
+            .iter()
+            .zip(&q.0[..3])
+            .any(|(a, b)| (*a as i32 - *b as i32).abs() > 2);
+        let (x, y) = (x as i32, y as i32);
+        if (x0..=x1).contains(&x) && (y0..=y1).contains(&y) {
+            inside += 1;
+            inside_differ += usize::from(differs);
+        } else if !(x0 - 2..=x1 + 2).contains(&x) || !(y0 - 2..=y1 + 2).contains(&y) {
+            outside_differ += usize::from(differs);
+        }
+    }
+    assert!(
+        inside_differ * 4 >= inside,
+        "only {inside_differ} of {inside} pixels over the bubble differ"
+    );
+    assert!(
+        outside_differ * 100 <= (W * H) as usize,
+        "{outside_differ} pixels away from the bubble differ"
+    );
+}
