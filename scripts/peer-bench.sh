@@ -2,9 +2,10 @@
 # Side by side with a peer: the same dam break (a column a x 2a x a, a = 0.146 m, in the
 # corner of a closed 4a x 4a x a tank, 27,648 particles) simulated by salva3d's DFSPH
 # (peers/salva, its own crate) and by phasefluid (peers/salva/dam_break_peer.ron) at
-# frame_dt 1/60 s and 1/240 s, for the same simulated time. Prints each one's wall seconds
-# per simulated second and the ratios, the front x/a against t sqrt(g/a) at matching times,
-# and each one's volume drift at the end; the adapter phasefluid ran on and nproc.
+# frame_dt 1/60 s and 1/240 s at CFL 1, and at 1/60 s at CFL 2, for the same simulated time.
+# Prints each one's wall seconds per simulated second and the ratios, the front x/a against
+# t sqrt(g/a) at matching times, and each one's volume drift at the end; the adapter
+# phasefluid ran on and nproc.
 #
 #   scripts/peer-bench.sh [--seconds T] [--every S] [--out DIR]
 #
@@ -52,6 +53,10 @@ now() { date +%s.%N; }
 scene240="$out/dam_break_peer_240.ron"
 sed 's/frame_dt: *[0-9.]*/frame_dt: 0.0041666667/' "$scene" >"$scene240"
 grep -q 'frame_dt: 0.0041666667' "$scene240" || { echo "no frame_dt in $scene" >&2; exit 1; }
+# and 1/60 s frames at CFL 2 (the substeps twice as long: speed against error, both reported)
+scene60c2="$out/dam_break_peer_cfl2.ron"
+sed 's/cfl: *1\.0/cfl: 2.0/' "$scene" >"$scene60c2"
+grep -q 'cfl: 2.0' "$scene60c2" || { echo "no cfl in $scene" >&2; exit 1; }
 
 # frames for T at frame_dt, and 10 % more: a frame that runs out of substeps (max_substeps 4
 # at CFL 1) advances less than frame_dt, so T frames' worth can fall short of T; the tables
@@ -83,6 +88,8 @@ echo "== phasefluid, frame_dt 1/60 s: $n60 steps"
 pf_run pf_60 "$scene" "$n60"
 echo "== phasefluid, frame_dt 1/240 s: $n240 steps"
 pf_run pf_240 "$scene240" "$n240"
+echo "== phasefluid, frame_dt 1/60 s at CFL 2: $n60 steps"
+pf_run pf_60_cfl2 "$scene60c2" "$n60"
 
 python3 - "$out" "$seconds" "$every" "$(nproc)" <<'EOF'
 import csv, math, re, sys
@@ -137,7 +144,7 @@ def at(t, ts_, xs):
             return xs[i - 1] + f * (xs[i] - xs[i - 1])
 
 start = pf("pf_startup")
-runs = {"1/60": pf("pf_60"), "1/240": pf("pf_240")}
+runs = {"1/60": pf("pf_60"), "1/240": pf("pf_240"), "1/60 CFL 2": pf("pf_60_cfl2")}
 
 print(f"\nnproc: {nproc}   phasefluid adapter: {runs['1/60']['adapter']}")
 print(f"salva: {salva_check[0] if salva_check else '?'}")
@@ -171,7 +178,7 @@ print("  the 'less a 1-step run' line subtracts a run of one frame (which also h
 fmt = lambda v: f"{v:10.3f}" if v is not None else f"{'-':>10}"
 print()
 print("front x/a (a = 0.146 m) at T = t sqrt(g/a); phasefluid linear between its frames")
-print(f"{'t s':>7} {'T':>6} {'salva':>10} {'pf 1/60':>10} {'pf 1/240':>10}")
+print(f"{'t s':>7} {'T':>6} {'salva':>10} " + " ".join(f"{'pf ' + k:>10}" for k in runs))
 for t, x, _, _ in salva_rows:
     vals = [x / A] + [(lambda v: v / A if v is not None else None)(at(t, r["t"], r["x"])) for r in runs.values()]
     print(f"{t:7.3f} {t*math.sqrt(G/A):6.2f} " + " ".join(fmt(v) for v in vals))

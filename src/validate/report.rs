@@ -233,6 +233,9 @@ pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
             v
         }
         ("tank-at-rest", true) => pts(&[8, 12], &[Some(1e-4)], &[Some(1.0)]),
+        // the surge front at CFL 1 (the scene's) and 2: what the larger substep costs in accuracy
+        ("dam-break-experiment", false) => pts(&[6, 12], &[None], &[None, Some(2.0)]),
+        ("dam-break-experiment", true) => pts(&[6], &[None], &[None, Some(2.0)]),
         // the currents' Froude number halves its error from 8 to 16 cells of depth
         ("lock-exchange", false) => pts(&[48, 96], &[None], &[None]),
         (_, false) => vec![Size::Full],
