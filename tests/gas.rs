@@ -47,6 +47,46 @@ fn subgrid_bubbles_do_not_pile_up_under_a_lid() {
     assert_all_pass(&rep);
 }
 
+/// The shipped `bubbles.ron` (air poured into a tank under a floating block of ice, sub-grid
+/// bubbles with their pressure) stays finite and bounded for 60 frames: no particle moves
+/// faster than water falling the tank's height plus the injector's speed and a 1.5 mm bubble's
+/// terminal slip, √(2 g 0.16 m) + 0.2 + 0.3 = 2.3 m/s (energy: nothing else drives the flow).
+/// The first version of the pressure between bubbles blew this scene up by frame 46 (10¹⁰
+/// m/s): bubbles held by the ice along every axis their neighbours pushed on had a vanishing
+/// diagonal.
+#[test]
+fn bubbles_under_floating_ice_stay_bounded() {
+    let _g = gpu();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenes/bubbles.ron"
+    ))
+    .expect("assets/scenes/bubbles.ron");
+    let mut s = scene(&text);
+    s.solver.check_finite = true;
+    let mut sim = HeadlessSim::new(&s, None).unwrap_or_else(|e| panic!("{e}"));
+    sim.advance(60, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let bound = (2.0f32 * 9.81 * 0.16).sqrt() + 0.2 + 0.3;
+    assert!(
+        sim.rows.iter().any(|r| r.subgrid_bubbles > 100),
+        "the injector's air became sub-grid bubbles"
+    );
+    for r in &sim.rows {
+        assert!(
+            r.nonfinite_stage.is_none(),
+            "NaN at step {}: {:?}",
+            r.step,
+            r.nonfinite_stage
+        );
+        assert!(
+            r.max_speed <= bound,
+            "step {}: max speed {} m/s over the {bound} m/s bound",
+            r.step,
+            r.max_speed
+        );
+    }
+}
+
 /// Gas that touches free air bursts in the same frame, all of it: the flood fill from the
 /// air reaches every gas cell of a layer open above, no gas particle is simulated after, and
 /// each one is counted as burst (none lost, no liquid touched). A bubble under water does

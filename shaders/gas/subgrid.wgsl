@@ -178,16 +178,19 @@ fn subgrid_move(@builtin(global_invocation_id) id: vec3<u32>) {
 // each substep (`mode.y` iterations). Each substep the bubbles are chained by cell, in
 // descending index order so that every sum over neighbours adds in one order and a run
 // repeats bit for bit: `iisph_link` chains them in any order (`sub_head` word 2c, bubble
-// index + 1, 0 empty; successors in the .w of the second scratch vec4) and keeps the largest
+// index + 1, 0 empty; successors in sub_b's .w) and keeps the largest
 // index + 1 (word 2c + 1); `iisph_order` gives each bubble the next smaller index of its cell
-// (the .w of the third). `subgrid_advance` clears the heads its bubbles used, so all are
-// empty between substeps. Scratch per bubble (`sub_iisph`, three vec4s):
-//   3i:     d_ii (xyz), a_ii
-//   3i + 1: sum_j d_ij p_j (xyz), the last iterate's pressure (iisph_sum copies it); until
-//           `iisph_density`, the any-order successor
-//   3i + 2: density, advected density, pressure, ordered successor and held axes (bits)
+// (sub_c's .w). `subgrid_advance` clears the heads its bubbles used, so all are
+// empty between substeps. Scratch per bubble, one vec4 in each of three buffers (each the
+// size of a particle buffer, so the binding limit that holds for those holds for these):
+//   sub_a: d_ii (xyz), a_ii
+//   sub_b: sum_j d_ij p_j (xyz), the last iterate's pressure (iisph_sum copies it); until
+//          `iisph_density`, the any-order successor
+//   sub_c: density, advected density, pressure, ordered successor and held axes (bits)
 @group(3) @binding(14) var<storage, read_write> sub_head: array<atomic<u32>>;
-@group(3) @binding(15) var<storage, read_write> sub_iisph: array<vec4<f32>>;
+@group(3) @binding(15) var<storage, read_write> sub_a: array<vec4<f32>>;
+@group(3) @binding(16) var<storage, read_write> sub_b: array<vec4<f32>>;
+@group(3) @binding(17) var<storage, read_write> sub_c: array<vec4<f32>>;
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;
 
 // The passes over the bubbles alone (ARGS_BUBBLES in src/sim/gpu/buffers.rs): `iisph_link`
@@ -228,18 +231,18 @@ fn bubble_cell(x: vec3<f32>) -> vec3<i32> {
     return clamp(vec3<i32>(floor(to_grid(x))), vec3<i32>(0), dims() - vec3<i32>(1));
 }
 
-// The chain word (third scratch vec4's .w): the successor + 1 in the low 29 bits, and above
+// The chain word (sub_c's .w): the successor + 1 in the low 29 bits, and above
 // them the axes along which walls or ice hold the bubble this substep (`free_axes`).
 const CHAIN_BITS: u32 = 0x1fffffffu;
 
 fn chain_next(j: u32) -> u32 {
-    return bitcast<u32>(sub_iisph[3u * j + 2u].w) & CHAIN_BITS;
+    return bitcast<u32>(sub_c[j].w) & CHAIN_BITS;
 }
 
 // 1 along the axes bubble j can move along this substep, 0 where a wall or ice holds it: the
 // pressure does not move it there, so its neighbours must make the room.
 fn free_axes(j: u32) -> vec3<f32> {
-    let held = bitcast<u32>(sub_iisph[3u * j + 2u].w) >> 29u;
+    let held = bitcast<u32>(sub_c[j].w) >> 29u;
     return select(vec3<f32>(1.0), vec3<f32>(0.0), (vec3<u32>(held) & vec3<u32>(1u, 2u, 4u)) != vec3<u32>(0u));
 }
 
@@ -341,8 +344,8 @@ fn iisph_link(@builtin(global_invocation_id) id: vec3<u32>) {
     atomicMax(&sub_head[2u * c + 1u], i + 1u);
     let k = atomicAdd(&sub_head[list_word()], 1u);
     atomicStore(&sub_head[list_word() + 1u + k], i);
-    sub_iisph[3u * i + 1u] = vec4<f32>(0.0, 0.0, 0.0, bitcast<f32>(prev));
-    sub_iisph[3u * i + 2u] = vec4<f32>(0.0, 0.0, 0.0, bitcast<f32>(held << 29u));
+    sub_b[i] = vec4<f32>(0.0, 0.0, 0.0, bitcast<f32>(prev));
+    sub_c[i] = vec4<f32>(0.0, 0.0, 0.0, bitcast<f32>(held << 29u));
 }
 
 // One thread per listed bubble for the passes that follow.
@@ -369,14 +372,14 @@ fn iisph_order(@builtin(global_invocation_id) id: vec3<u32>) {
             break;
         }
         let j = link - 1u;
-        link = bitcast<u32>(sub_iisph[3u * j + 1u].w);
+        link = bitcast<u32>(sub_b[j].w);
         guard++;
         if j < i {
             below = max(below, j + 1u);
         }
     }
-    let held = bitcast<u32>(sub_iisph[3u * i + 2u].w) & ~CHAIN_BITS;
-    sub_iisph[3u * i + 2u].w = bitcast<f32>(held | below);
+    let held = bitcast<u32>(sub_c[i].w) & ~CHAIN_BITS;
+    sub_c[i].w = bitcast<f32>(held | below);
 }
 
 // Density, its advected value under the velocities from the drag, d_ii and a_ii.
@@ -394,6 +397,7 @@ fn iisph_density(@builtin(global_invocation_id) id: vec3<u32>) {
     var rho = vp * kernel_w(0.0);
     var s = vec3<f32>(0.0);
     var g2 = 0.0;
+    var g2_free = 0.0;
     var div = 0.0;
     for (var k = 0u; k < 27u; k++) {
         let c = neighbour_cell(ci, k);
@@ -417,15 +421,22 @@ fn iisph_density(@builtin(global_invocation_id) id: vec3<u32>) {
             rho += vp * kernel_w(length(d));
             s += vp * gw;
             g2 += dot(free_axes(j) * gw, gw);
+            g2_free += dot(gw, gw);
             div += vp * dot(vi - p_vel[j].xyz, gw);
         }
     }
     let dii = -dt * dt * free_axes(i) * s / (rho * rho);
-    let aii = dot(dii, s) - dt * dt * vp * vp / (rho * rho) * g2;
-    sub_iisph[3u * i] = vec4<f32>(dii, aii);
-    sub_iisph[3u * i + 1u] = vec4<f32>(0.0);
-    let next = sub_iisph[3u * i + 2u].w;
-    sub_iisph[3u * i + 2u] = vec4<f32>(rho, rho + dt * div, 0.0, next);
+    var aii = dot(dii, s) - dt * dt * vp * vp / (rho * rho) * g2;
+    // held by walls or ice along the axes its neighbours' pushes lie on, a bubble's diagonal
+    // nearly vanishes and its pressure would grow without bound: below a hundredth of the
+    // diagonal it would have if nothing held it and its neighbours, it takes no pressure
+    if aii > 0.01 * (-dt * dt / (rho * rho) * (dot(s, s) + vp * vp * g2_free)) {
+        aii = 0.0;
+    }
+    sub_a[i] = vec4<f32>(dii, aii);
+    sub_b[i] = vec4<f32>(0.0);
+    let next = sub_c[i].w;
+    sub_c[i] = vec4<f32>(rho, rho + dt * div, 0.0, next);
 }
 
 // sum_j d_ij p_j, d_ij = -dt^2 V / rho_j^2 grad W_ij, from the last iterate; and a copy of
@@ -459,11 +470,11 @@ fn iisph_sum(@builtin(global_invocation_id) id: vec3<u32>) {
             if j == i || dot(d, d) >= cell_size() * cell_size() {
                 continue;
             }
-            let cj = sub_iisph[3u * j + 2u];
+            let cj = sub_c[j];
             s -= dt * dt * vp * cj.z / (cj.x * cj.x) * grad_w(d);
         }
     }
-    sub_iisph[3u * i + 1u] = vec4<f32>(free_axes(i) * s, sub_iisph[3u * i + 2u].z);
+    sub_b[i] = vec4<f32>(free_axes(i) * s, sub_c[i].z);
 }
 
 // The relaxed Jacobi update of the pressure, clamped at zero:
@@ -479,9 +490,9 @@ fn iisph_pressure(@builtin(global_invocation_id) id: vec3<u32>) {
     let vp = sph_volume();
     let xi = p_pos[i].xyz;
     let ci = bubble_cell(xi);
-    let ai = sub_iisph[3u * i];
-    let bi = sub_iisph[3u * i + 1u];
-    let ri = sub_iisph[3u * i + 2u];
+    let ai = sub_a[i];
+    let bi = sub_b[i];
+    let ri = sub_c[i];
     var sum = 0.0;
     for (var k = 0u; k < 27u; k++) {
         let c = neighbour_cell(ci, k);
@@ -502,8 +513,8 @@ fn iisph_pressure(@builtin(global_invocation_id) id: vec3<u32>) {
                 continue;
             }
             let gw = grad_w(d);
-            let aj = sub_iisph[3u * j];
-            let bj = sub_iisph[3u * j + 1u];
+            let aj = sub_a[j];
+            let bj = sub_b[j];
             // d_ji = -dt^2 V / rho_i^2 grad W_ji = dt^2 V / rho_i^2 grad W_ij
             let dji = dt * dt * vp / (ri.x * ri.x) * free_axes(j) * gw;
             sum += vp * dot(bi.xyz - aj.xyz * bj.w - (bj.xyz - dji * bi.w), gw);
@@ -513,7 +524,7 @@ fn iisph_pressure(@builtin(global_invocation_id) id: vec3<u32>) {
     if ai.w < -1e-30 {
         p = max(0.0, (1.0 - OMEGA) * bi.w + OMEGA / ai.w * (1.0 - ri.y - sum));
     }
-    sub_iisph[3u * i + 2u].z = p;
+    sub_c[i].z = p;
 }
 
 // The pressure's acceleration, -sum_j V (p_i / rho_i^2 + p_j / rho_j^2) grad W_ij, joins
@@ -528,7 +539,7 @@ fn iisph_force(@builtin(global_invocation_id) id: vec3<u32>) {
     let vp = sph_volume();
     let xi = p_pos[i].xyz;
     let ci = bubble_cell(xi);
-    let ri = sub_iisph[3u * i + 2u];
+    let ri = sub_c[i];
     let pi = ri.z / (ri.x * ri.x);
     var acc = vec3<f32>(0.0);
     for (var k = 0u; k < 27u; k++) {
@@ -549,12 +560,18 @@ fn iisph_force(@builtin(global_invocation_id) id: vec3<u32>) {
             if j == i || dot(d, d) >= cell_size() * cell_size() {
                 continue;
             }
-            let rj = sub_iisph[3u * j + 2u];
+            let rj = sub_c[j];
             acc -= vp * (pi + rj.z / (rj.x * rj.x)) * grad_w(d);
         }
     }
     if pi > 0.0 || any(acc != vec3<f32>(0.0)) {
-        p_vel[i] = vec4<f32>(p_vel[i].xyz + dt * free_axes(i) * acc, p_vel[i].w);
+        // a guard: the pressure moves a bubble at most a quarter of a cell in a substep
+        var dv = dt * free_axes(i) * acc;
+        let cap = 0.25 * cell_size() / dt;
+        if dot(dv, dv) > cap * cap {
+            dv *= cap / length(dv);
+        }
+        p_vel[i] = vec4<f32>(p_vel[i].xyz + dv, p_vel[i].w);
     }
 }
 

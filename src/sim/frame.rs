@@ -180,7 +180,7 @@ pub(crate) fn publish_frame(
 pub const FLAG_GAS: u32 = 16;
 
 /// `params.walls.w` bit, read on the CPU only: the domain has sub-grid bubbles, so its
-/// buffers hold their IISPH scratch (`sub_head`, `sub_iisph`).
+/// buffers hold their IISPH scratch (`sub_head`, `sub_a`, `sub_b`, `sub_c`).
 pub const FLAG_SUBGRID: u32 = 32;
 
 /// The preconditioner's `params.walls.w` bits (the particle count settles `Auto` later,

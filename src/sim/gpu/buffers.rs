@@ -384,8 +384,9 @@ impl FluidBuffers {
             // the gas books' reduction partials, two per particle workgroup
             ("gas_partials", 32 * groups_p),
             // the sub-grid bubbles' IISPH (shaders/gas/subgrid.wgsl), only in a domain that
-            // has them: two chain heads per cell, the bubble count and list; three vec4s per
-            // particle
+            // has them: two chain heads per cell, the bubble count and list; a vec4 per
+            // particle in each of three, each the size of a particle buffer (so the binding
+            // limit the capacity is checked against holds for them too)
             (
                 "sub_head",
                 if has_subgrid {
@@ -394,7 +395,9 @@ impl FluidBuffers {
                     0
                 },
             ),
-            ("sub_iisph", if has_subgrid { 48 * cap } else { 0 }),
+            ("sub_a", if has_subgrid { 16 * cap } else { 0 }),
+            ("sub_b", if has_subgrid { 16 * cap } else { 0 }),
+            ("sub_c", if has_subgrid { 16 * cap } else { 0 }),
         ]
         .into_iter()
         .map(|(name, s)| (name, storage(device, &format!("phasefluid/{name}"), s)))
