@@ -48,14 +48,14 @@ crate::kernels! {
     SUBGRID_CLEAR => ("subgrid", "subgrid_clear"),
     SUBGRID_MOVE => ("subgrid", "subgrid_move"),
     SUBGRID_PUSH => ("subgrid", "subgrid_push"),
-    IISPH_LINK => ("subgrid", "iisph_link"),
-    IISPH_ARGS => ("subgrid", "iisph_args"),
-    IISPH_ORDER => ("subgrid", "iisph_order"),
-    IISPH_DENSITY => ("subgrid", "iisph_density"),
-    IISPH_SUM => ("subgrid", "iisph_sum"),
-    IISPH_PRESSURE => ("subgrid", "iisph_pressure"),
-    IISPH_FORCE => ("subgrid", "iisph_force"),
-    SUBGRID_ADVANCE => ("subgrid", "subgrid_advance"),
+    IISPH_LINK => ("iisph", "iisph_link"),
+    IISPH_ARGS => ("iisph", "iisph_args"),
+    IISPH_ORDER => ("iisph", "iisph_order"),
+    IISPH_DENSITY => ("iisph", "iisph_density"),
+    IISPH_SUM => ("iisph", "iisph_sum"),
+    IISPH_PRESSURE => ("iisph", "iisph_pressure"),
+    IISPH_FORCE => ("iisph", "iisph_force"),
+    SUBGRID_ADVANCE => ("iisph", "subgrid_advance"),
     SUBGRID_MODE => ("subgrid", "subgrid_mode"),
 }
 
@@ -74,7 +74,12 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         .add_shader("boiling", include_str!("../../shaders/gas/boiling.wgsl"))
         .add_shader("release", include_str!("../../shaders/gas/release.wgsl"))
         .add_shader("condense", include_str!("../../shaders/gas/condense.wgsl"))
+        .add_shader(
+            "subgrid_shared",
+            include_str!("../../shaders/gas/subgrid_shared.wgsl"),
+        )
         .add_shader("subgrid", include_str!("../../shaders/gas/subgrid.wgsl"))
+        .add_shader("iisph", include_str!("../../shaders/gas/iisph.wgsl"))
         .add_kernels(KERNELS)
         .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))
         // after gravity (Substep 40), before the pressure (50): the drag's reaction is
@@ -103,7 +108,7 @@ fn subgrid_on(world: &World) -> bool {
         .is_some_and(|p| p.active && p.subgrid)
 }
 
-/// Sub-grid bubbles, each substep (`shaders/gas/subgrid.wgsl`): the drag's reaction is
+/// Sub-grid bubbles, each substep (`shaders/gas/subgrid.wgsl`, `shaders/gas/iisph.wgsl`): the drag's reaction is
 /// gathered in the faces' gas momentum slots, free after the transfer's blend; then the
 /// IISPH pressure between the bubbles (its iterations, where the scene asks for any), and
 /// the bubbles move.
@@ -201,10 +206,7 @@ mod tests {
             super::ARGS_BURST
         );
         assert_eq!(
-            slot(
-                include_str!("../../shaders/gas/subgrid.wgsl"),
-                "ARGS_BUBBLES"
-            ),
+            slot(include_str!("../../shaders/gas/iisph.wgsl"), "ARGS_BUBBLES"),
             super::ARGS_BUBBLES
         );
     }

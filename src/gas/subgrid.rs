@@ -2,7 +2,8 @@
 //! grid and move as bubbles of their own, under buoyancy and the liquid's drag, and join the
 //! grid's gas again when they meet a large bubble or gather.
 //!
-//! The model, as built (`shaders/gas/subgrid.wgsl`), and where it departs from the paper:
+//! The model, as built (`shaders/gas/subgrid.wgsl`, the pressure between bubbles in
+//! `shaders/gas/iisph.wgsl`), and where it departs from the paper:
 //! - **Which gas is sub-grid.** Once per frame, after the bursting, the frame's splat decides
 //!   (the paper checks "the level set value interpolated at its position"): a gas particle in
 //!   a cell at least half full of liquid, whose liquid share is at least
@@ -136,7 +137,7 @@ pub const MAX_PRESSURE_ITERATIONS: u32 = 32;
 /// The SPH kernel of the bubbles' pressure: the cubic spline of support `h` (one cell,
 /// twice the particles' spacing), W(q) = σ (6q³ − 6q² + 1) for q = r/h ≤ ½ and 2σ (1 − q)³
 /// up to 1, σ = 8/(π h³). In units of 1/h³; `kernel(q)` mirrors `kernel_w` in
-/// `shaders/gas/subgrid.wgsl`.
+/// `shaders/gas/iisph.wgsl`.
 pub fn kernel(q: f64) -> f64 {
     let sigma = 8.0 / std::f64::consts::PI;
     if q >= 1.0 {
@@ -164,7 +165,7 @@ pub fn lattice_density() -> f64 {
     sum
 }
 
-/// Mirrors `Subgrid` in `shaders/gas/subgrid.wgsl`.
+/// Mirrors `Subgrid` in `shaders/gas/subgrid_shared.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuSubgrid {

@@ -210,7 +210,7 @@ pub const ARGS_CLEAR: u64 = ARGS_GRID + 3;
 /// The once-a-frame stages' grid tiles: the last active substep's (`end_args` in
 /// control.wgsl; an idle substep zeroes `ARGS_GRID` but leaves the list).
 pub const ARGS_END: u64 = ARGS_CLEAR + 3;
-/// One thread per sub-grid bubble this substep (`ARGS_BUBBLES` in gas/subgrid.wgsl): the
+/// One thread per sub-grid bubble this substep (`ARGS_BUBBLES` in gas/iisph.wgsl): the
 /// IISPH passes.
 pub const ARGS_BUBBLES: u64 = ARGS_END + 3;
 const ARGS_WORDS: u64 = ARGS_BUBBLES + 3;
@@ -383,7 +383,7 @@ impl FluidBuffers {
             ("seed_free", 4 * cap),
             // the gas books' reduction partials, two per particle workgroup
             ("gas_partials", 32 * groups_p),
-            // the sub-grid bubbles' IISPH (shaders/gas/subgrid.wgsl), only in a domain that
+            // the sub-grid bubbles' IISPH (shaders/gas/iisph.wgsl), only in a domain that
             // has them: two chain heads per cell, the bubble count and list; a vec4 per
             // particle in each of three, each the size of a particle buffer (so the binding
             // limit the capacity is checked against holds for them too)
