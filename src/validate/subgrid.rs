@@ -318,20 +318,14 @@ pub fn subgrid_crowd(size: Size) -> Result<CaseReport, String> {
                 ));
             }
         }
-        let gas0 = rows.first().map_or(0, |r| r.gas + r.burst);
-        let books = rows
-            .iter()
-            .map(|r| (r.gas as i64 + r.burst as i64 - gas0 as i64).abs())
-            .max()
-            .unwrap_or(0) as f64;
         let m = |name: &str, v: f64, tol: Option<f64>, src: &str| {
             Metric::new(case, &format!("{run}_{name}"), v, tol, src)
         };
         metrics.push(m(
             "books",
-            books,
+            books(rows, 0),
             Some(0.0),
-            "a sealed box: no gas is made or lost",
+            "every particle in one phase; a sealed box: no gas made or lost",
         ));
         metrics.push(nonfinite_metric(case, rows, "no NaN"));
         metrics.push(m(
