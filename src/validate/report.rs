@@ -224,7 +224,8 @@ pub fn sweep(case: &str, quick: bool) -> Vec<Size> {
             pts(&[16, 32], &[Some(1e-6)], &[None])
         }
         ("cube-cooling", false) => pts(&[8, 12, 16, 20], &[Some(1e-6)], &[None]),
-        ("cube-cooling", true) => pts(&[8, 12], &[Some(1e-6)], &[None]),
+        // 20 cells: the size the issue sets its 2 % at
+        ("cube-cooling", true) => pts(&[8, 12, 20], &[Some(1e-6)], &[None]),
         // the CG tolerance and the substep CFL, on the tank
         ("tank-at-rest", false) => {
             let mut v = pts(&[8, 16, 24], &[Some(1e-4)], &[Some(1.0)]);
