@@ -85,7 +85,8 @@ fn chain_next(j: u32) -> u32 {
 // pressure does not move it there, so its neighbours must make the room.
 fn free_axes(j: u32) -> vec3<f32> {
     let held = bitcast<u32>(sub_c[j].w) >> 29u;
-    return select(vec3<f32>(1.0), vec3<f32>(0.0), (vec3<u32>(held) & vec3<u32>(1u, 2u, 4u)) != vec3<u32>(0u));
+    let axis_held = (vec3<u32>(held) & vec3<u32>(1u, 2u, 4u)) != vec3<u32>(0u);
+    return select(vec3<f32>(1.0), vec3<f32>(0.0), axis_held);
 }
 
 fn neighbour_cell(c: vec3<i32>, k: u32) -> vec3<i32> {

@@ -24,6 +24,6 @@ fn idle() -> bool {
 
 // Does the cell at grid point gc hold ice (static or a body)?
 fn solid_at(gc: vec3<f32>) -> bool {
-    let nd = vec3<f32>(dims());
-    return atomicLoad(&cell_solid[cell_index(vec3<i32>(floor(min(gc, nd - vec3<f32>(1e-3)))))]) > 0u;
+    let c = vec3<i32>(floor(min(gc, vec3<f32>(dims()) - vec3<f32>(1e-3))));
+    return atomicLoad(&cell_solid[cell_index(c)]) > 0u;
 }
