@@ -19,8 +19,9 @@
 //!   the heat stage, releases gas by Henry's law and turns liquid above the boiling point into
 //!   vapour, and seeds gas particles at nucleation sites into a pool of slots reserved here.
 //! - sub-grid bubbles ([`subgrid`], `materials.subgrid_bubbles`): gas alone in the liquid
-//!   leaves the grid and rises under buoyancy and drag (the `subgrid` stage, each substep
-//!   before the pressure), and joins the grid's gas again where it meets a large bubble.
+//!   leaves the grid and rises under buoyancy and drag, with the IISPH pressure between the
+//!   bubbles (the `subgrid` stage, each substep before the pressure), and joins the grid's gas
+//!   again where it meets a large bubble.
 //!
 //! The stages are culled until the scene has spawned gas (or can release some). A scene without gas solves exactly
 //! what it did before this feature: every gas term is zero there and the kernels take the
