@@ -2,7 +2,8 @@
 # Side by side with a peer: the same dam break (a column a x 2a x a, a = 0.146 m, in the
 # corner of a closed 4a x 4a x a tank, 27,648 particles) simulated by salva3d's DFSPH
 # (peers/salva, its own crate) and by phasefluid (peers/salva/dam_break_peer.ron) at
-# frame_dt 1/60 s and 1/240 s at CFL 1, and at 1/60 s at CFL 2, for the same simulated time.
+# frame_dt 1/60 s and 1/240 s at CFL 1, at 1/60 s at CFL 2, and at 1/60 s with the position
+# correction after every substep (`correct_every_substep`), for the same simulated time.
 # Prints each one's wall seconds per simulated second and the ratios, the front x/a against
 # t sqrt(g/a) at matching times, and each one's volume drift at the end; the adapter
 # phasefluid ran on and nproc.
@@ -57,6 +58,10 @@ grep -q 'frame_dt: 0.0041666667' "$scene240" || { echo "no frame_dt in $scene" >
 scene60c2="$out/dam_break_peer_cfl2.ron"
 sed 's/cfl: *1\.0/cfl: 2.0/' "$scene" >"$scene60c2"
 grep -q 'cfl: 2.0' "$scene60c2" || { echo "no cfl in $scene" >&2; exit 1; }
+# and 1/60 s frames with the correction after every substep, in full (volume against cost)
+scene60s="$out/dam_break_peer_substep.ron"
+sed 's/max_substeps: *4,/max_substeps: 4, density_relaxation: 1.0, correct_every_substep: true,/' "$scene" >"$scene60s"
+grep -q 'correct_every_substep: true' "$scene60s" || { echo "no max_substeps in $scene" >&2; exit 1; }
 
 # frames for T at frame_dt, and 10 % more: a frame that runs out of substeps (max_substeps 4
 # at CFL 1) advances less than frame_dt, so T frames' worth can fall short of T; the tables
@@ -90,6 +95,8 @@ echo "== phasefluid, frame_dt 1/240 s: $n240 steps"
 pf_run pf_240 "$scene240" "$n240"
 echo "== phasefluid, frame_dt 1/60 s at CFL 2: $n60 steps"
 pf_run pf_60_cfl2 "$scene60c2" "$n60"
+echo "== phasefluid, frame_dt 1/60 s, the correction every substep: $n60 steps"
+pf_run pf_60_sub "$scene60s" "$n60"
 
 python3 - "$out" "$seconds" "$every" "$(nproc)" <<'EOF'
 import csv, math, re, sys
@@ -122,6 +129,7 @@ def pf(name):
         "t": [float(r["time"]) for r in rows],
         "x": [float(r["front_x"]) for r in rows],
         "vol": [float(r["volume_m3"]) for r in rows],
+        "vol3": [float(r["volume_3h_m3"]) / (float(r["liquid_kg"]) / 1000.0) - 1.0 for r in rows],
         "liquid": int(rows[-1]["liquid"]),
         "clamped": sum(int(r["cfl_clamped"]) for r in rows),
         "adapter": m.group(2) if m else "?",
@@ -144,7 +152,8 @@ def at(t, ts_, xs):
             return xs[i - 1] + f * (xs[i] - xs[i - 1])
 
 start = pf("pf_startup")
-runs = {"1/60": pf("pf_60"), "1/240": pf("pf_240"), "1/60 CFL 2": pf("pf_60_cfl2")}
+runs = {"1/60": pf("pf_60"), "1/240": pf("pf_240"), "1/60 CFL 2": pf("pf_60_cfl2"),
+        "1/60 sub": pf("pf_60_sub")}
 
 print(f"\nnproc: {nproc}   phasefluid adapter: {runs['1/60']['adapter']}")
 print(f"salva: {salva_check[0] if salva_check else '?'}")
@@ -193,6 +202,7 @@ for k, r in runs.items():
     tend = min(seconds, r["t"][-1])
     v = at(tend, r["t"], r["vol"])
     print(f"  phasefluid {k}: {v / r['vol'][0] - 1:+.4e}  (volume_m3 at t = {tend:.3f} s over the first frame's - 1; {r['liquid']} liquid particles at the end)")
+    print(f"  {'':>{len('phasefluid ' + k)}}  {min(r['vol3']):+.4e}  (the worst of volume_3h_m3 over M/rho0 - 1, through the run: issue #15's measure)")
 for line in salva_check[1:]:
     print(f"salva {line}")
 EOF

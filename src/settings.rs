@@ -77,8 +77,19 @@ pub struct PhaseFluidSettings {
     pub density_iterations: u32,
     /// Relative residual at which the density-correction solve stops.
     pub density_tolerance: f32,
-    /// Fraction of the density correction applied each frame (0..=1).
+    /// Fraction of the density correction applied each time it runs (0..=1).
     pub density_relaxation: f32,
+    /// Run the position correction after every substep instead of once a frame (off by
+    /// default). Most of the dam break's volume loss builds up between corrections, in
+    /// the bottom cell layer at the column's foot and in the run-up at the far wall; once a
+    /// frame, the correction does not keep up. Every substep, with `density_relaxation` 1,
+    /// the peer dam break (27,648 particles) loses at worst 0.62 % at 1/60 s frames and
+    /// 0.31 % at 1/240 s, against 2.99 % and 1.79 % with the shipped once-a-frame
+    /// correction (3-cell measure, `FluidStatsRow::volume_3h`;
+    /// docs/benchmarks/volume-experiments.md). It costs one correction solve per substep:
+    /// about 15 to 30 % more GPU time a frame with 4 substeps on llvmpipe. The frame's end
+    /// then splats the density for the statistics and solves nothing.
+    pub correct_every_substep: bool,
     /// Volume source in the pressure solve (off by default: experimental). Where the
     /// liquid's particle density averaged over a 3×3×3 block of cells, ρ̄/ρ₀, exceeds 1.02,
     /// the cell is given the divergence `volume_source · min(ρ̄/ρ₀ − 1.02, 0.1) / Δt`, so the
@@ -182,6 +193,7 @@ impl Default for PhaseFluidSettings {
             density_iterations: 10,
             density_tolerance: 1e-2,
             density_relaxation: 0.5,
+            correct_every_substep: false,
             volume_source: 0.0,
             extrapolation_layers: 3,
             thermal_time_scale: 1.0,

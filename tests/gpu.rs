@@ -96,25 +96,26 @@ fn volume_and_energy(rows: &[phasefluid::stats::FluidStatsRow]) -> (f64, f64) {
     (drift, energy)
 }
 
-/// The volume source holds a breaking dam's volume (issue #15 item 4: within 0.5 % through
-/// the run, at the 3-cell scale) where the position correction alone loses several times
-/// that, and it adds no energy: the total mechanical energy never rises above its start
+/// The volume source, and the position correction run after every substep, each hold a
+/// breaking dam's volume (issue #15 item 4: within 0.5 % through the run, at the 3-cell
+/// scale) where the shipped once-a-frame correction loses several times that, and neither
+/// adds energy: the total mechanical energy never rises above its start
 /// (no work is done on a closed tank). The column of the peer benchmark at a/6 (3,456
 /// particles) over 0.28 s, the front's impact on the far wall included.
 #[test]
 fn dam_break_keeps_its_volume_without_gaining_energy() {
     let _g = gpu();
-    let text = |source: f32| {
+    let text = |solver: &str| {
         format!(
             "(domain: (size: (0.584, 0.584, 0.146), resolution: (24, 24, 6), capacity: 5000,
                        materials: (liquid_density: 1000.0)),
-              solver: (frame_dt: 0.0166666667, max_substeps: 4, volume_source: {source}),
+              solver: (frame_dt: 0.0166666667, max_substeps: 4, {solver}),
               bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])"
         )
     };
-    let run = |source: f32| {
+    let run = |solver: &str| {
         let mut sim =
-            HeadlessSim::new(&scene(&text(source)), None).unwrap_or_else(|e| panic!("{e}"));
+            HeadlessSim::new(&scene(&text(solver)), None).unwrap_or_else(|e| panic!("{e}"));
         sim.advance(17, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         assert!(
             sim.rows.iter().all(|r| r.liquid == 3456),
@@ -122,13 +123,30 @@ fn dam_break_keeps_its_volume_without_gaining_energy() {
         );
         volume_and_energy(&sim.rows)
     };
-    let (drift, energy) = run(2.0);
-    let (drift_off, _) = run(0.0);
+    let (drift_off, _) = run("");
+    assert!(
+        drift_off > 0.01,
+        "with the shipped once-a-frame correction the drift is {drift_off}: the case must \
+         tell the variants apart"
+    );
+    // the volume source in the pressure solve
+    let (drift, energy) = run("volume_source: 2.0");
     assert!(drift <= 0.005, "volume drift {drift} with the source");
     assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
     assert!(
-        drift_off > 2.0 * drift && drift_off > 0.005,
-        "without the source the drift is {drift_off}: the case must tell them apart"
+        drift_off > 2.0 * drift,
+        "the source: {drift} against {drift_off}"
+    );
+    // the position correction after every substep, applied in full
+    let (drift, energy) = run("density_relaxation: 1.0, correct_every_substep: true");
+    assert!(
+        drift <= 0.005,
+        "volume drift {drift} correcting every substep"
+    );
+    assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
+    assert!(
+        drift_off > 2.0 * drift,
+        "correcting every substep: {drift} against {drift_off}"
     );
 }
 

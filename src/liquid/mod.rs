@@ -58,6 +58,8 @@ pub struct LiquidFrame {
     pub iterations: (u32, u32),
     /// Position correction enabled.
     pub density_correction: bool,
+    /// The correction runs after every substep, not once a frame.
+    pub correct_every_substep: bool,
     /// The pressure solve starts from the last substep's pressure.
     pub warm_start: bool,
 }
@@ -69,6 +71,8 @@ pub struct LiquidPlan {
     pub iterations: (u32, u32),
     /// Position correction enabled.
     pub density_correction: bool,
+    /// The correction runs after every substep, not once a frame.
+    pub correct_every_substep: bool,
     /// The pressure solve starts from the last substep's pressure.
     pub warm_start: bool,
     /// Velocity extrapolation layers.
@@ -92,6 +96,7 @@ fn publish_liquid(
     *frame = LiquidFrame {
         iterations: (pressure, settings.density_iterations),
         density_correction: settings.density_correction,
+        correct_every_substep: settings.correct_every_substep,
         warm_start: settings.pressure_warm_start,
     };
 }
@@ -100,6 +105,7 @@ fn prepare_liquid(frame: Res<LiquidFrame>, gpu: Res<FluidGpu>, mut plan: ResMut<
     *plan = LiquidPlan {
         iterations: frame.iterations,
         density_correction: frame.density_correction,
+        correct_every_substep: frame.correct_every_substep,
         warm_start: frame.warm_start,
         layers: gpu.params().walls[2],
     };

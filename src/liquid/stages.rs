@@ -128,6 +128,16 @@ pub(crate) fn register(r: &mut FluidRegistry) {
             record_advect,
         ))
         .add_stage(StageDef::new("walls", L, Place::Substep, 100, record_walls))
+        .add_stage(
+            StageDef::new(
+                "correct_substep",
+                L,
+                Place::Substep,
+                105,
+                record_correct_substep,
+            )
+            .culled_by(corrects_every_substep),
+        )
         .add_stage(StageDef::new("correct", L, Place::End, 10, record_correct));
 }
 
@@ -217,15 +227,32 @@ fn record_walls(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.indirect(pass, WALLS, ARGS_PARTICLES);
 }
 
+fn corrects_every_substep(world: &World) -> bool {
+    let p = plan(world);
+    p.density_correction && p.correct_every_substep
+}
+
+/// The position correction after a substep (`correct_every_substep`): the same passes as
+/// the frame's, on this substep's particles. The next substep sorts and splats afresh.
+fn record_correct_substep(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    record_correction(ctx, pass, world, true);
+}
+
 /// Position correction, once per frame: its particle passes over every particle, its grid
 /// passes on the last active substep's grid tiles (`ARGS_END`, set by the frame sort).
+/// With `correct_every_substep` the substeps have corrected already, and this only sorts
+/// and splats the density for the statistics.
 fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
+    record_correction(ctx, pass, world, !plan(world).correct_every_substep);
+}
+
+fn record_correction(ctx: &StageCtx, pass: &mut ComputePass, world: &World, solve: bool) {
     let p = plan(world);
     let n = ctx.particles;
     record_frame_sort(ctx, pass);
     ctx.indirect(pass, CLASSIFY, ARGS_END);
     ctx.direct(pass, DENSITY_SPLAT, groups(n));
-    if p.density_correction && p.iterations.1 > 0 {
+    if solve && p.density_correction && p.iterations.1 > 0 {
         record_frame_solve(
             ctx,
             pass,
