@@ -3,7 +3,8 @@
 # corner of a closed 4a x 4a x a tank, 27,648 particles) simulated by salva3d's DFSPH
 # (peers/salva, its own crate) and by phasefluid (peers/salva/dam_break_peer.ron) at
 # frame_dt 1/60 s and 1/240 s at CFL 1, at 1/60 s at CFL 2, and at 1/60 s with the position
-# correction after every substep (`correct_every_substep`), for the same simulated time.
+# correction after every substep (`correct_every_substep`) at CFL 1 and 2, for the same
+# simulated time.
 # Prints each one's wall seconds per simulated second and the ratios, the front x/a against
 # t sqrt(g/a) at matching times, and each one's volume drift at the end; the adapter
 # phasefluid ran on and nproc.
@@ -23,7 +24,7 @@ while [ $# -gt 0 ]; do
     --seconds) seconds=$2; shift 2 ;;
     --every) every=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
-    -h | --help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "unknown argument $1 (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -62,6 +63,8 @@ grep -q 'cfl: 2.0' "$scene60c2" || { echo "no cfl in $scene" >&2; exit 1; }
 scene60s="$out/dam_break_peer_substep.ron"
 sed 's/max_substeps: *4,/max_substeps: 4, density_relaxation: 1.0, correct_every_substep: true,/' "$scene" >"$scene60s"
 grep -q 'correct_every_substep: true' "$scene60s" || { echo "no max_substeps in $scene" >&2; exit 1; }
+scene60sc2="$out/dam_break_peer_substep_cfl2.ron"
+sed 's/cfl: *1\.0/cfl: 2.0/' "$scene60s" >"$scene60sc2"
 
 # frames for T at frame_dt, and 10 % more: a frame that runs out of substeps (max_substeps 4
 # at CFL 1) advances less than frame_dt, so T frames' worth can fall short of T; the tables
@@ -97,6 +100,8 @@ echo "== phasefluid, frame_dt 1/60 s at CFL 2: $n60 steps"
 pf_run pf_60_cfl2 "$scene60c2" "$n60"
 echo "== phasefluid, frame_dt 1/60 s, the correction every substep: $n60 steps"
 pf_run pf_60_sub "$scene60s" "$n60"
+echo "== phasefluid, frame_dt 1/60 s at CFL 2, the correction every substep: $n60 steps"
+pf_run pf_60_sub_cfl2 "$scene60sc2" "$n60"
 
 python3 - "$out" "$seconds" "$every" "$(nproc)" <<'EOF'
 import csv, math, re, sys
@@ -153,7 +158,7 @@ def at(t, ts_, xs):
 
 start = pf("pf_startup")
 runs = {"1/60": pf("pf_60"), "1/240": pf("pf_240"), "1/60 CFL 2": pf("pf_60_cfl2"),
-        "1/60 sub": pf("pf_60_sub")}
+        "1/60 sub": pf("pf_60_sub"), "1/60 CFL 2 sub": pf("pf_60_sub_cfl2")}
 
 print(f"\nnproc: {nproc}   phasefluid adapter: {runs['1/60']['adapter']}")
 print(f"salva: {salva_check[0] if salva_check else '?'}")
@@ -184,10 +189,10 @@ print("  phasefluid's whole-run wall time includes its startup, adapter creation
 print("  the 'less a 1-step run' line subtracts a run of one frame (which also holds that frame's work).")
 
 
-fmt = lambda v: f"{v:10.3f}" if v is not None else f"{'-':>10}"
+fmt = lambda v: f"{v:17.3f}" if v is not None else f"{'-':>17}"
 print()
 print("front x/a (a = 0.146 m) at T = t sqrt(g/a); phasefluid linear between its frames")
-print(f"{'t s':>7} {'T':>6} {'salva':>10} " + " ".join(f"{'pf ' + k:>10}" for k in runs))
+print(f"{'t s':>7} {'T':>6} {'salva':>17} " + " ".join(f"{'pf ' + k:>17}" for k in runs))
 for t, x, _, _ in salva_rows:
     vals = [x / A] + [(lambda v: v / A if v is not None else None)(at(t, r["t"], r["x"])) for r in runs.values()]
     print(f"{t:7.3f} {t*math.sqrt(G/A):6.2f} " + " ".join(fmt(v) for v in vals))

@@ -86,9 +86,10 @@ pub struct PhaseFluidSettings {
     /// the peer dam break (27,648 particles) loses at worst 0.62 % at 1/60 s frames and
     /// 0.31 % at 1/240 s, against 2.99 % and 1.79 % with the shipped once-a-frame
     /// correction (3-cell measure, `FluidStatsRow::volume_3h`;
-    /// docs/benchmarks/volume-experiments.md). It costs one correction solve per substep:
-    /// about 15 to 30 % more GPU time a frame with 4 substeps on llvmpipe. The frame's end
-    /// then splats the density for the statistics and solves nothing.
+    /// docs/benchmarks/volume-experiments.md). At CFL 2 the worst is 0.49 %. It costs one
+    /// correction solve per substep: 1.30 to 1.34 times the GPU ms of a frame with 4
+    /// substeps on llvmpipe (the peer bench's wall time 1.08 times at CFL 1, 1.18 at CFL 2).
+    /// The frame's end then splats the density for the statistics and solves nothing.
     pub correct_every_substep: bool,
     /// Volume source in the pressure solve (off by default: experimental). Where the
     /// liquid's particle density averaged over a 3×3×3 block of cells, ρ̄/ρ₀, exceeds 1.02,
