@@ -1,7 +1,5 @@
 // Heat transfer (paper eq. 4-6) and latent heat (eq. 7-8), once per frame:
-//  relax    - (heat_subcell_rate) sub-cell conduction, before the splat: each particle moves
-//             1 - exp(-rate dt) of the way to its cell group's linear reconstruction
-//             (group sums in heat_group_splat), conserving heat group by group
+//  relax    - (heat_subcell_rate) sub-cell conduction, before the splat (heat_subcell.wgsl)
 //  splat    - particle temperatures to cells with W(d, h) = max(0, 1 - d^2/h^2), mass-weighted
 //  residual - (heat_sharpen) each particle's difference from the splat's interpolant at its
 //             position, splatted again: one Van Cittert step, so a smooth field reaches the
@@ -20,6 +18,9 @@
     counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed, is_gas,
     gas_ratio, FACE_ACC, grid_coord, tile_cell, tile_count, tile_flags_word, TILE_LISTED, TILE_HEAT,
 }
+#import phasefluid::heat_shared::{
+    T_SCALE, W_SCALE, heat_slot, sharp_slot, group_slot, capacity, split_enthalpy, heat_dt,
+}
 
 // Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
 struct Emitter {
@@ -34,8 +35,6 @@ struct Emitter {
 // Uniform: the CPU writes the enabled emitters every frame.
 @group(3) @binding(5) var<uniform> emitters: array<Emitter, #{MAX_EMITTERS}>;
 
-const T_SCALE: f32 = 1024.0;
-const W_SCALE: f32 = 65536.0;
 const HEAT_NONE: f32 = 0.0;
 const HEAT_MATTER: f32 = 1.0;
 const HEAT_FIXED: f32 = 2.0;
@@ -43,28 +42,6 @@ const HEAT_FIXED: f32 = 2.0;
 const HEAT_FRONT: f32 = 3.0;
 // a cell within this of T_m holds only particles at T_m (the splat's resolution is ~1e-3 K)
 const FRONT_EPS: f32 = 0.01;
-
-// The heat's words in face_acc come after the faces' (FACE_ACC per face, then the gas's two
-// per face), so that they share none with the faces': the sort clears those on the grid
-// tiles only (sort_particles.wgsl), and heat_clear clears these. The splat's five per cell
-// come first.
-fn heat_slot(c: u32) -> u32 {
-    return (FACE_ACC + 2u) * params.counts.z + 5u * c;
-}
-
-// The sharpening's accumulator and, after heat_cells, each cell's sharpened temperature (f32
-// bits): one word per cell after the five of the splat.
-fn sharp_slot(c: u32) -> u32 {
-    return heat_slot(cell_total()) + c;
-}
-
-// The sub-cell relaxation's groups: the particles whose position lies in cell c, their
-// capacity-weighted sums [C], [C (T - Tref)], [C dx], [C dy], [C dz] (d: the offset from the
-// cell's centre, in cells), fixed point; five words per cell after the sharpening's.
-fn group_slot(c: u32, k: u32) -> u32 {
-    return heat_slot(cell_total()) + cell_total() + 5u * c + k;
-}
-const D_SCALE: f32 = 65536.0;
 
 // eq. 5 kernel with radius r (in cells, thermal.misc.z); d2 in cells^2
 fn kernel(d2: f32) -> f32 {
@@ -138,158 +115,6 @@ fn heat_reset(@builtin(global_invocation_id) id: vec3<u32>) {
     } else {
         atomicAnd(&face_acc[tile_flags_word(t)], ~TILE_HEAT);
     }
-}
-
-// The particle's relaxation group: the cell its position lies in (clamped into the grid),
-// and its offset from that cell's centre, in cells.
-struct Group {
-    cell: u32,
-    d: vec3<f32>,
-}
-
-fn group_of(i: u32) -> Group {
-    let g = to_grid(p_pos[i].xyz);
-    let c = clamp(vec3<i32>(floor(g)), vec3<i32>(0), dims() - vec3<i32>(1));
-    return Group(cell_index(c), g - (vec3<f32>(c) + vec3<f32>(0.5)));
-}
-
-// Sub-cell relaxation, first pass: each group's capacity-weighted sums.
-@compute @workgroup_size(64)
-fn heat_group_splat(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= particle_count() || removed(i) || is_gas(i) {
-        return;
-    }
-    let gr = group_of(i);
-    let cap = capacity(i);
-    atomicAdd(&face_acc[group_slot(gr.cell, 0u)], i32(round(cap * W_SCALE)));
-    atomicAdd(&face_acc[group_slot(gr.cell, 1u)], i32(round(cap * (p_temp[i] - thermal.misc.x) * T_SCALE)));
-    for (var a = 0u; a < 3u; a++) {
-        atomicAdd(&face_acc[group_slot(gr.cell, 2u + a)], i32(round(cap * gr.d[a] * D_SCALE)));
-    }
-}
-
-// A group's capacity, mean temperature and mean offset (in cells from its centre).
-struct GroupMean {
-    cap: f32,
-    t: f32,
-    d: vec3<f32>,
-}
-
-fn group_mean(ci: u32) -> GroupMean {
-    let cap = f32(atomicLoad(&face_acc[group_slot(ci, 0u)])) / W_SCALE;
-    if cap <= 0.0 {
-        return GroupMean(0.0, 0.0, vec3<f32>(0.0));
-    }
-    var d = vec3<f32>(0.0);
-    for (var a = 0u; a < 3u; a++) {
-        d[a] = f32(atomicLoad(&face_acc[group_slot(ci, 2u + a)])) / D_SCALE / cap;
-    }
-    let t = thermal.misc.x + f32(atomicLoad(&face_acc[group_slot(ci, 1u)])) / T_SCALE / cap;
-    return GroupMean(cap, t, d);
-}
-
-// Split a specific enthalpy e = l + c (T - T_m) into (temperature, latent heat).
-fn split_enthalpy(e: f32) -> vec2<f32> {
-    let tm = thermal.phase.x;
-    let lf = thermal.phase.y;
-    if e < 0.0 {
-        return vec2<f32>(tm + e / thermal.solid.z, 0.0);
-    }
-    if e > lf {
-        return vec2<f32>(tm + (e - lf) / thermal.liquid.z, lf);
-    }
-    return vec2<f32>(tm, e);
-}
-
-// Sub-cell relaxation, second pass (before this substep's splat): every particle moves
-// 1 - exp(-rate dt) of the way to its group's linear reconstruction, the group's mean
-// temperature plus the gradient between the neighbouring groups' means times the particle's
-// offset from its group's mean position. Summed over a group with each particle's capacity
-// the change is zero, so heat is conserved cell by cell, and a linear field is left as it
-// is. The change is in enthalpy; a particle it carries across the melting point
-// changes phase in this substep's update, which reads the same enthalpy.
-@compute @workgroup_size(64)
-fn heat_relax(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= particle_count() || removed(i) || is_gas(i) {
-        return;
-    }
-    let gr = group_of(i);
-    let me = group_mean(gr.cell);
-    if me.cap <= 0.0 {
-        return;
-    }
-    let c = cell_coord(gr.cell);
-    var grad = vec3<f32>(0.0);
-    var lo_t = me.t;
-    var hi_t = me.t;
-    for (var a = 0u; a < 3u; a++) {
-        var lo = GroupMean(0.0, 0.0, vec3<f32>(0.0));
-        var hi = lo;
-        if in_grid(c - unit(a)) {
-            lo = group_mean(cell_index(c - unit(a)));
-        }
-        if in_grid(c + unit(a)) {
-            hi = group_mean(cell_index(c + unit(a)));
-        }
-        // slopes between the groups' mean positions (in cells along the axis), limited
-        // (monotonised central)
-        let xm = me.d[a];
-        let dl = max(xm - (-1.0 + lo.d[a]), 0.5);
-        let dr = max((1.0 + hi.d[a]) - xm, 0.5);
-        let sl = (me.t - lo.t) / dl;
-        let sr = (hi.t - me.t) / dr;
-        if lo.cap > 0.0 && hi.cap > 0.0 {
-            if sl * sr > 0.0 {
-                let sc = (hi.t - lo.t) / (dl + dr);
-                grad[a] = sign(sc) * min(abs(sc), 2.0 * min(abs(sl), abs(sr)));
-            }
-        } else if hi.cap > 0.0 {
-            grad[a] = sr;
-        } else if lo.cap > 0.0 {
-            grad[a] = sl;
-        }
-        if lo.cap > 0.0 {
-            lo_t = min(lo_t, lo.t);
-            hi_t = max(hi_t, lo.t);
-        }
-        if hi.cap > 0.0 {
-            lo_t = min(lo_t, hi.t);
-            hi_t = max(hi_t, hi.t);
-        }
-    }
-    // one factor for the whole group (so the change still sums to zero): no particle's
-    // target leaves the range of the means it was built from, whatever its offset
-    // (|d - d_mean| <= 1/2 + |d_mean| per axis), so no new extreme appears
-    let reach = dot(abs(grad), vec3<f32>(0.5) + abs(me.d));
-    var phi = 1.0;
-    if reach > 0.0 {
-        phi = clamp(min(hi_t - me.t, me.t - lo_t) / reach, 0.0, 1.0);
-    }
-    let target_t = me.t + phi * dot(grad, gr.d - me.d);
-    let f = 1.0 - exp(-thermal.subcell.x * heat_dt());
-    let t0 = p_temp[i];
-    let solid = p_phase[i] == PHASE_SOLID;
-    let cs = thermal.solid.z;
-    let cl = thermal.liquid.z;
-    var e = p_vel[i].w + select(cs, cl, t0 > thermal.phase.x) * (t0 - thermal.phase.x);
-    e += select(cl, cs, solid) * f * (target_t - t0);
-    let tl = split_enthalpy(e);
-    p_temp[i] = tl.x;
-    p_vel[i].w = tl.y;
-}
-
-// Heat capacity of a particle relative to a liquid particle's (m c_l). A gas particle holds
-// its own mass (the liquid's times gas_ratio), counted at c_l: so a bubble takes the heat its
-// gas can hold, about a thousandth of the water it displaces, and follows the water around
-// it. (At a liquid particle's capacity, the gas's share of every cell's heat change was lost,
-// since gas takes no update: a boiling pot made or lost that much energy.)
-fn capacity(i: u32) -> f32 {
-    if is_gas(i) {
-        return gas_ratio();
-    }
-    return select(1.0, thermal.solid.z / thermal.liquid.z, p_phase[i] == PHASE_SOLID);
 }
 
 // Kernel weights normalised per particle (w / sum of its in-grid weights), so that the
@@ -524,12 +349,6 @@ fn wall_temperature(side: u32) -> vec2<f32> {
         }
     }
     return vec2<f32>(0.0, 0.0);
-}
-
-// The heat step: the time the flow advanced (less than the frame if it ran out of
-// substeps), times the thermal time scale.
-fn heat_dt() -> f32 {
-    return thermal.phase.w * frame_advanced() / params.gravity_dt.w;
 }
 
 // One face of cell `c` (f = 2 axis + side): its conductivity, the temperature across it

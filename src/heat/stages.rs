@@ -22,8 +22,8 @@ crate::kernels! {
     HEAT_BEGIN => ("heat_transfer", "heat_begin"),
     HEAT_RESET => ("heat_transfer", "heat_reset"),
     HEAT_CLEAR => ("heat_transfer", "heat_clear"),
-    HEAT_GROUP_SPLAT => ("heat_transfer", "heat_group_splat"),
-    HEAT_RELAX => ("heat_transfer", "heat_relax"),
+    HEAT_GROUP_SPLAT => ("heat_subcell", "heat_group_splat"),
+    HEAT_RELAX => ("heat_subcell", "heat_relax"),
     HEAT_SPLAT => ("heat_transfer", "heat_splat"),
     HEAT_RESIDUAL => ("heat_transfer", "heat_residual"),
     HEAT_CELLS => ("heat_transfer", "heat_cells"),
@@ -37,9 +37,18 @@ crate::kernels! {
 /// Register the heat shader, kernels and stage.
 pub(crate) fn register(r: &mut FluidRegistry) {
     r.features.push("heat");
+    // the shared module first: imports come before their importers
     r.add_shader(
+        "heat_shared",
+        include_str!("../../shaders/heat/heat_shared.wgsl"),
+    )
+    .add_shader(
         "heat_transfer",
         include_str!("../../shaders/heat/heat_transfer.wgsl"),
+    )
+    .add_shader(
+        "heat_subcell",
+        include_str!("../../shaders/heat/heat_subcell.wgsl"),
     )
     .add_shader("buoyancy", include_str!("../../shaders/heat/buoyancy.wgsl"))
     .add_kernels(KERNELS)
