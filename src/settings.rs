@@ -80,16 +80,18 @@ pub struct PhaseFluidSettings {
     /// Fraction of the density correction applied each time it runs (0..=1).
     pub density_relaxation: f32,
     /// Run the position correction after every substep instead of once a frame (off by
-    /// default). Most of the dam break's volume loss builds up between corrections, in
-    /// the bottom cell layer at the column's foot and in the run-up at the far wall; once a
-    /// frame, the correction does not keep up. Every substep, with `density_relaxation` 1,
-    /// the peer dam break (27,648 particles) loses at worst 0.62 % at 1/60 s frames and
-    /// 0.31 % at 1/240 s, against 2.99 % and 1.79 % with the shipped once-a-frame
+    /// default). Most of the dam break's volume loss builds up between corrections in the
+    /// bottom cell layer, where particles that came down onto the floor stay; once a frame,
+    /// the correction does not keep up. Every substep, with `density_relaxation` 1, the peer
+    /// dam break (27,648 particles) loses at worst 0.62 % at 1/60 s frames and 0.31 % at
+    /// 1/240 s, against 2.99 % and 1.79 % (2.09 % over 0.5 s) with the shipped once-a-frame
     /// correction (3-cell measure, `FluidStatsRow::volume_3h`;
     /// docs/benchmarks/volume-experiments.md). At CFL 2 the worst is 0.49 %. It costs one
     /// correction solve per substep: 1.30 to 1.34 times the GPU ms of a frame with 4
     /// substeps on llvmpipe (the peer bench's wall time 1.08 times at CFL 1, 1.18 at CFL 2).
-    /// The frame's end then splats the density for the statistics and solves nothing.
+    /// Each correction sorts the particles it moved, and the next substep sorts them again
+    /// (about 5 ms of the correction's 60 on the peer dam break). The frame's end then
+    /// splats the density for the statistics and solves nothing.
     pub correct_every_substep: bool,
     /// Volume source in the pressure solve (off by default: experimental). Where the
     /// liquid's particle density averaged over a 3×3×3 block of cells, ρ̄/ρ₀, exceeds 1.02,
