@@ -20,6 +20,7 @@ use crate::sim::{
 crate::kernels! {
     CG_START_SUBSTEP => ("control", "cg_start_substep"),
     CG_START_DENSITY => ("control", "cg_start_density"),
+    CG_START_DENSITY_SUBSTEP => ("control", "cg_start_density_substep"),
     CG_START_HEAT => ("control", "cg_start_heat"),
     CG_FIRST => ("control", "cg_first"),
     CG_ALPHA => ("control", "cg_alpha"),
@@ -96,20 +97,26 @@ pub fn record_cg(
         ctx.direct(pass, CG_FIRST, 1);
         ctx.indirect(pass, CG_UPDATE_P, ARGS_CG);
     }
-    for _ in 0..iterations {
+    for k in 0..iterations {
+        // the last recorded iteration's preconditioning and new direction would serve only
+        // an iteration that is not recorded: it updates x and r (the same arithmetic as the
+        // V-cycle's fused first sweep, so x is the same bit for bit) and tests convergence
+        let last = k + 1 == iterations;
         if let Some(f) = before_apply {
             f(ctx, pass);
         }
         ctx.indirect(pass, CG_APPLY, ARGS_CG);
         ctx.direct(pass, CG_ALPHA, 1);
-        if levels > 0 {
+        if levels > 0 && !last {
             // the CG's update of x and r is fused into the V-cycle's first sweep
             multigrid::record_vcycle(ctx, pass, tail, true);
         } else {
             ctx.indirect(pass, CG_UPDATE_X, ARGS_CG);
         }
         ctx.direct(pass, CG_BETA, 1);
-        ctx.indirect(pass, CG_UPDATE_P, ARGS_CG);
+        if !last {
+            ctx.indirect(pass, CG_UPDATE_P, ARGS_CG);
+        }
     }
 }
 
