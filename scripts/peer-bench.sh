@@ -3,7 +3,7 @@
 # corner of a closed 4a x 4a x a tank, 27,648 particles) simulated by salva3d's DFSPH
 # (peers/salva, its own crate) and by phasefluid (peers/salva/dam_break_peer.ron) at
 # frame_dt 1/60 s and 1/240 s at CFL 1, at 1/60 s at CFL 2, and at 1/60 s with the position
-# correction after every substep (`correct_every_substep`) at CFL 1 and 2, for the same
+# correction after every substep (`correct_every_substep`, two passes) at CFL 1 and 2, for the same
 # simulated time.
 # Prints each one's wall seconds per simulated second and the ratios, the front x/a against
 # t sqrt(g/a) at matching times, and each one's volume drift at the end; the adapter
@@ -59,9 +59,10 @@ grep -q 'frame_dt: 0.0041666667' "$scene240" || { echo "no frame_dt in $scene" >
 scene60c2="$out/dam_break_peer_cfl2.ron"
 sed 's/cfl: *1\.0/cfl: 2.0/' "$scene" >"$scene60c2"
 grep -q 'cfl: 2.0' "$scene60c2" || { echo "no cfl in $scene" >&2; exit 1; }
-# and 1/60 s frames with the correction after every substep, in full (volume against cost)
+# and 1/60 s frames with the correction after every substep, in full, in two passes of two
+# iterations each (volume against cost)
 scene60s="$out/dam_break_peer_substep.ron"
-sed 's/max_substeps: *4,/max_substeps: 4, density_relaxation: 1.0, correct_every_substep: true,/' "$scene" >"$scene60s"
+sed 's/max_substeps: *4,/max_substeps: 4, density_relaxation: 1.0, correct_every_substep: true, density_passes: 2, density_iterations: 2,/' "$scene" >"$scene60s"
 grep -q 'correct_every_substep: true' "$scene60s" || { echo "no max_substeps in $scene" >&2; exit 1; }
 scene60sc2="$out/dam_break_peer_substep_cfl2.ron"
 sed 's/cfl: *1\.0/cfl: 2.0/' "$scene60s" >"$scene60sc2"

@@ -63,6 +63,15 @@ fn non_physical_values_name_the_field() {
         ))
         .contains("frame_dt")
     );
+    for bad in ["0", "5"] {
+        assert!(
+            field_of(&OK.replace(
+                "capacity: 10000)",
+                &format!("capacity: 10000), solver: (density_passes: {bad})")
+            ))
+            .contains("density_passes")
+        );
+    }
     // a lattice jitter beyond half the spacing (or NaN) would stack particles
     for bad in ["0.6", "-0.1", "NaN"] {
         assert_eq!(

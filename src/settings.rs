@@ -79,20 +79,25 @@ pub struct PhaseFluidSettings {
     pub density_tolerance: f32,
     /// Fraction of the density correction applied each time it runs (0..=1).
     pub density_relaxation: f32,
-    /// Run the position correction after every substep instead of once a frame (off by
-    /// default). Most of the dam break's volume loss builds up between corrections in the
-    /// bottom cell layer, where particles that came down onto the floor stay; once a frame,
-    /// the correction does not keep up. Every substep, with `density_relaxation` 1, the peer
-    /// dam break (27,648 particles) loses at worst 0.62 % at 1/60 s frames and 0.31 % at
-    /// 1/240 s, against 2.99 % and 1.79 % (2.09 % over 0.5 s) with the shipped once-a-frame
-    /// correction (3-cell measure, `FluidStatsRow::volume_3h`;
-    /// docs/benchmarks/volume-experiments.md). At CFL 2 the worst is 0.49 %. It costs one
-    /// correction solve per substep: 1.30 to 1.34 times the GPU ms of a frame with 4
-    /// substeps on llvmpipe (the peer bench's wall time 1.08 times at CFL 1, 1.18 at CFL 2).
-    /// Each correction sorts the particles it moved, and the next substep sorts them again
-    /// (about 5 ms of the correction's 60 on the peer dam break). The frame's end then
-    /// splats the density for the statistics and solves nothing.
+    /// Run the position correction after every active substep instead of once a frame (off
+    /// by default; a substep that the frame does not need corrects nothing). Most of the dam
+    /// break's volume loss builds up in the bottom cell layer, where particles that came
+    /// down onto the floor stay, and in the frames of the front's impact on the far wall;
+    /// one correction a frame does not keep up. With `density_relaxation` 1,
+    /// `density_passes` 2 and `density_iterations` 2 the peer dam break (27,648 particles)
+    /// loses at worst 0.23 % at 1/60 s frames, 0.34 % at CFL 2 and 0.26 % at 1/240 s,
+    /// against 2.58 %, 2.97 % and 1.61 % with the shipped once-a-frame correction (3-cell
+    /// measure after the frame's correction, `FluidStatsRow::volume_3h`;
+    /// docs/benchmarks/volume-experiments.md). One pass every substep is not enough (1.26 %
+    /// and 1.51 % at 1/60 s). It costs 1.41 times the GPU ms of a frame at CFL 1 (4
+    /// substeps), 1.29 at CFL 2 and 1.12 at 1/240 s on llvmpipe. The frame's end then splats
+    /// the density for the statistics and solves nothing.
     pub correct_every_substep: bool,
+    /// Passes of the position correction each time it runs (1..=4; 1 by default): each
+    /// splats the density afresh and solves again, so a pass corrects what the one before
+    /// left of the linearised step. With `correct_every_substep` the passes run at each
+    /// active substep's end, and an idle substep runs none.
+    pub density_passes: u32,
     /// Volume source in the pressure solve (off by default: experimental). Where the
     /// liquid's particle density averaged over a 3×3×3 block of cells, ρ̄/ρ₀, exceeds 1.02,
     /// the cell is given the divergence `volume_source · min(ρ̄/ρ₀ − 1.02, 0.1) / Δt`, so the
@@ -197,6 +202,7 @@ impl Default for PhaseFluidSettings {
             density_tolerance: 1e-2,
             density_relaxation: 0.5,
             correct_every_substep: false,
+            density_passes: 1,
             volume_source: 0.0,
             extrapolation_layers: 3,
             thermal_time_scale: 1.0,
@@ -282,6 +288,12 @@ impl PhaseFluidSettings {
             return Err(format!(
                 "density_relaxation = {}: must be in 0..=1",
                 self.density_relaxation
+            ));
+        }
+        if !(1..=4).contains(&self.density_passes) {
+            return Err(format!(
+                "density_passes = {}: must be 1..=4 (1, the default, corrects once each time)",
+                self.density_passes
             ));
         }
         if !(0.0..=4.0).contains(&self.volume_source) {

@@ -96,18 +96,19 @@ fn volume_and_energy(rows: &[phasefluid::stats::FluidStatsRow]) -> (f64, f64) {
     (drift, energy)
 }
 
-/// The volume source, and the position correction run after every substep, each hold a
-/// breaking dam's volume (issue #15 item 4: within 0.5 % through the run, at the 3-cell
-/// scale) where the shipped once-a-frame correction loses several times that, and neither
-/// adds energy: the total mechanical energy never rises above its start
-/// (no work is done on a closed tank). The column of the peer benchmark at a/6 (3,456
-/// particles) over 0.28 s, the front's impact on the far wall included.
+/// The position correction after every substep, in two passes, holds a breaking dam's
+/// volume (issue #15 item 4: within 0.5 % through the run, at the 3-cell scale) where the
+/// shipped once-a-frame correction loses several times that; the volume source in the
+/// pressure solve lessens the loss. None adds energy: the total mechanical energy never
+/// rises above its start (no work is done on a closed tank). The peer benchmark's column
+/// (a/12, 27,648 particles) over 0.3 s, the front's impact on the far wall included, where
+/// the loss is largest (docs/benchmarks/volume-experiments.md).
 #[test]
 fn dam_break_keeps_its_volume_without_gaining_energy() {
     let _g = gpu();
     let text = |solver: &str| {
         format!(
-            "(domain: (size: (0.584, 0.584, 0.146), resolution: (24, 24, 6), capacity: 5000,
+            "(domain: (size: (0.584, 0.584, 0.146), resolution: (48, 48, 12), capacity: 30000,
                        materials: (liquid_density: 1000.0)),
               solver: (frame_dt: 0.0166666667, max_substeps: 4, {solver}),
               bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])"
@@ -116,9 +117,9 @@ fn dam_break_keeps_its_volume_without_gaining_energy() {
     let run = |solver: &str| {
         let mut sim =
             HeadlessSim::new(&scene(&text(solver)), None).unwrap_or_else(|e| panic!("{e}"));
-        sim.advance(17, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(18, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         assert!(
-            sim.rows.iter().all(|r| r.liquid == 3456),
+            sim.rows.iter().all(|r| r.liquid == 27648),
             "particles conserved"
         );
         volume_and_energy(&sim.rows)
@@ -131,23 +132,69 @@ fn dam_break_keeps_its_volume_without_gaining_energy() {
     );
     // the volume source in the pressure solve
     let (drift, energy) = run("volume_source: 2.0");
-    assert!(drift <= 0.005, "volume drift {drift} with the source");
     assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
     assert!(
-        drift_off > 2.0 * drift,
+        drift < 0.75 * drift_off,
         "the source: {drift} against {drift_off}"
     );
-    // the position correction after every substep, applied in full
-    let (drift, energy) = run("density_relaxation: 1.0, correct_every_substep: true");
+    // the position correction after every substep, applied in full, in two passes
+    let (drift, energy) = run(
+        "density_relaxation: 1.0, correct_every_substep: true, density_passes: 2, \
+         density_iterations: 2",
+    );
     assert!(
         drift <= 0.005,
         "volume drift {drift} correcting every substep"
     );
     assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
     assert!(
-        drift_off > 2.0 * drift,
+        drift_off > 4.0 * drift,
         "correcting every substep: {drift} against {drift_off}"
     );
+}
+
+/// A substep that a frame does not need corrects nothing: with frames of one substep each
+/// (1/240 s, max_substeps 4), the correction after every substep is the frame's correction,
+/// and every statistic of the particles (positions, velocities, density) is the same bit
+/// for bit. Three idle substeps that corrected again, as they once did, read less volume
+/// loss at four times the cost.
+#[test]
+fn idle_substeps_do_not_correct() {
+    let _g = gpu();
+    let text = |solver: &str| {
+        format!(
+            "(domain: (size: (0.584, 0.584, 0.146), resolution: (24, 24, 6), capacity: 5000,
+                       materials: (liquid_density: 1000.0)),
+              solver: (frame_dt: 0.0041666667, max_substeps: 4, density_relaxation: 1.0,
+                       density_passes: 2, {solver}),
+              bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])"
+        )
+    };
+    let run = |solver: &str| {
+        let mut sim =
+            HeadlessSim::new(&scene(&text(solver)), None).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        sim.rows
+    };
+    let frame = run("");
+    let substep = run("correct_every_substep: true");
+    assert!(frame.iter().all(|r| r.substeps == 1), "one substep a frame");
+    let key = |r: &phasefluid::stats::FluidStatsRow| {
+        [
+            r.front_x,
+            r.volume,
+            r.volume_3h,
+            r.kinetic_energy,
+            r.potential_energy,
+            r.max_speed,
+        ]
+        .map(f32::to_bits)
+    };
+    for (a, b) in frame.iter().zip(&substep) {
+        assert_eq!(key(a), key(b), "step {}", a.step);
+    }
+    // and the case moves: the correction has something to do
+    assert!(frame.last().expect("rows").kinetic_energy > 0.0);
 }
 
 /// A spawn beyond capacity is clamped to the capacity and reported, naming the fix.

@@ -140,6 +140,14 @@ fn end_args() {
     set_args(ARGS_END, atomicLoad(&counters[C_GRID_TILES]));
 }
 
+// The same for a pass at a substep's end (the position correction after every substep,
+// `correct_every_substep`): none in an idle substep, whose particles were corrected at the
+// end of the last active one.
+@compute @workgroup_size(1)
+fn end_args_substep() {
+    set_args(ARGS_END, select(0u, atomicLoad(&counters[C_GRID_TILES]), state.is_active != 0u));
+}
+
 var<workgroup> red: array<vec3<f32>, 64>;
 
 // Sum partials[0..tiles) in a fixed order (bitwise reproducible).
@@ -226,24 +234,30 @@ fn cg_start_substep(@builtin(local_invocation_index) lid: u32) {
 }
 
 // Start of a once-per-frame solve.
-fn cg_start_frame(lid: u32, tol: f32, excess: f32) {
+fn cg_start_frame(lid: u32, gate: bool, tol: f32, excess: f32) {
     // the rigid-fluid coupling belongs to the pressure solve only
     if lid == 0u {
         state.couple_groups = 0u;
     }
     workgroupBarrier();
-    cg_start(lid, true, tol, excess);
+    cg_start(lid, gate, tol, excess);
 }
 
 @compute @workgroup_size(64)
 fn cg_start_density(@builtin(local_invocation_index) lid: u32) {
-    cg_start_frame(lid, params.tolerances.y, 0.5);
+    cg_start_frame(lid, true, params.tolerances.y, 0.5);
+}
+
+// The density correction at a substep's end: skipped when the substep is inactive.
+@compute @workgroup_size(64)
+fn cg_start_density_substep(@builtin(local_invocation_index) lid: u32) {
+    cg_start_frame(lid, state.is_active != 0u, params.tolerances.y, 0.5);
 }
 
 // the heat solve: its diagonal excess is the cells' heat capacity, a volume term
 @compute @workgroup_size(64)
 fn cg_start_heat(@builtin(local_invocation_index) lid: u32) {
-    cg_start_frame(lid, params.tolerances.z, 1.0);
+    cg_start_frame(lid, true, params.tolerances.z, 1.0);
 }
 
 // Multigrid: the first preconditioned residual z = M b is in, with (b.z, b.b) in partials.
@@ -331,6 +345,18 @@ fn cg_finish_heat() {
 
 @compute @workgroup_size(1)
 fn cg_finish_density() {
+    finish_density();
+}
+
+fn finish_density() {
     state.d_iters = state.iters;
     state.d_residual = relative_residual();
+}
+
+// At a substep's end: an idle substep leaves the last active one's figures.
+@compute @workgroup_size(1)
+fn cg_finish_density_substep() {
+    if state.is_active != 0u {
+        finish_density();
+    }
 }

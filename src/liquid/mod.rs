@@ -60,6 +60,8 @@ pub struct LiquidFrame {
     pub density_correction: bool,
     /// The correction runs after every substep, not once a frame.
     pub correct_every_substep: bool,
+    /// Passes of the correction each time it runs.
+    pub density_passes: u32,
     /// The pressure solve starts from the last substep's pressure.
     pub warm_start: bool,
 }
@@ -73,6 +75,8 @@ pub struct LiquidPlan {
     pub density_correction: bool,
     /// The correction runs after every substep, not once a frame.
     pub correct_every_substep: bool,
+    /// Passes of the correction each time it runs.
+    pub density_passes: u32,
     /// The pressure solve starts from the last substep's pressure.
     pub warm_start: bool,
     /// Velocity extrapolation layers.
@@ -97,6 +101,7 @@ fn publish_liquid(
         iterations: (pressure, settings.density_iterations),
         density_correction: settings.density_correction,
         correct_every_substep: settings.correct_every_substep,
+        density_passes: settings.density_passes,
         warm_start: settings.pressure_warm_start,
     };
 }
@@ -106,6 +111,7 @@ fn prepare_liquid(frame: Res<LiquidFrame>, gpu: Res<FluidGpu>, mut plan: ResMut<
         iterations: frame.iterations,
         density_correction: frame.density_correction,
         correct_every_substep: frame.correct_every_substep,
+        density_passes: frame.density_passes,
         warm_start: frame.warm_start,
         layers: gpu.params().walls[2],
     };

@@ -13,9 +13,11 @@ use crate::{
             dispatch::{StageCtx, groups},
         },
         registry::{FluidRegistry, Place, StageDef},
-        stages::record_frame_sort,
+        stages::{record_frame_sort, record_substep_end_sort},
     },
-    solver::{CG_START_DENSITY, CG_START_SUBSTEP, record_cg, record_frame_solve},
+    solver::{
+        CG_START_DENSITY, CG_START_DENSITY_SUBSTEP, CG_START_SUBSTEP, record_cg, record_frame_solve,
+    },
 };
 
 crate::kernels! {
@@ -41,6 +43,7 @@ crate::kernels! {
     DENSITY_SPLAT => ("transfer_p2g", "splat_density_only"),
     DENSITY_ASSEMBLE => ("density_correct", "assemble"),
     CG_FINISH_DENSITY => ("control", "cg_finish_density"),
+    CG_FINISH_DENSITY_SUBSTEP => ("control", "cg_finish_density_substep"),
     DENSITY_GRADIENT => ("density_correct", "gradient"),
     DENSITY_SHIFT => ("density_correct", "shift"),
 }
@@ -233,9 +236,10 @@ fn corrects_every_substep(world: &World) -> bool {
 }
 
 /// The position correction after a substep (`correct_every_substep`): the same passes as
-/// the frame's, on this substep's particles. The next substep sorts and splats afresh.
+/// the frame's, on this substep's particles and grid tiles, and none in an idle substep (a
+/// frame that needs fewer than `max_substeps`). The next substep sorts and splats afresh.
 fn record_correct_substep(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
-    record_correction(ctx, pass, world, true);
+    record_correction(ctx, pass, world, Correction::Substep);
 }
 
 /// Position correction, once per frame: its particle passes over every particle, its grid
@@ -243,25 +247,68 @@ fn record_correct_substep(ctx: &StageCtx, pass: &mut ComputePass, world: &World)
 /// With `correct_every_substep` the substeps have corrected already, and this only sorts
 /// and splats the density for the statistics.
 fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
-    record_correction(ctx, pass, world, !plan(world).correct_every_substep);
+    let at_end = if plan(world).correct_every_substep {
+        Correction::SplatOnly
+    } else {
+        Correction::Frame
+    };
+    record_correction(ctx, pass, world, at_end);
 }
 
-fn record_correction(ctx: &StageCtx, pass: &mut ComputePass, world: &World, solve: bool) {
+/// Where a position correction is recorded, and whether it solves.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Correction {
+    /// At the frame's end, over every particle.
+    Frame,
+    /// At the frame's end, only the count and the density splat (for the statistics).
+    SplatOnly,
+    /// At a substep's end: gated by the GPU on the substep being active.
+    Substep,
+}
+
+fn record_correction(ctx: &StageCtx, pass: &mut ComputePass, world: &World, at: Correction) {
     let p = plan(world);
+    let passes = if at == Correction::SplatOnly || !p.density_correction {
+        1
+    } else {
+        p.density_passes.max(1)
+    };
+    for _ in 0..passes {
+        record_correction_pass(ctx, pass, &p, at);
+    }
+    if at == Correction::Frame && p.density_correction && p.iterations.1 > 0 {
+        // the statistics read the density of the particles as they end the frame, not as
+        // the last pass found them before it moved them (as after a substep's correction)
+        record_correction_pass(ctx, pass, &p, Correction::SplatOnly);
+    }
+}
+
+/// One pass: the count and splat of the particles' density, then the solve and the shift.
+fn record_correction_pass(ctx: &StageCtx, pass: &mut ComputePass, p: &LiquidPlan, at: Correction) {
     let n = ctx.particles;
-    record_frame_sort(ctx, pass);
+    let substep = at == Correction::Substep;
+    if substep {
+        record_substep_end_sort(ctx, pass);
+    } else {
+        record_frame_sort(ctx, pass);
+    }
     ctx.indirect(pass, CLASSIFY, ARGS_END);
-    ctx.direct(pass, DENSITY_SPLAT, groups(n));
-    if solve && p.density_correction && p.iterations.1 > 0 {
-        record_frame_solve(
-            ctx,
-            pass,
-            DENSITY_ASSEMBLE,
-            CG_START_DENSITY,
-            CG_FINISH_DENSITY,
-            p.iterations.1,
-        );
+    let particles = |pass: &mut ComputePass, k| {
+        if substep {
+            ctx.indirect(pass, k, ARGS_PARTICLES);
+        } else {
+            ctx.direct(pass, k, groups(n));
+        }
+    };
+    particles(pass, DENSITY_SPLAT);
+    if at != Correction::SplatOnly && p.density_correction && p.iterations.1 > 0 {
+        let (start, finish) = if substep {
+            (CG_START_DENSITY_SUBSTEP, CG_FINISH_DENSITY_SUBSTEP)
+        } else {
+            (CG_START_DENSITY, CG_FINISH_DENSITY)
+        };
+        record_frame_solve(ctx, pass, DENSITY_ASSEMBLE, start, finish, p.iterations.1);
         ctx.indirect(pass, DENSITY_GRADIENT, ARGS_END);
-        ctx.direct(pass, DENSITY_SHIFT, groups(n));
+        particles(pass, DENSITY_SHIFT);
     }
 }

@@ -19,6 +19,7 @@ crate::kernels! {
     SPAWN_BEGIN => ("spawn_particles", "spawn_begin"),
     SPAWN => ("spawn_particles", "spawn"),
     END_ARGS => ("control", "end_args"),
+    END_ARGS_SUBSTEP => ("control", "end_args_substep"),
     SORT_CLEAR_MARKS => ("sort_particles", "clear_marks"),
     SORT_CLEAR_TILES => ("sort_particles", "clear_tiles"),
     SORT_COUNT => ("sort_particles", "count"),
@@ -133,6 +134,16 @@ pub fn record_frame_sort(ctx: &StageCtx, pass: &mut ComputePass) {
     ctx.direct(pass, SORT_CLEAR_MARKS, groups(ctx.bufs.tiles));
     ctx.indirect(pass, SORT_CLEAR_TILES, ARGS_END);
     ctx.direct(pass, SORT_COUNT_FRAME, groups(ctx.particles));
+}
+
+/// [`record_frame_sort`] at a substep's end (the position correction after every substep):
+/// the same count on the substep's grid tiles, and nothing in an idle substep (its particle
+/// and grid passes are empty indirect dispatches, `end_args_substep` in control.wgsl).
+pub fn record_substep_end_sort(ctx: &StageCtx, pass: &mut ComputePass) {
+    ctx.direct(pass, END_ARGS_SUBSTEP, 1);
+    ctx.direct(pass, SORT_CLEAR_MARKS, groups(ctx.bufs.tiles));
+    ctx.indirect(pass, SORT_CLEAR_TILES, ARGS_END);
+    ctx.indirect(pass, SORT_COUNT_FRAME, ARGS_PARTICLES);
 }
 
 /// Statistics (and the particle dump when due).
