@@ -104,8 +104,9 @@ pub struct PhaseFluidSettings {
     /// velocity spreads compressed liquid back out within a few substeps, before FLIP's
     /// drift piles it up (the position correction moves particles only once a frame). The
     /// block mean and the 2 % dead band leave out the particles' sampling noise, which is
-    /// not compression. 0..=4; 2 cuts the worst volume loss of the peer dam break about
-    /// threefold with no gain of energy (docs/benchmarks/volume-experiments.md).
+    /// not compression. 0..=4; 2 cuts the worst volume loss of the peer dam break from
+    /// 2.58 % to 1.10 % at 1/60 s frames and from 1.61 % to 0.53 % at 1/240 s, with no gain
+    /// of energy (docs/benchmarks/volume-experiments.md).
     /// **Not safe in a nearly closed box:** the expansion all drains into the few air cells
     /// there are, and the `diffusivity-contrast` hard case (a box filled to its lid) blows
     /// up with it. A closed box with no air at all gets no source.
