@@ -243,9 +243,11 @@ fn record_correct_substep(ctx: &StageCtx, pass: &mut ComputePass, world: &World)
 }
 
 /// Position correction, once per frame: its particle passes over every particle, its grid
-/// passes on the last active substep's grid tiles (`ARGS_END`, set by the frame sort).
-/// With `correct_every_substep` the substeps have corrected already, and this only sorts
-/// and splats the density for the statistics.
+/// passes on the last active substep's grid tiles (`ARGS_END`, set by the frame sort), in
+/// `density_passes` passes, then the density splatted once more for the statistics (and
+/// the gas's once-a-frame stages) from where the last pass moved the particles. With
+/// `correct_every_substep` the substeps have corrected already, and this only sorts and
+/// splats.
 fn record_correct(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
     let at_end = if plan(world).correct_every_substep {
         Correction::SplatOnly
@@ -268,7 +270,8 @@ enum Correction {
 
 fn record_correction(ctx: &StageCtx, pass: &mut ComputePass, world: &World, at: Correction) {
     let p = plan(world);
-    let passes = if at == Correction::SplatOnly || !p.density_correction {
+    let solves = p.density_correction && p.iterations.1 > 0;
+    let passes = if at == Correction::SplatOnly || !solves {
         1
     } else {
         p.density_passes.max(1)
@@ -276,7 +279,7 @@ fn record_correction(ctx: &StageCtx, pass: &mut ComputePass, world: &World, at: 
     for _ in 0..passes {
         record_correction_pass(ctx, pass, &p, at);
     }
-    if at == Correction::Frame && p.density_correction && p.iterations.1 > 0 {
+    if at == Correction::Frame && solves {
         // the statistics read the density of the particles as they end the frame, not as
         // the last pass found them before it moved them (as after a substep's correction)
         record_correction_pass(ctx, pass, &p, Correction::SplatOnly);
