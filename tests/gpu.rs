@@ -96,6 +96,20 @@ fn volume_and_energy(rows: &[phasefluid::stats::FluidStatsRow]) -> (f64, f64) {
     (drift, energy)
 }
 
+/// The peer benchmark's dam break (a column a × 2a × a, a = 0.146 m, in the corner of a
+/// closed 4a × 4a × a tank) at a/`per_a` cells, with these frames and solver settings.
+fn column(per_a: u32, frame_dt: f32, solver: &str) -> HeadlessSim {
+    let (n, m) = (4 * per_a, per_a);
+    let text = format!(
+        "(domain: (size: (0.584, 0.584, 0.146), resolution: ({n}, {n}, {m}),
+                   capacity: {cap}, materials: (liquid_density: 1000.0)),
+          solver: (frame_dt: {frame_dt}, max_substeps: 4, {solver}),
+          bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])",
+        cap = 16 * per_a.pow(3) + 1000,
+    );
+    HeadlessSim::new(&scene(&text), None).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// The position correction after every substep, in two passes, holds a breaking dam's
 /// volume (issue #15 item 4: within 0.5 % through the run, at the 3-cell scale) where the
 /// shipped once-a-frame correction loses several times that; the volume source in the
@@ -106,17 +120,8 @@ fn volume_and_energy(rows: &[phasefluid::stats::FluidStatsRow]) -> (f64, f64) {
 #[test]
 fn dam_break_keeps_its_volume_without_gaining_energy() {
     let _g = gpu();
-    let text = |solver: &str| {
-        format!(
-            "(domain: (size: (0.584, 0.584, 0.146), resolution: (48, 48, 12), capacity: 30000,
-                       materials: (liquid_density: 1000.0)),
-              solver: (frame_dt: 0.0166666667, max_substeps: 4, {solver}),
-              bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])"
-        )
-    };
     let run = |solver: &str| {
-        let mut sim =
-            HeadlessSim::new(&scene(&text(solver)), None).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = column(12, 1.0 / 60.0, solver);
         sim.advance(18, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         assert!(
             sim.rows.iter().all(|r| r.liquid == 27648),
@@ -161,18 +166,9 @@ fn dam_break_keeps_its_volume_without_gaining_energy() {
 #[test]
 fn idle_substeps_do_not_correct() {
     let _g = gpu();
-    let text = |solver: &str| {
-        format!(
-            "(domain: (size: (0.584, 0.584, 0.146), resolution: (24, 24, 6), capacity: 5000,
-                       materials: (liquid_density: 1000.0)),
-              solver: (frame_dt: 0.0041666667, max_substeps: 4, density_relaxation: 1.0,
-                       density_passes: 2, {solver}),
-              bodies: [LiquidBox(min: (0.0, 0.0, 0.0), max: (0.146, 0.292, 0.146))])"
-        )
-    };
     let run = |solver: &str| {
-        let mut sim =
-            HeadlessSim::new(&scene(&text(solver)), None).unwrap_or_else(|e| panic!("{e}"));
+        let solver = format!("density_relaxation: 1.0, density_passes: 2, {solver}");
+        let mut sim = column(6, 1.0 / 240.0, &solver);
         sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         sim.rows
     };
