@@ -4,8 +4,11 @@
 // number, which the CPU maps back to the stage that produced it (FluidRegistry::pass_layout).
 // Bit tests, not `x != x`: WGSL lets compilers assume floats are finite.
 #import phasefluid::common::{
-    params, counters, p_pos, p_vel, p_temp, p_phase, face_vel, cg_x, heat_cell, bodies,
-    body_slots, particle_count, cell_total, C_CHECK_SEQ, C_NONFINITE, removed,
+    params, counters, p_pos, p_vel, p_temp, p_phase, face_vel, cg_x, heat_cell, particle_count,
+    cell_total, C_CHECK_SEQ, C_NONFINITE, removed,
+}
+#import phasefluid::bodies::{
+    bodies, body_slots,
 }
 
 fn bad(x: f32) -> bool {

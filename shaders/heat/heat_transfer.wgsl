@@ -14,9 +14,13 @@
 //             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
 #import phasefluid::common::{
     params, thermal, p_pos, p_vel, p_temp, p_phase, face_acc, heat_cell, cg_a, cg_b, cg_x,
-    cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid, unit,
-    counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle, bodies, body_of, nearest_ice, BODY_DYNAMIC, PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed, is_gas,
-    gas_ratio, FACE_ACC, grid_coord, tile_cell, tile_count, tile_flags_word, TILE_LISTED, TILE_HEAT,
+    cell_coord, cell_index, cell_total, particle_count, frame_advanced, to_grid, dims, in_grid,
+    unit, counters, counter_u, C_T_MIN, C_T_MAX, C_STAGES_RUN, cell_start, sorted_particle,
+    PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, removed, is_gas, gas_ratio, FACE_ACC, grid_coord,
+    tile_cell, tile_count, tile_flags_word, TILE_LISTED, TILE_HEAT,
+}
+#import phasefluid::bodies::{
+    bodies, body_of, nearest_ice, BODY_DYNAMIC,
 }
 #import phasefluid::heat_shared::{
     T_SCALE, W_SCALE, heat_slot, sharp_slot, group_slot, capacity, split_enthalpy, heat_dt,

@@ -5,9 +5,12 @@
 // reproducible) for the CG direction p; `couple_velocity` does the same for the solution x
 // and sets the body's velocity V = V* - y(x), the pressure's push on the body.
 #import phasefluid::common::{
-    params, state, bodies, cg_p, cg_x, partials, cell_flag, cell_index, cell_coord, tile_cell,
-    tile_dims, face_index, face_phi, face_body, flag_at, unit, in_grid, body_slots, couple_slot,
-    inv_inertia, CELL_LIQUID, CELL_AIR, CELL_SOLID,
+    params, state, cg_p, cg_x, partials, cell_flag, cell_index, cell_coord, tile_cell,
+    tile_dims, face_index, flag_at, unit, in_grid, couple_slot, CELL_LIQUID, CELL_AIR,
+    CELL_SOLID,
+}
+#import phasefluid::bodies::{
+    bodies, face_phi, face_body, body_slots, inv_inertia,
 }
 #import phasefluid::coupling::{couple_scale, face_dir}
 

@@ -16,11 +16,14 @@
 // lowest fluid cell (C_PIN_CELL) is held at p = 0, which fixes the free constant of the
 // Neumann problem and changes no gradient.
 #import phasefluid::common::{
-    params, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cg_r, cell_coord,
-    cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at, in_grid, cell_index, unit,
-    face_body, face_phi, rigid_face_velocity, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
-    CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells,
-    identity_row, grid_tile, grid_tile_acc, tile_cell_coord, cell_faces, NO_FACE,
+    params, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cg_r,
+    cell_coord, cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at,
+    in_grid, cell_index, unit, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, CELL_GAS,
+    is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells, identity_row,
+    grid_tile, grid_tile_acc, tile_cell_coord, cell_faces, NO_FACE,
+}
+#import phasefluid::bodies::{
+    face_body, face_phi, rigid_face_velocity,
 }
 #import phasefluid::two_phase::{liquid_fraction, density_weight}
 #import phasefluid::coupling::{cell_row, row_diag}

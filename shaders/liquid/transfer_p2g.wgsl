@@ -1,14 +1,16 @@
 // Stages 2-3: deterministic particle-to-grid transfer (fixed-point integer atomics, so the
 // sum does not depend on the order particles arrive in) and cell classification.
 #import phasefluid::common::{
-    params, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, face_valid, face_beta,
-    dynamic_ice, body_of, face_body, rigid_face_velocity, FACE_ACC,
-    cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims, face_dims, face_index, face_decode,
-    face_stencil, stencil, corner, cell_index, cell_total, particle_count, wall_open,
-    FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID, CELL_GAS, C_OCCUPIED,
-    CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit,
-    off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
-    grid_faces, grid_coord, NO_FACE,
+    params, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, face_valid,
+    face_beta, FACE_ACC, cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims,
+    face_dims, face_index, face_decode, face_stencil, stencil, corner, cell_index, cell_total,
+    particle_count, wall_open, FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID,
+    CELL_SOLID, CELL_GAS, C_OCCUPIED, CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER,
+    DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit, off_grid, removed, is_gas, PHASE_BUBBLE,
+    is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, grid_faces, grid_coord, NO_FACE,
+}
+#import phasefluid::bodies::{
+    dynamic_ice, body_of, face_body, rigid_face_velocity,
 }
 #import phasefluid::two_phase::liquid_fraction
 

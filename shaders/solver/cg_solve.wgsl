@@ -3,9 +3,12 @@
 // solves. Dot products are reduced per workgroup into `partials`; the scalar steps live in
 // control.wgsl so that convergence is decided on the GPU.
 #import phasefluid::common::{
-    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total, cell_index,
-    dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell, face_index,
-    face_body, identity_row, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID, grid_tile,
+    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total,
+    cell_index, dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell,
+    face_index, identity_row, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID, grid_tile,
+}
+#import phasefluid::bodies::{
+    face_body,
 }
 #import phasefluid::coupling::{cell_row, row_diag}
 

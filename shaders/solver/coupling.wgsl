@@ -12,8 +12,10 @@
 #define_import_path phasefluid::coupling
 
 #import phasefluid::common::{
-    params, bodies, face_index, face_phi, face_body, face_position, flag_at, unit, inv_inertia,
-    cell_size, CELL_SOLID,
+    params, face_index, flag_at, unit, cell_size, CELL_SOLID,
+}
+#import phasefluid::bodies::{
+    bodies, face_phi, face_body, face_position, inv_inertia,
 }
 
 // rho_liquid h^3: turns sums of scaled-pressure differences into velocity times mass.

@@ -43,8 +43,9 @@ crate::kernels! {
 }
 
 /// The core's WGSL, import modules first.
-const SHADERS: [(&str, &str); 6] = [
+const SHADERS: [(&str, &str); 7] = [
     ("common", include_str!("../../shaders/core/common.wgsl")),
+    ("bodies", include_str!("../../shaders/core/bodies.wgsl")),
     ("control", include_str!("../../shaders/core/control.wgsl")),
     (
         "spawn_particles",
