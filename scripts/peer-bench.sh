@@ -2,9 +2,9 @@
 # Side by side with a peer: the same dam break (a column a x 2a x a, a = 0.146 m, in the
 # corner of a closed 4a x 4a x a tank, 27,648 particles) simulated by salva3d's DFSPH
 # (peers/salva, its own crate) and by phasefluid (peers/salva/dam_break_peer.ron) at
-# frame_dt 1/60 s and 1/240 s at CFL 1, at 1/60 s at CFL 2, and at 1/60 s with the position
-# correction after every substep (`correct_every_substep`, two passes) at CFL 1 and 2, for the same
-# simulated time.
+# frame_dt 1/60 s and 1/240 s at CFL 1, at 1/60 s at CFL 2 (the default position correction,
+# after every substep), and at 1/60 s with the former once-a-frame correction (one pass, half
+# the shift) at CFL 1 and 2, for the same simulated time.
 # Prints each one's wall seconds per simulated second and the ratios, the front x/a against
 # t sqrt(g/a) at matching times, and each one's volume drift at the end; the adapter
 # phasefluid ran on and nproc.
@@ -59,12 +59,12 @@ grep -q 'frame_dt: 0.0041666667' "$scene240" || { echo "no frame_dt in $scene" >
 scene60c2="$out/dam_break_peer_cfl2.ron"
 sed 's/cfl: *1\.0/cfl: 2.0/' "$scene" >"$scene60c2"
 grep -q 'cfl: 2.0' "$scene60c2" || { echo "no cfl in $scene" >&2; exit 1; }
-# and 1/60 s frames with the correction after every substep, in full, in two passes of two
-# iterations each (volume against cost)
-scene60s="$out/dam_break_peer_substep.ron"
-sed 's/max_substeps: *4,/max_substeps: 4, density_relaxation: 1.0, correct_every_substep: true, density_passes: 2, density_iterations: 2,/' "$scene" >"$scene60s"
-grep -q 'correct_every_substep: true' "$scene60s" || { echo "no max_substeps in $scene" >&2; exit 1; }
-scene60sc2="$out/dam_break_peer_substep_cfl2.ron"
+# and 1/60 s frames with the correction shipped before stop 36: once a frame, in one pass of up
+# to 10 iterations, half the shift (volume against cost)
+scene60s="$out/dam_break_peer_frame.ron"
+sed 's/max_substeps: *4,/max_substeps: 4, density_relaxation: 0.5, correct_every_substep: false, density_passes: 1, density_iterations: 10,/' "$scene" >"$scene60s"
+grep -q 'correct_every_substep: false' "$scene60s" || { echo "no max_substeps in $scene" >&2; exit 1; }
+scene60sc2="$out/dam_break_peer_frame_cfl2.ron"
 sed 's/cfl: *1\.0/cfl: 2.0/' "$scene60s" >"$scene60sc2"
 
 # frames for T at frame_dt, and 10 % more: a frame that runs out of substeps (max_substeps 4
@@ -99,10 +99,10 @@ echo "== phasefluid, frame_dt 1/240 s: $n240 steps"
 pf_run pf_240 "$scene240" "$n240"
 echo "== phasefluid, frame_dt 1/60 s at CFL 2: $n60 steps"
 pf_run pf_60_cfl2 "$scene60c2" "$n60"
-echo "== phasefluid, frame_dt 1/60 s, the correction every substep: $n60 steps"
-pf_run pf_60_sub "$scene60s" "$n60"
-echo "== phasefluid, frame_dt 1/60 s at CFL 2, the correction every substep: $n60 steps"
-pf_run pf_60_sub_cfl2 "$scene60sc2" "$n60"
+echo "== phasefluid, frame_dt 1/60 s, the former once-a-frame correction: $n60 steps"
+pf_run pf_60_frame "$scene60s" "$n60"
+echo "== phasefluid, frame_dt 1/60 s at CFL 2, the former once-a-frame correction: $n60 steps"
+pf_run pf_60_frame_cfl2 "$scene60sc2" "$n60"
 
 python3 - "$out" "$seconds" "$every" "$(nproc)" <<'EOF'
 import csv, math, re, sys
@@ -159,7 +159,7 @@ def at(t, ts_, xs):
 
 start = pf("pf_startup")
 runs = {"1/60": pf("pf_60"), "1/240": pf("pf_240"), "1/60 CFL 2": pf("pf_60_cfl2"),
-        "1/60 sub": pf("pf_60_sub"), "1/60 CFL 2 sub": pf("pf_60_sub_cfl2")}
+        "1/60 frame": pf("pf_60_frame"), "1/60 CFL 2 frame": pf("pf_60_frame_cfl2")}
 
 print(f"\nnproc: {nproc}   phasefluid adapter: {runs['1/60']['adapter']}")
 print(f"salva: {salva_check[0] if salva_check else '?'}")

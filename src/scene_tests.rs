@@ -72,6 +72,16 @@ fn non_physical_values_name_the_field() {
             .contains("density_passes")
         );
     }
+    // over-relaxation of 2 or more would not converge; NaN is refused too
+    for bad in ["2.0", "-0.5", "NaN"] {
+        assert!(
+            field_of(&OK.replace(
+                "capacity: 10000)",
+                &format!("capacity: 10000), solver: (density_relaxation: {bad})")
+            ))
+            .contains("density_relaxation")
+        );
+    }
     // a lattice jitter beyond half the spacing (or NaN) would stack particles
     for bad in ["0.6", "-0.1", "NaN"] {
         assert_eq!(

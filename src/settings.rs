@@ -73,27 +73,39 @@ pub struct PhaseFluidSettings {
     pub pressure_warm_start: bool,
     /// Position correction by implicit density projection (see `density_correct.wgsl`).
     pub density_correction: bool,
-    /// CG iteration budget of the density-correction solve.
+    /// CG iteration budget of the density-correction solve, per pass (2 by default: more
+    /// passes correct more than more iterations, see `density_passes`).
     pub density_iterations: u32,
     /// Relative residual at which the density-correction solve stops.
     pub density_tolerance: f32,
-    /// Fraction of the density correction applied each time it runs (0..=1).
+    /// Fraction of the density correction applied in each pass, in 0..2 (1.5 by default).
+    /// Above 1 it over-relaxes: a pass moves the particles by the gradient of the solve on
+    /// the grid, interpolated to them, and their density is splatted back to the cells, and
+    /// both steps smooth, so the splatted density changes by less than the grid's Laplacian
+    /// predicts, most for errors a few cells across (the front's impact on a wall). Measured
+    /// on the peer dam break with one pass after every substep at CFL 2: worst loss 1.28 %
+    /// at 1, 0.56 % at 1.5. At 2 or more the smooth part of the error, which the Laplacian
+    /// predicts exactly, would be overshot by as much as it is removed, so 2 is refused. The
+    /// jittered tank at rest is as still at 1.5 or 2 as at 1 (largest late speed 7.00e-4
+    /// √(gH), the bound 1e-3).
     pub density_relaxation: f32,
-    /// Run the position correction after every active substep instead of once a frame (off
+    /// Run the position correction after every active substep instead of once a frame (on
     /// by default; a substep that the frame does not need corrects nothing). Most of the dam
     /// break's volume loss builds up in the bottom cell layer, where particles that came
     /// down onto the floor stay, and in the frames of the front's impact on the far wall;
-    /// one correction a frame does not keep up. With `density_relaxation` 1,
-    /// `density_passes` 2 and `density_iterations` 2 the peer dam break (27,648 particles)
-    /// loses at worst 0.23 % at 1/60 s frames, 0.34 % at CFL 2 and 0.26 % at 1/240 s,
-    /// against 2.58 %, 2.97 % and 1.61 % with the shipped once-a-frame correction (3-cell
-    /// measure after the frame's correction, `FluidStatsRow::volume_3h`;
-    /// docs/benchmarks/volume-experiments.md). One pass every substep is not enough (1.26 %
-    /// and 1.51 % at 1/60 s). It costs 1.41 times the GPU ms of a frame at CFL 1 (4
-    /// substeps), 1.29 at CFL 2 and 1.12 at 1/240 s on llvmpipe. The frame's end then splats
-    /// the density for the statistics and solves nothing.
+    /// one correction a frame does not keep up. With the defaults (`density_relaxation` 1.5,
+    /// `density_passes` 2, `density_iterations` 2) the peer dam break (27,648 particles)
+    /// loses at worst 0.20 % at 1/60 s frames, 0.14 % at CFL 2 and 0.18 % at 1/240 s,
+    /// against 2.58 %, 2.97 % and 1.61 % with the once-a-frame correction shipped before
+    /// (`correct_every_substep: false, density_passes: 1, density_iterations: 10,
+    /// density_relaxation: 0.5`; 3-cell measure after the frame's correction,
+    /// `FluidStatsRow::volume_3h`; docs/benchmarks/volume-experiments.md). One pass every
+    /// substep is not enough (0.74 % at 1/60 s, over-relaxed). The cost grows with the
+    /// substeps a frame takes: 1.40 times the GPU ms of a frame of that former correction at
+    /// CFL 1 (4 substeps), 1.32 at CFL 2 and 1.07 at 1/240 s (one substep), on llvmpipe.
+    /// The frame's end then splats the density for the statistics and solves nothing.
     pub correct_every_substep: bool,
-    /// Passes of the position correction each time it runs (1..=4; 1 by default): each
+    /// Passes of the position correction each time it runs (1..=4; 2 by default): each
     /// splats the density afresh and solves again, so a pass corrects what the one before
     /// left of the linearised step. With `correct_every_substep` the passes run at each
     /// active substep's end, and an idle substep runs none.
@@ -199,11 +211,11 @@ impl Default for PhaseFluidSettings {
             pressure_warm_start: true,
             density_correction: true,
             heat_transfer: true,
-            density_iterations: 10,
+            density_iterations: 2,
             density_tolerance: 1e-2,
-            density_relaxation: 0.5,
-            correct_every_substep: false,
-            density_passes: 1,
+            density_relaxation: 1.5,
+            correct_every_substep: true,
+            density_passes: 2,
             volume_source: 0.0,
             extrapolation_layers: 3,
             thermal_time_scale: 1.0,
@@ -285,9 +297,10 @@ impl PhaseFluidSettings {
                 self.heat_subcell_rate
             ));
         }
-        if !(0.0..=1.0).contains(&self.density_relaxation) {
+        if !(0.0..2.0).contains(&self.density_relaxation) {
             return Err(format!(
-                "density_relaxation = {}: must be in 0..=1",
+                "density_relaxation = {}: must be in 0..2 (at 2 or more a pass overshoots the \
+                 smooth part of the error as much as it removes; 1.5 is the default)",
                 self.density_relaxation
             ));
         }

@@ -110,13 +110,15 @@ fn column(per_a: u32, frame_dt: f32, solver: &str) -> HeadlessSim {
     HeadlessSim::new(&scene(&text), None).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The position correction after every substep, in two passes, holds a breaking dam's
-/// volume (issue #15 item 4: within 0.5 % through the run, at the 3-cell scale) where the
-/// shipped once-a-frame correction loses several times that; the volume source in the
-/// pressure solve lessens the loss. None adds energy: the total mechanical energy never
-/// rises above its start (no work is done on a closed tank). The peer benchmark's column
-/// (a/12, 27,648 particles) over 0.3 s, the front's impact on the far wall included, where
-/// the loss is largest (docs/benchmarks/volume-experiments.md).
+/// The default position correction (after every substep, in two over-relaxed passes) holds a
+/// breaking dam's volume (issue #15 item 4: within 0.5 % through the run, at the 3-cell
+/// scale) where the former once-a-frame correction loses several times that; the volume
+/// source in the pressure solve lessens that one's loss; and over-relaxation corrects more in
+/// one pass than relaxation 1, since a pass's shift moves the particles' splatted density by
+/// less than the grid's Laplacian predicts. None adds energy: the total mechanical energy
+/// never rises above its start (no work is done on a closed tank). The peer benchmark's
+/// column (a/12, 27,648 particles) over 0.3 s, the front's impact on the far wall included,
+/// where the loss is largest (docs/benchmarks/volume-experiments.md).
 #[test]
 fn dam_break_keeps_its_volume_without_gaining_energy() {
     let _g = gpu();
@@ -129,32 +131,38 @@ fn dam_break_keeps_its_volume_without_gaining_energy() {
         );
         volume_and_energy(&sim.rows)
     };
-    let (drift_off, _) = run("");
+    // the correction before stop 36: once a frame, one pass, half the shift
+    let frame = "correct_every_substep: false, density_passes: 1, density_iterations: 10, \
+                 density_relaxation: 0.5";
+    let (drift_frame, _) = run(frame);
     assert!(
-        drift_off > 0.01,
-        "with the shipped once-a-frame correction the drift is {drift_off}: the case must \
-         tell the variants apart"
+        drift_frame > 0.01,
+        "with the once-a-frame correction the drift is {drift_frame}: the case must tell \
+         the variants apart"
     );
-    // the volume source in the pressure solve
-    let (drift, energy) = run("volume_source: 2.0");
+    // the volume source in the pressure solve, with that correction
+    let (drift, energy) = run(&format!("{frame}, volume_source: 2.0"));
     assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
     assert!(
-        drift < 0.75 * drift_off,
-        "the source: {drift} against {drift_off}"
+        drift < 0.75 * drift_frame,
+        "the source: {drift} against {drift_frame}"
     );
-    // the position correction after every substep, applied in full, in two passes
-    let (drift, energy) = run(
-        "density_relaxation: 1.0, correct_every_substep: true, density_passes: 2, \
-         density_iterations: 2",
-    );
-    assert!(
-        drift <= 0.005,
-        "volume drift {drift} correcting every substep"
-    );
+    // the default
+    let (drift, energy) = run("");
+    assert!(drift <= 0.005, "volume drift {drift} with the default");
     assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
     assert!(
-        drift_off > 4.0 * drift,
-        "correcting every substep: {drift} against {drift_off}"
+        drift_frame > 4.0 * drift,
+        "the default: {drift} against {drift_frame}"
+    );
+    // one pass after every substep: shifted in full, and over-relaxed
+    let one = "density_passes: 1, density_iterations: 2";
+    let (drift_full, _) = run(&format!("{one}, density_relaxation: 1.0"));
+    let (drift_over, energy) = run(&format!("{one}, density_relaxation: 1.5"));
+    assert!(energy <= 1.0 + 1e-4, "energy rose to {energy} of its start");
+    assert!(
+        drift_over < 0.8 * drift_full,
+        "one pass over-relaxed: {drift_over} against {drift_full} at relaxation 1"
     );
 }
 
@@ -172,7 +180,7 @@ fn idle_substeps_do_not_correct() {
         sim.advance(12, |_| {}).unwrap_or_else(|e| panic!("{e}"));
         sim.rows
     };
-    let frame = run("");
+    let frame = run("correct_every_substep: false");
     let substep = run("correct_every_substep: true");
     assert!(frame.iter().all(|r| r.substeps == 1), "one substep a frame");
     let key = |r: &phasefluid::stats::FluidStatsRow| {
