@@ -101,8 +101,8 @@ pub struct PhaseFluidSettings {
     /// density_relaxation: 0.5`; 3-cell measure after the frame's correction,
     /// `FluidStatsRow::volume_3h`; docs/benchmarks/volume-experiments.md). One pass every
     /// substep is not enough (0.74 % at 1/60 s, over-relaxed). The cost grows with the
-    /// substeps a frame takes: 1.40 times the GPU ms of a frame of that former correction at
-    /// CFL 1 (4 substeps), 1.32 at CFL 2 and 1.07 at 1/240 s (one substep), on llvmpipe.
+    /// substeps a frame takes: 1.37 times the GPU ms of a frame of that former correction at
+    /// CFL 1 (4 substeps), 1.19 at CFL 2 and 0.99 at 1/240 s (one substep), on llvmpipe.
     /// The frame's end then splats the density for the statistics and solves nothing.
     pub correct_every_substep: bool,
     /// Passes of the position correction each time it runs (1..=4; 2 by default): each
