@@ -63,24 +63,21 @@ fn non_physical_values_name_the_field() {
         ))
         .contains("frame_dt")
     );
-    for bad in ["0", "5"] {
-        assert!(
-            field_of(&OK.replace(
-                "capacity: 10000)",
-                &format!("capacity: 10000), solver: (density_passes: {bad})")
-            ))
-            .contains("density_passes")
+    // out of range, each refused by its own name: passes 1..=4; over-relaxation of 2 or more
+    // would not converge, and NaN is refused too
+    let solver_bad = [
+        ("density_passes", "0"),
+        ("density_passes", "5"),
+        ("density_relaxation", "2.0"),
+        ("density_relaxation", "-0.5"),
+        ("density_relaxation", "NaN"),
+    ];
+    for (field, bad) in solver_bad {
+        let text = OK.replace(
+            "capacity: 10000)",
+            &format!("capacity: 10000), solver: ({field}: {bad})"),
         );
-    }
-    // over-relaxation of 2 or more would not converge; NaN is refused too
-    for bad in ["2.0", "-0.5", "NaN"] {
-        assert!(
-            field_of(&OK.replace(
-                "capacity: 10000)",
-                &format!("capacity: 10000), solver: (density_relaxation: {bad})")
-            ))
-            .contains("density_relaxation")
-        );
+        assert!(field_of(&text).contains(field), "{field}: {bad}");
     }
     // a lattice jitter beyond half the spacing (or NaN) would stack particles
     for bad in ["0.6", "-0.1", "NaN"] {
