@@ -114,11 +114,12 @@ pub struct PhaseFluidSettings {
     /// liquid's particle density averaged over a 3×3×3 block of cells, ρ̄/ρ₀, exceeds 1.02,
     /// the cell is given the divergence `volume_source · min(ρ̄/ρ₀ − 1.02, 0.1) / Δt`, so the
     /// velocity spreads compressed liquid back out within a few substeps, before FLIP's
-    /// drift piles it up (the position correction moves particles only once a frame). The
+    /// drift piles it up (made for the former once-a-frame position correction). The
     /// block mean and the 2 % dead band leave out the particles' sampling noise, which is
-    /// not compression. 0..=4; 2 cuts the worst volume loss of the peer dam break from
-    /// 2.58 % to 1.10 % at 1/60 s frames and from 1.61 % to 0.53 % at 1/240 s, with no gain
-    /// of energy (docs/benchmarks/volume-experiments.md).
+    /// not compression. 0..=4; with that correction (`correct_every_substep: false`) 2 cut
+    /// the worst volume loss of the peer dam break from 2.58 % to 1.10 % at 1/60 s frames
+    /// and from 1.61 % to 0.53 % at 1/240 s, with no gain of energy
+    /// (docs/benchmarks/volume-experiments.md); the default correction holds 0.2 % alone.
     /// **Not safe in a nearly closed box:** the expansion all drains into the few air cells
     /// there are, and the `diffusivity-contrast` hard case (a box filled to its lid) blows
     /// up with it. A closed box with no air at all gets no source.
