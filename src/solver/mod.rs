@@ -46,8 +46,16 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         include_str!("../../shaders/solver/cg_solve.wgsl"),
     )
     .add_shader(
+        "mg_levels",
+        include_str!("../../shaders/solver/mg_levels.wgsl"),
+    )
+    .add_shader(
         "multigrid",
         include_str!("../../shaders/solver/multigrid.wgsl"),
+    )
+    .add_shader(
+        "mg_build",
+        include_str!("../../shaders/solver/mg_build.wgsl"),
     )
     .add_kernels(KERNELS)
     .add_kernels(multigrid::kernels());

@@ -64,7 +64,7 @@ pub const ARGS_MG_TAIL: u64 = ARGS_MG + 3 * MAX_COARSE_LEVELS as u64;
 pub const MG_TAIL_CELLS: u64 = 512;
 
 crate::kernels! {
-    MG_COARSEN => ("multigrid", "coarsen"),
+    MG_COARSEN => ("mg_build", "coarsen"),
     MG_SMOOTH_FIRST => ("multigrid", "smooth_first"),
     MG_UPDATE_X_SMOOTH_FIRST => ("multigrid", "update_x_smooth_first"),
     MG_SMOOTH_BLACK => ("multigrid", "smooth_black"),
@@ -74,7 +74,7 @@ crate::kernels! {
     MG_RESTRICT => ("multigrid", "restrict_residual"),
     MG_PROLONG => ("multigrid", "prolong"),
     MG_TAIL => ("multigrid", "tail"),
-    MG_MARK_LIVE => ("multigrid", "mark_live"),
+    MG_MARK_LIVE => ("mg_build", "mark_live"),
     MG_LIVE_ARGS => ("control", "mg_live_args"),
 }
 
