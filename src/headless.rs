@@ -137,7 +137,9 @@ impl Default for HeadlessOptions {
 
 /// `DefaultPlugins` for an app without a window (examples under `--headless`, tests): no
 /// primary window, no exit when there is none, no pipelined rendering (so every `update()`
-/// records its frame), no winit.
+/// records its frame), no winit. Pipelines compile on every core: Bevy's default gives its
+/// async-compute pool, where the pipeline cache compiles, a quarter of the cores (one thread
+/// on a 2-core machine), and a headless app has nothing else to do until they are ready.
 pub fn headless_plugins() -> bevy::app::PluginGroupBuilder {
     headless_plugins_with_limits(None)
 }
@@ -161,7 +163,21 @@ pub fn headless_plugins_with_limits(limits: Option<wgpu::Limits>) -> bevy::app::
             exit_condition: ExitCondition::DontExit,
             ..default()
         })
-        .disable::<PipelinedRenderingPlugin>();
+        .disable::<PipelinedRenderingPlugin>()
+        .set(bevy::app::TaskPoolPlugin {
+            task_pool_options: bevy::app::TaskPoolOptions {
+                async_compute: bevy::app::TaskPoolThreadAssignmentPolicy {
+                    // a minimum: the pools are sized in turn, and the IO pool's thread
+                    // leaves the rest fewer than all
+                    min_threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+                    max_threads: usize::MAX,
+                    percent: 1.0,
+                    on_thread_spawn: None,
+                    on_thread_destroy: None,
+                },
+                ..default()
+            },
+        });
     #[cfg(feature = "viewer")]
     let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
     plugins
@@ -392,6 +408,11 @@ impl HeadlessSim {
                     .paused = run_paused;
                 return Ok(sim);
             }
+            if !ready {
+                // leave the cores to the compiling threads (an update takes about a
+                // millisecond; spinning on them would hold one of two cores)
+                std::thread::sleep(std::time::Duration::from_millis(4));
+            }
         }
         Err("the GPU pipelines did not become ready".into())
     }
@@ -535,6 +556,12 @@ impl HeadlessSim {
             .get_resource::<crate::sim::registry::Registry>()
             .map(|r| r.stage_names())
             .unwrap_or_default()
+    }
+
+    /// The kernels whose pipelines the simulation has compiled (a feature's only once the
+    /// scene needed it: [`crate::sim::registry::FluidRegistry::add_kernels_on_demand`]).
+    pub fn compiled_kernels(&self) -> Vec<crate::sim::registry::KernelDef> {
+        self.shared(|s| s.queued_kernels.clone())
     }
 
     /// Adapter name.

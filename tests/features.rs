@@ -75,6 +75,34 @@ fn run(text: &str, limits: Option<wgpu::Limits>) -> (HeadlessSim, Vec<[f32; 8]>)
     (sim, dump)
 }
 
+/// Which of the on-demand features' kernels (heat, ice, gas) each case compiles: only
+/// those its scene uses (`FluidRegistry::add_kernels_on_demand`), and all of the liquid's.
+fn compiles_only_what_it_uses(name: &str, sim: &HeadlessSim) {
+    let compiled = sim.compiled_kernels();
+    let has = |set: &[phasefluid::sim::registry::KernelDef]| {
+        let n = set.iter().filter(|k| compiled.contains(k)).count();
+        assert!(
+            n == 0 || n == set.len(),
+            "{name}: {n} of {} of one feature's kernels compiled",
+            set.len()
+        );
+        n > 0
+    };
+    assert!(
+        has(phasefluid::liquid::stages::KERNELS),
+        "{name}: the liquid"
+    );
+    // an IceBox is a rigid body, static or dynamic, and ice needs heat
+    let want = match name {
+        "melting" | "ice float" => (true, true),
+        _ => (false, false),
+    };
+    let heat = has(phasefluid::heat::stages::KERNELS);
+    let ice = has(phasefluid::ice::stages::KERNELS);
+    assert_eq!((heat, ice), want, "{name}: (heat, rigid ice) compiled");
+    assert!(!has(phasefluid::gas::stages::KERNELS), "{name}: no gas");
+}
+
 fn conserved(r: &FluidStatsRow) -> u32 {
     r.liquid + r.solid + r.gas + r.outflow
 }
@@ -82,6 +110,7 @@ fn conserved(r: &FluidStatsRow) -> u32 {
 /// WebGPU's default limits (`wgpu::Limits::default()`: 8 storage buffers per shader stage,
 /// 4 bind groups, 128 MiB per binding) are enough for every case, and constraining the
 /// device to them changes no particle by a single bit: each kernel binds only what it uses.
+/// Each case compiles only the features it uses.
 #[test]
 fn webgpu_default_limits_run_every_case_bit_for_bit() {
     let _g = gpu();
@@ -89,6 +118,7 @@ fn webgpu_default_limits_run_every_case_bit_for_bit() {
         let (constrained, a) = run(text, Some(wgpu::Limits::default()));
         let d = constrained.diagnostics();
         assert!(d.errors.is_empty(), "{name}: {:?}", d.errors);
+        compiles_only_what_it_uses(name, &constrained);
         let rows = &constrained.rows;
         assert_eq!(rows.len() as u32, STEPS, "{name}: every step ran");
         let first = conserved(&rows[0]);

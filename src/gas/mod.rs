@@ -91,6 +91,10 @@ pub struct GasFrame {
     /// The domain holds gas (some was spawned in this generation, or it may release some),
     /// or culling is off.
     pub active: bool,
+    /// The gas kernels are wanted: `active`, or a [`GasInjector`] exists (enabled or not),
+    /// so an injector's first gas does not wait for their compilation
+    /// ([`crate::sim::registry::FluidRegistry::add_kernels_on_demand`]).
+    pub compile: bool,
     /// The release stage's constants, when the domain's liquid has dissolved gas or boils.
     pub release: Option<boiling::GpuBoiling>,
     /// The sub-grid bubbles' constants, when the domain has them.
@@ -183,6 +187,7 @@ fn publish_gas(
     active: Res<ActiveDomain>,
     settings: Res<crate::settings::PhaseFluidSettings>,
     pool: Res<SeedPool>,
+    injectors: Query<(), With<GasInjector>>,
     mut frame: ResMut<GasFrame>,
 ) {
     let release = active.domain.as_ref().and_then(|(d, _)| {
@@ -200,9 +205,11 @@ fn publish_gas(
             .subgrid_bubbles
             .map(|s| subgrid::GpuSubgrid::new(&s))
     });
+    // `cull_idle_stages = false` runs it regardless, as it does every optional stage
+    let running = active.gas_present || !settings.cull_idle_stages;
     *frame = GasFrame {
-        // `cull_idle_stages = false` runs it regardless, as it does every optional stage
-        active: active.gas_present || !settings.cull_idle_stages,
+        active: running,
+        compile: running || !injectors.is_empty(),
         release,
         subgrid,
     };

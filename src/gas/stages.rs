@@ -80,7 +80,7 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         )
         .add_shader("subgrid", include_str!("../../shaders/gas/subgrid.wgsl"))
         .add_shader("iisph", include_str!("../../shaders/gas/iisph.wgsl"))
-        .add_kernels(KERNELS)
+        .add_kernels_on_demand(KERNELS, demanded)
         .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))
         // after gravity (Substep 40), before the pressure (50): the drag's reaction is
         // projected with the liquid
@@ -96,6 +96,14 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         .add_stage(
             StageDef::new("release", "gas", Place::End, 25, record_release).culled_by(releasing),
         );
+}
+
+/// The gas kernels are compiled once the domain holds gas, can release some, or has an
+/// injector (every frame that records them has one of these: [`GasPlan::active`]).
+fn demanded(world: &World) -> bool {
+    world
+        .get_resource::<crate::gas::GasFrame>()
+        .is_some_and(|f| f.compile)
 }
 
 fn needed(world: &World) -> bool {

@@ -51,7 +51,7 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         include_str!("../../shaders/heat/heat_subcell.wgsl"),
     )
     .add_shader("buoyancy", include_str!("../../shaders/heat/buoyancy.wgsl"))
-    .add_kernels(KERNELS)
+    .add_kernels_on_demand(KERNELS, demanded)
     .add_stage(StageDef::new("heat", "heat", Place::End, 20, record_heat).culled_by(needed))
     // after gravity (Substep 40), before the sub-grid bubbles (45) and the pressure (50)
     .add_stage(
@@ -105,6 +105,12 @@ pub(crate) fn prepare_heat(
         relax: frame.relax,
         buoyancy: run && frame.heat && frame.buoyancy,
     };
+}
+
+/// The heat kernels are compiled once a frame has heat to transfer (an emitter, ice, or a
+/// temperature that differs), which every frame that records them has.
+fn demanded(world: &World) -> bool {
+    world.get_resource::<HeatFrame>().is_some_and(|f| f.heat)
 }
 
 fn needed(world: &World) -> bool {

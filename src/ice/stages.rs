@@ -35,7 +35,7 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         "rigid_coupling",
         include_str!("../../shaders/ice/rigid_coupling.wgsl"),
     )
-    .add_kernels(KERNELS)
+    .add_kernels_on_demand(KERNELS, demanded)
     .add_stage(StageDef::new("rigid", "ice", Place::Substep, 80, record_rigid).culled_by(needed));
 }
 
@@ -86,6 +86,12 @@ pub(crate) fn prepare_ice(
         rigid: run && frame.rigid,
         coupled: run && frame.rigid && frame.coupled,
     };
+}
+
+/// The rigid-body kernels are compiled once the domain holds an ice body (which every frame
+/// that records them has: [`IcePlan::rigid`]).
+fn demanded(world: &World) -> bool {
+    world.get_resource::<IceFrame>().is_some_and(|f| f.rigid)
 }
 
 fn needed(world: &World) -> bool {

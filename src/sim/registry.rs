@@ -152,6 +152,10 @@ pub struct FluidRegistry {
     pub shaders: Vec<(&'static str, &'static str)>,
     /// Every kernel.
     pub kernels: Vec<KernelDef>,
+    /// When each kernel's pipeline is wanted (by position in `kernels`): `None` from the
+    /// start, `Some(demand)` once `demand` first holds in the render world (see
+    /// [`Self::add_kernels_on_demand`]).
+    pub kernel_demand: Vec<Option<NeededFn>>,
     /// Every stage, sorted by place and order once frozen; a stage's index is its position.
     pub stages: Vec<StageDef>,
     /// Each stage's pass label, `phasefluid/<name>` (made once, when frozen).
@@ -168,11 +172,26 @@ impl FluidRegistry {
         self
     }
 
-    /// Register kernels.
+    /// Register kernels whose pipelines are compiled at startup.
     pub fn add_kernels(&mut self, kernels: &[KernelDef]) -> &mut Self {
+        self.add_kernels_with(kernels, None)
+    }
+
+    /// Register kernels whose pipelines are compiled only once the scene needs them:
+    /// `demand` reads the render world (a feature's extracted frame) before each frame is
+    /// prepared, and the first frame for which it holds queues them; no step runs until
+    /// they are ready. A feature a scene never uses (the dam break's heat, ice and gas)
+    /// costs no compilation. `demand` must hold on every frame that dispatches them (a
+    /// kernel dispatched without its pipeline is a bug; debug builds stop there).
+    pub fn add_kernels_on_demand(&mut self, kernels: &[KernelDef], demand: NeededFn) -> &mut Self {
+        self.add_kernels_with(kernels, Some(demand))
+    }
+
+    fn add_kernels_with(&mut self, kernels: &[KernelDef], demand: Option<NeededFn>) -> &mut Self {
         for k in kernels {
             if !self.kernels.contains(k) {
                 self.kernels.push(*k);
+                self.kernel_demand.push(demand);
             }
         }
         self

@@ -88,7 +88,15 @@ impl StageCtx<'_> {
         let Some(i) = self.pipes.index(k) else {
             return false;
         };
-        let Some(p) = self.cache.get_compute_pipeline(self.pipes.all()[i].id) else {
+        let kp = &self.pipes.all()[i];
+        // a frame runs only once every queued pipeline is ready (`prepare_fluid`), so a
+        // missing one was never queued: its feature's demand did not hold on a frame that
+        // dispatches it
+        let Some(p) = kp.id.and_then(|id| self.cache.get_compute_pipeline(id)) else {
+            debug_assert!(
+                false,
+                "{k:?} dispatched before its pipeline was queued: its demand missed this frame"
+            );
             return false;
         };
         pass.set_pipeline(p);

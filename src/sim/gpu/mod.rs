@@ -68,8 +68,12 @@ pub struct SharedInfo {
     pub software: bool,
     /// Timestamp tick length, ns, when the device has timestamp queries.
     pub timestamp_period_ns: Option<f32>,
-    /// Every pipeline compiled.
+    /// Every pipeline the scene has needed so far compiled (a feature's first use queues its
+    /// own: [`pipelines::demand_pipelines`]).
     pub ready: bool,
+    /// The kernels whose pipelines have been queued so far (the core's from the start, a
+    /// feature's once a frame needed it).
+    pub queued_kernels: Vec<crate::sim::registry::KernelDef>,
     /// A pipeline failed, or the device lacks something: the simulation is disabled.
     pub disabled: Option<String>,
     /// Steps dispatched so far.
@@ -171,9 +175,14 @@ pub(crate) fn build_render(app: &mut App, shared: FluidShared) {
         )
         .add_systems(
             Render,
-            prepare_fluid
-                .in_set(FluidRenderSystems::Prepare)
-                .in_set(RenderSystems::PrepareResources),
+            (
+                pipelines::demand_pipelines
+                    .in_set(RenderSystems::PrepareResources)
+                    .before(FluidRenderSystems::Prepare),
+                prepare_fluid
+                    .in_set(FluidRenderSystems::Prepare)
+                    .in_set(RenderSystems::PrepareResources),
+            ),
         );
     dispatch::add_dispatch(render_app);
 }
@@ -300,12 +309,17 @@ fn kernel_bind_groups(
     Ok(all)
 }
 
-/// Check every pipeline; a failed one disables the simulation with its message.
+/// Check every queued pipeline (those not yet queued are of features no frame has needed
+/// yet: [`pipelines::demand_pipelines`]); a failed one disables the simulation with its
+/// message.
 fn pipelines_ready(cache: &PipelineCache, pipes: &FluidPipelines, shared: &FluidShared) -> bool {
     let mut ready = true;
     for kp in pipes.all() {
         let k = kp.kernel;
-        match cache.get_compute_pipeline_state(kp.id) {
+        let Some(id) = kp.id else {
+            continue;
+        };
+        match cache.get_compute_pipeline_state(id) {
             CachedPipelineState::Ok(_) => {}
             CachedPipelineState::Err(e) => {
                 if let Ok(mut s) = shared.0.lock()
@@ -394,6 +408,15 @@ fn prepare_fluid(
     }
     if let Ok(mut s) = shared.0.lock() {
         s.ready = true;
+        let queued = pipes.all().iter().filter(|kp| kp.id.is_some()).count();
+        if s.queued_kernels.len() != queued {
+            s.queued_kernels = pipes
+                .all()
+                .iter()
+                .filter(|kp| kp.id.is_some())
+                .map(|kp| kp.kernel)
+                .collect();
+        }
     }
     // take this frame's spawns (one cursor each, and their masks' words within the
     // buffer's room), lay their threads end to end and their masks after the commands

@@ -1,5 +1,7 @@
-//! Every compute pipeline of the registered kernels, queued once in `RenderStartup`, each
-//! with a layout that holds only the bindings its entry point uses.
+//! Every compute pipeline of the registered kernels, each with a layout that holds only the
+//! bindings its entry point uses. The core's are queued in `RenderStartup`; a feature's
+//! kernels registered on demand ([`FluidRegistry::add_kernels_on_demand`]) are queued by
+//! [`demand_pipelines`] on the first frame that needs them.
 
 use bevy::{prelude::*, render::render_resource::*, shader::ShaderDefVal};
 use std::{borrow::Cow, collections::HashMap, sync::Arc};
@@ -8,7 +10,7 @@ use super::{
     layout::{Binding, BindingKind, KernelBindings, KernelLayouts},
     shaders::FluidShaders,
 };
-use crate::sim::registry::{KernelDef, Registry};
+use crate::sim::registry::{KernelDef, NeededFn, Registry};
 
 fn layout_entries(bindings: &[Binding]) -> Vec<BindGroupLayoutEntry> {
     bindings
@@ -34,8 +36,12 @@ fn layout_entries(bindings: &[Binding]) -> Vec<BindGroupLayoutEntry> {
 pub struct KernelPipeline {
     /// The kernel.
     pub kernel: KernelDef,
-    /// Pipeline id.
-    pub id: CachedComputePipelineId,
+    /// Pipeline id, once queued.
+    pub id: Option<CachedComputePipelineId>,
+    /// `None`: queued at startup; `Some`: queued once this holds (see
+    /// [`crate::sim::registry::FluidRegistry::add_kernels_on_demand`]).
+    pub demand: Option<NeededFn>,
+    descriptor: ComputePipelineDescriptor,
     /// Layout descriptor of each group `0..group_count`.
     pub layouts: Vec<BindGroupLayoutDescriptor>,
     /// The bindings behind `layouts`.
@@ -43,6 +49,12 @@ pub struct KernelPipeline {
 }
 
 impl KernelPipeline {
+    fn queue(&mut self, cache: &PipelineCache) {
+        if self.id.is_none() {
+            self.id = Some(cache.queue_compute_pipeline(self.descriptor.clone()));
+        }
+    }
+
     /// Whether the kernel binds the WGSL variable `name` (or its uniform view).
     pub fn binds(&self, name: &str) -> bool {
         self.bindings
@@ -77,7 +89,8 @@ impl FluidPipelines {
 #[derive(Resource, Clone)]
 pub struct ReflectedLayouts(pub Arc<KernelLayouts>);
 
-/// `RenderStartup`: queue every pipeline, each with the layout its shader reflects.
+/// `RenderStartup`: describe every pipeline, each with the layout its shader reflects, and
+/// queue those not registered on demand.
 pub fn queue_pipelines(
     mut commands: Commands,
     cache: Res<PipelineCache>,
@@ -92,7 +105,8 @@ pub fn queue_pipelines(
         .kernels
         .iter()
         .zip(&reflected.0.kernels)
-        .map(|(&k, bindings)| {
+        .zip(&registry.kernel_demand)
+        .map(|((&k, bindings), &demand)| {
             let layouts: Vec<BindGroupLayoutDescriptor> = (0..bindings.group_count())
                 .map(|g| {
                     BindGroupLayoutDescriptor::new(
@@ -106,7 +120,7 @@ pub fn queue_pipelines(
                 .into_iter()
                 .map(|(name, v)| ShaderDefVal::UInt(name, v))
                 .collect();
-            let id = cache.queue_compute_pipeline(ComputePipelineDescriptor {
+            let descriptor = ComputePipelineDescriptor {
                 label: Some(format!("phasefluid/{}/{}", k.file, k.entry).into()),
                 layout: layouts.clone(),
                 shader: shaders.get(k.file),
@@ -114,13 +128,19 @@ pub fn queue_pipelines(
                 entry_point: Some(Cow::Borrowed(k.entry)),
                 zero_initialize_workgroup_memory: true,
                 ..default()
-            });
-            KernelPipeline {
+            };
+            let mut kp = KernelPipeline {
                 kernel: k,
-                id,
+                id: None,
+                demand,
+                descriptor,
                 layouts,
                 bindings: bindings.clone(),
+            };
+            if demand.is_none() {
+                kp.queue(&cache);
             }
+            kp
         })
         .collect();
     let index = kernels
@@ -129,4 +149,30 @@ pub fn queue_pipelines(
         .map(|(i, kp)| (kp.kernel, i))
         .collect();
     commands.insert_resource(FluidPipelines { kernels, index });
+}
+
+/// Before each frame is prepared: queue the pipelines of every kernel whose demand now holds
+/// (their feature's extracted frame says the scene uses it). `prepare_fluid` then waits for
+/// every queued pipeline, so the frame that first needs a feature waits for its compilation
+/// (a pause of the simulation, once), and a feature that is never used is never compiled.
+pub fn demand_pipelines(world: &mut World) {
+    let Some(pipes) = world.get_resource::<FluidPipelines>() else {
+        return;
+    };
+    let wanted: Vec<usize> = pipes
+        .kernels
+        .iter()
+        .enumerate()
+        .filter(|(_, kp)| kp.id.is_none() && kp.demand.is_some_and(|d| d(world)))
+        .map(|(i, _)| i)
+        .collect();
+    if wanted.is_empty() {
+        return;
+    }
+    world.resource_scope(|world, mut pipes: Mut<FluidPipelines>| {
+        let cache = world.resource::<PipelineCache>();
+        for i in wanted {
+            pipes.kernels[i].queue(cache);
+        }
+    });
 }
