@@ -545,7 +545,7 @@ fn grid_passes_on_tiles_change_nothing() {
 
 /// The once-a-frame stages (position correction, heat, statistics) work on the last
 /// substep's grid tiles too, and the heat resets the cells of a tile that has left them
-/// (`heat_reset` in heat_transfer.wgsl): the thermal buoyancy of the next frame reads
+/// (`heat_reset` in heat_splat.wgsl): the thermal buoyancy of the next frame reads
 /// `heat_cell` on its own tiles, and where a tile last held matter frames ago it must read
 /// what the whole grid would hold there now (an empty cell), not that old temperature. Two
 /// warm blobs fall down a narrow column, 0.8 m apart, with the tiles' reach at its smallest

@@ -398,7 +398,7 @@ fn grid_list_word(k: u32) -> u32 {
 
 // A word of flags per tile after the list's copy: TILE_LISTED, which grid_list sets on the
 // tiles it lists and clears on the rest (so between substeps it says whether a tile is in
-// the last active substep's list), and TILE_HEAT (heat_transfer.wgsl, heat_reset).
+// the last active substep's list), and TILE_HEAT (heat_splat.wgsl, heat_reset).
 fn tile_flags_word(t: u32) -> u32 {
     return grid_list_word(tile_count()) + t;
 }

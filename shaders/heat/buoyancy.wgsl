@@ -11,7 +11,7 @@
 
 const MODE_WATER: f32 = 1.0;
 const LIQUID_RANGE_K: f32 = 100.0;
-// a heat_cell with nothing in it (heat_transfer's HEAT_NONE)
+// a heat_cell with nothing in it (heat_shared's HEAT_NONE)
 const HEAT_NONE: f32 = 0.0;
 
 // 1 - rho / rho_max of Tanaka et al. (2001), t in K

@@ -1,6 +1,6 @@
-// What the heat's kernels share (heat_transfer.wgsl and heat_subcell.wgsl): the fixed-point
-// scales, the heat's words in face_acc, a particle's heat capacity, the enthalpy split and
-// the heat step.
+// What the heat's kernels share (heat_splat.wgsl, heat_transfer.wgsl and heat_subcell.wgsl):
+// the fixed-point scales, the heat's words in face_acc, a particle's heat capacity, the
+// enthalpy split and the heat step; the emitters, the cell kinds and the splat's kernel.
 #define_import_path phasefluid::heat_shared
 #import phasefluid::common::{
     params, thermal, p_phase, FACE_ACC, cell_total, frame_advanced, is_gas, gas_ratio, PHASE_SOLID,
@@ -60,4 +60,47 @@ fn split_enthalpy(e: f32) -> vec2<f32> {
 // substeps), times the thermal time scale.
 fn heat_dt() -> f32 {
     return thermal.phase.w * frame_advanced() / params.gravity_dt.w;
+}
+
+// Mirrors `GpuEmitter`: a region or a wall held at a temperature or heating with a power.
+struct Emitter {
+    // box min or sphere centre; temperature (K) or power density (W/m^3)
+    a: vec4<f32>,
+    // box max or (radius, -, -); -
+    b: vec4<f32>,
+    // shape (0 box, 1 sphere, 2 wall), mode (0 temperature, 1 power), wall side, enabled
+    info: vec4<u32>,
+}
+
+// Uniform: the CPU writes the enabled emitters every frame.
+@group(3) @binding(5) var<uniform> emitters: array<Emitter, #{MAX_EMITTERS}>;
+
+const HEAT_NONE: f32 = 0.0;
+const HEAT_MATTER: f32 = 1.0;
+const HEAT_FIXED: f32 = 2.0;
+// at the melting point: a phase front, held at T_m while its latent heat absorbs the flux
+const HEAT_FRONT: f32 = 3.0;
+
+// eq. 5 kernel with radius r (in cells, thermal.misc.z); d2 in cells^2
+fn kernel(d2: f32) -> f32 {
+    let r = thermal.misc.z;
+    return max(0.0, 1.0 - d2 / (r * r));
+}
+
+fn world_center(c: vec3<i32>) -> vec3<f32> {
+    return params.origin_h.xyz + (vec3<f32>(c) + vec3<f32>(0.5)) * params.origin_h.w;
+}
+
+fn in_region(e: Emitter, x: vec3<f32>) -> bool {
+    if e.info.x == 0u {
+        return all(x >= e.a.xyz) && all(x <= e.b.xyz);
+    }
+    if e.info.x == 1u {
+        return distance(x, e.a.xyz) <= e.b.x;
+    }
+    return false;
+}
+
+fn emitter_count() -> u32 {
+    return min(u32(thermal.misc.y), #{MAX_EMITTERS}u);
 }

@@ -1,8 +1,8 @@
 // Sub-cell heat relaxation (`heat_subcell_rate`), before each heat substep's splat: the
 // particles whose position lies in one cell form a group (heat_group_splat sums the groups),
 // and every particle moves 1 - exp(-rate dt) of the way to its group's linear reconstruction
-// (heat_relax), conserving heat group by group. See heat_transfer.wgsl for the rest of the
-// heat stage.
+// (heat_relax), conserving heat group by group. See heat_splat.wgsl and heat_transfer.wgsl for
+// the rest of the heat stage.
 #import phasefluid::common::{
     thermal, p_pos, p_vel, p_temp, p_phase, face_acc, cell_coord, cell_index, particle_count,
     to_grid, dims, in_grid, unit, PHASE_SOLID, removed, is_gas,

@@ -19,14 +19,14 @@ use crate::{
 };
 
 crate::kernels! {
-    HEAT_BEGIN => ("heat_transfer", "heat_begin"),
-    HEAT_RESET => ("heat_transfer", "heat_reset"),
-    HEAT_CLEAR => ("heat_transfer", "heat_clear"),
+    HEAT_BEGIN => ("heat_splat", "heat_begin"),
+    HEAT_RESET => ("heat_splat", "heat_reset"),
+    HEAT_CLEAR => ("heat_splat", "heat_clear"),
     HEAT_GROUP_SPLAT => ("heat_subcell", "heat_group_splat"),
     HEAT_RELAX => ("heat_subcell", "heat_relax"),
-    HEAT_SPLAT => ("heat_transfer", "heat_splat"),
-    HEAT_RESIDUAL => ("heat_transfer", "heat_residual"),
-    HEAT_CELLS => ("heat_transfer", "heat_cells"),
+    HEAT_SPLAT => ("heat_splat", "heat_splat"),
+    HEAT_RESIDUAL => ("heat_splat", "heat_residual"),
+    HEAT_CELLS => ("heat_splat", "heat_cells"),
     HEAT_ASSEMBLE => ("heat_transfer", "heat_assemble"),
     CG_FINISH_HEAT => ("control", "cg_finish_heat"),
     HEAT_FRONT => ("heat_transfer", "heat_front"),
@@ -41,6 +41,10 @@ pub(crate) fn register(r: &mut FluidRegistry) {
     r.add_shader(
         "heat_shared",
         include_str!("../../shaders/heat/heat_shared.wgsl"),
+    )
+    .add_shader(
+        "heat_splat",
+        include_str!("../../shaders/heat/heat_splat.wgsl"),
     )
     .add_shader(
         "heat_transfer",

@@ -95,7 +95,7 @@ pub struct GpuSpawn {
     pub extra: [u32; 4],
 }
 
-/// Mirrors `Thermal` in `shaders/heat/heat_transfer.wgsl`.
+/// Mirrors `Thermal` in `shaders/core/common.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuThermal {
@@ -112,7 +112,7 @@ pub struct GpuThermal {
     pub subcell: [f32; 4],
 }
 
-/// Mirrors `Emitter` in `shaders/heat/heat_transfer.wgsl`.
+/// Mirrors `Emitter` in `shaders/heat/heat_shared.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuEmitter {
@@ -342,7 +342,7 @@ impl FluidBuffers {
             ("face_vel", 4 * faces),
             ("face_old", 4 * faces),
             // 4 accumulators per face (FACE_ACC in common.wgsl), then 2 per face for the gas,
-            // then the heat stage's 11 per cell (heat_slot in heat_transfer.wgsl), then a copy
+            // then the heat stage's 11 per cell (heat_slot in heat_shared.wgsl), then a copy
             // of the grid tiles' list (grid_tile_acc in common.wgsl), then a word of flags
             // per tile (tile_flags in common.wgsl)
             ("face_acc", 24 * faces + 44 * cells + 8 * tiles),
