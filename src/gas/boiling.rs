@@ -53,7 +53,7 @@ use bevy::prelude::*;
 use bytemuck::{Pod, Zeroable};
 use serde::{Deserialize, Serialize};
 
-/// Units of a gas particle's mass in the release books (`SEED_UNITS` in release.wgsl).
+/// Units of a gas particle's mass in the release books (`SEED_UNITS` in boiling.wgsl).
 pub const SEED_UNITS: u32 = 65536;
 
 /// Standard temperature of the Henry's-law constants (Sander 2023), K.
@@ -164,7 +164,7 @@ impl Boiling {
     }
 }
 
-/// Mirrors `Boiling` in `shaders/gas/release.wgsl`.
+/// Mirrors `Boiling` in `shaders/gas/boiling.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuBoiling {

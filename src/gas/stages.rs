@@ -2,7 +2,8 @@
 //! particle back to its own side of the liquid–gas interface), the flood fill that finds the
 //! bubbles open to free air, and the removal of their gas (`shaders/gas/bubbles.wgsl`); and
 //! the `release` stage, after the heat stage: dissolved gas, boiling, condensation and the
-//! seeding of gas particles (`shaders/gas/release.wgsl`, `shaders/gas/condense.wgsl`).
+//! seeding of gas particles (`shaders/gas/release.wgsl`, `shaders/gas/condense.wgsl`,
+//! `shaders/gas/seeding.wgsl`).
 
 use bevy::{prelude::*, render::render_resource::ComputePass};
 
@@ -40,8 +41,8 @@ crate::kernels! {
     CONDENSE_PENDING => ("condense", "condense_pending"),
     CONDENSE_DEPOSIT => ("condense", "condense_deposit"),
     CONDENSE_HEAT => ("condense", "condense_heat"),
-    SEED_GATHER => ("release", "seed_gather"),
-    SEED => ("release", "seed"),
+    SEED_GATHER => ("seeding", "seed_gather"),
+    SEED => ("seeding", "seed"),
     BOOKS_PARTICLES => ("release", "books_particles"),
     BOOKS_CELLS => ("release", "books_cells"),
     BOOKS_FINISH => ("release", "books_finish"),
@@ -73,6 +74,7 @@ pub(crate) fn register(r: &mut FluidRegistry) {
         // the import module first (the registry's rule for `#define_import_path`)
         .add_shader("boiling", include_str!("../../shaders/gas/boiling.wgsl"))
         .add_shader("release", include_str!("../../shaders/gas/release.wgsl"))
+        .add_shader("seeding", include_str!("../../shaders/gas/seeding.wgsl"))
         .add_shader("condense", include_str!("../../shaders/gas/condense.wgsl"))
         .add_shader(
             "subgrid_shared",
@@ -154,7 +156,8 @@ fn record_dissolve(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.direct(pass, DISSOLVE, groups(ctx.particles));
 }
 
-/// Dissolved gas and boiling (`shaders/gas/release.wgsl`): release, seeding, and the books.
+/// Dissolved gas and boiling (`shaders/gas/release.wgsl`): release, condensation
+/// (`condense.wgsl`), seeding (`seeding.wgsl`), and the books.
 fn record_release(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     let (n, cells) = (groups(ctx.particles), groups(ctx.bufs.cells));
     ctx.direct(pass, BOOKS_BEGIN, 1);
