@@ -4,8 +4,10 @@
 #define_import_path phasefluid::bodies
 
 #import phasefluid::common::{
-    params, p_pos, p_phase, face_beta, face_acc, FACE_ACC, face_decode,
-    cell_size, PHASE_SOLID, to_grid, in_grid, cell_index, cell_start, sorted_particle,
+    params, p_pos, p_phase, face_beta, face_acc, FACE_ACC, cell_size, PHASE_SOLID,
+}
+#import phasefluid::lattice::{
+    face_decode, to_grid, in_grid, cell_index, cell_start, sorted_particle,
 }
 
 // Mirrors `GpuBody` in src/gpu/buffers.rs: one ice body. The CPU writes a slot once when the

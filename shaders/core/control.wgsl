@@ -2,10 +2,11 @@
 // CG with its convergence test. Nothing here is read back to decide what runs next: a
 // finished substep or a converged solve zeroes the indirect arguments of what follows.
 #import phasefluid::common::{
-    params, state, counters, partials, cell_total, particle_count, tile_count, C_MAX_SPEED, FLAG_KEEP_REAL_TIME,
-    C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN, FLAG_MULTIGRID,
-    level_count, level_tiles, mg_tail_level, C_MG_LIVE, C_GRID_TILES, C_GRID_TILES_SEEN, C_AIR_CELLS, C_PIN_CELL,
+    params, state, counters, partials, cell_total, particle_count, C_MAX_SPEED,
+    FLAG_KEEP_REAL_TIME, C_CHECK_SEQ, C_NONFINITE, C_CG_BLOCKS, C_CG_BLOCKS_SEEN, C_STAGES_RUN,
+    FLAG_MULTIGRID, C_MG_LIVE, C_GRID_TILES, C_GRID_TILES_SEEN, C_AIR_CELLS, C_PIN_CELL,
 }
+#import phasefluid::tiles::{tile_count, level_count, level_tiles, mg_tail_level}
 
 // Indirect dispatch arguments, 3 u32 per slot (see ARGS_* in src/gpu/buffers.rs).
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;

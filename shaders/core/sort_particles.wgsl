@@ -1,12 +1,15 @@
 // Stage 1: counting sort of particles by cell. `count` builds per-cell counts, `scan` turns
 // them into start offsets (one workgroup), `scatter` writes particle indices in cell order.
 #import phasefluid::common::{
-    params, counters, p_pos, p_phase, sorting, cell_count, cell_start, cell_weight, cell_flag,
-    face_acc, cell_solid, off_grid, gas_on, gas_acc, to_grid, dims, cell_index, cell_total,
-    particle_count, FACE_ACC, PHASE_SOLID, PHASE_GAS, DYNAMIC_ICE_UNIT, C_AIR_CELLS,
-    C_PIN_CELL, C_GRID_TILES, FLAG_CULL, state, partials, cg_block_slot, tile_count, tile_dims,
-    tile_cell, grid_tile, grid_coord, grid_faces, NO_FACE, grid_list_word, tile_flags_word,
-    TILE_LISTED,
+    params, counters, p_pos, p_phase, sorting, cell_count, cell_weight, cell_flag, face_acc,
+    cell_solid, off_grid, gas_on, gas_acc, dims, cell_total, particle_count, FACE_ACC,
+    PHASE_SOLID, PHASE_GAS, DYNAMIC_ICE_UNIT, C_AIR_CELLS, C_PIN_CELL, C_GRID_TILES, FLAG_CULL,
+    state, partials,
+}
+#import phasefluid::lattice::{cell_start, to_grid, cell_index}
+#import phasefluid::tiles::{
+    cg_block_slot, tile_count, tile_dims, tile_cell, grid_tile, grid_coord, grid_faces, NO_FACE,
+    grid_list_word, tile_flags_word, TILE_LISTED,
 }
 #import phasefluid::bodies::{
     dynamic_ice,
@@ -172,7 +175,7 @@ fn recount(
     atomicStore(&cell_count[c], cell_start(c + 1u) - cell_start(c));
 }
 
-// The grid passes' tiles (grid_tile in common.wgsl), after the scatter. A tile is occupied
+// The grid passes' tiles (grid_tile in tiles.wgsl), after the scatter. A tile is occupied
 // where a particle on the grid (of any phase) lies in it (`count` marks it, in the .z of its
 // block-list slot, which `clear_tiles` and `clear_marks` zero; the .y is scratch here, which the multigrid writes
 // afresh in every solve before it reads it). `grid_near_x`, `grid_near_y` and `grid_list`

@@ -2,7 +2,8 @@
 // random points in a box or sphere (continuous emitters). Slots beyond a command's clamp are
 // counted as rejected, never written.
 #import phasefluid::common::{
-    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, p_gas, PHASE_LIQUID, PHASE_SOLID, C_REJECTED, C_SPAWN_CURSOR, hash,
+    params, thermal, counters, p_pos, p_vel, p_temp, p_phase, p_gas, PHASE_LIQUID, PHASE_SOLID,
+    C_REJECTED, C_SPAWN_CURSOR, hash,
 }
 
 // Mirrors `GpuSpawn` in src/gpu/buffers.rs.

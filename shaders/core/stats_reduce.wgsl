@@ -3,13 +3,14 @@
 // so the CPU may receive it frames later without confusion. Also the particle dump.
 #import phasefluid::common::{
     params, thermal, state, frame_advanced, counters, partials, p_vel, p_phase, p_pos, p_temp,
-    cell_weight, cell_count, cell_total, cell_coord, cell_index, in_grid, particle_count,
-    FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW, C_LIQUID, C_SOLID, C_GAS, C_OCCUPIED, C_REJECTED,
-    C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN, C_GRID_TILES_SEEN, tile_count, grid_tile,
-    tile_cell_coord, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE,
+    cell_weight, cell_count, cell_total, particle_count, FIXED_SCALE, C_MAX_SPEED, C_OUTFLOW,
+    C_LIQUID, C_SOLID, C_GAS, C_OCCUPIED, C_REJECTED, C_FRONT, C_OUTSIDE, C_CG_BLOCKS_SEEN,
+    C_GRID_TILES_SEEN, C_STAGES_RUN, C_STAT_T_MIN, C_STAT_T_MAX, C_CHECK_SEQ, C_NONFINITE,
     PHASE_LIQUID, PHASE_SOLID, PHASE_GAS, PHASE_BUBBLE, PHASE_OUTFLOW, PHASE_BURST, C_BURST,
     gas_ratio, C_BUBBLES, C_BUBBLE_CELLS, C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE,
 }
+#import phasefluid::lattice::{cell_coord, cell_index, in_grid}
+#import phasefluid::tiles::{tile_count, grid_tile, tile_cell_coord}
 #import phasefluid::bodies::{
     bodies, body_slots,
 }

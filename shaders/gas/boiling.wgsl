@@ -1,7 +1,8 @@
 // What the release and condensation kernels share (gas/release.wgsl, gas/condense.wgsl): the
 // boiling uniform, the per-cell books, and the layout of a seeded gas particle's books.
 #define_import_path phasefluid::boiling
-#import phasefluid::common::{to_grid, dims, cell_index}
+#import phasefluid::common::{dims}
+#import phasefluid::lattice::{to_grid, cell_index}
 
 // Mirrors `GpuBoiling` in src/gas/boiling.rs.
 struct Boiling {

@@ -12,10 +12,12 @@
 // nothing, and the rounds left are empty dispatches. Marks only ever go from shut to open, so
 // lines that race with one another can only open more, never undo.
 #import phasefluid::common::{
-    params, counters, p_pos, p_phase, cell_flag, cell_index, cell_total, particle_count, dims,
-    flag_at, to_grid, wall_open, unit, CELL_AIR, CELL_GAS, PHASE_GAS, PHASE_BURST, C_BURST_CHANGED,
-    C_STAGES_RUN, PHASE_LIQUID, cell_weight, stencil, corner, clamp_to_walls, cell_size, gas_on,
-    burst_gas, C_BUBBLES, C_BUBBLE_CELLS,
+    params, counters, p_pos, p_phase, cell_flag, cell_total, particle_count, dims, CELL_AIR,
+    CELL_GAS, PHASE_GAS, PHASE_BURST, C_BURST_CHANGED, C_STAGES_RUN, PHASE_LIQUID, cell_weight,
+    cell_size, gas_on, burst_gas, C_BUBBLES, C_BUBBLE_CELLS,
+}
+#import phasefluid::lattice::{
+    cell_index, flag_at, to_grid, wall_open, unit, stencil, corner, clamp_to_walls,
 }
 
 @group(3) @binding(0) var<storage, read_write> args: array<u32>;

@@ -13,10 +13,11 @@
 // seeded again with other released air) and its slot to the pool. The shares are computed
 // per cell, from integer sums, so the result does not depend on thread order.
 #import phasefluid::common::{
-    params, thermal, counters, p_pos, p_temp, p_phase, p_gas, cell_total, particle_count, cell_coord,
-    cell_index, in_grid, PHASE_LIQUID, PHASE_GAS, is_gas, PHASE_FREE, add64, C_FREE_TOP, C_COND_VAP, C_RET_AIR,
+    params, thermal, counters, p_pos, p_temp, p_phase, p_gas, cell_total, particle_count,
+    PHASE_LIQUID, PHASE_GAS, is_gas, PHASE_FREE, add64, C_FREE_TOP, C_COND_VAP, C_RET_AIR,
     C_COLLAPSED, C_COND_PEND,
 }
+#import phasefluid::lattice::{cell_coord, cell_index, in_grid}
 #import phasefluid::boiling::{boiling, cell_release, cell_of, is_seeded, vapour_units, seeded_books}
 
 // The condensation's runs of cell_release (phasefluid::boiling), each cell_total() long: the

@@ -4,9 +4,10 @@
 // gas particles in free slots of the seed pool, deterministically (see seed_gather).
 #import phasefluid::common::{
     params, state_u, counters, p_pos, p_vel, p_phase, p_gas, cell_count, cell_total, dims,
-    cell_index, cell_coord, wall_open, PHASE_GAS, PHASE_FREE, C_SEEDED, C_SEED_AIR, C_SEED_VAP,
-    gas_on, add64, C_FREE_TOP, C_SEEDS, hash,
+    PHASE_GAS, PHASE_FREE, C_SEEDED, C_SEED_AIR, C_SEED_VAP, gas_on, add64, C_FREE_TOP, C_SEEDS,
+    hash,
 }
+#import phasefluid::lattice::{cell_index, cell_coord, wall_open}
 #import phasefluid::boiling::{
     boiling, cell_release, SEED_UNITS, seeded_books,
 }

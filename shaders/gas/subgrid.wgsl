@@ -18,11 +18,15 @@
 // `subgrid_mode` (which also counts the bubbles for the statistics).
 #import phasefluid::common::{
     params, state_u, counters, p_pos, p_vel, p_phase, face_vel, face_acc, cell_weight, gas_acc,
-    face_index, face_stencil, face_dims, corner, interp_face, to_grid, dims, cell_index,
-    cell_coord, cell_total, particle_count, cell_size, face_decode, flag_at, unit, is_fluid,
-    burst_gas, hash, FIXED_SCALE, CELL_SOLID, CELL_AIR, PHASE_GAS, PHASE_BUBBLE, C_STAGES_RUN,
-    C_SUBGRID, C_SUBGRID_SLIP, C_SUBGRID_RISE, grid_faces, NO_FACE,
+    dims, cell_total, particle_count, cell_size, is_fluid, burst_gas, hash, FIXED_SCALE,
+    CELL_SOLID, CELL_AIR, PHASE_GAS, PHASE_BUBBLE, C_STAGES_RUN, C_SUBGRID, C_SUBGRID_SLIP,
+    C_SUBGRID_RISE,
 }
+#import phasefluid::lattice::{
+    face_index, face_stencil, face_dims, corner, interp_face, to_grid, cell_index, cell_coord,
+    face_decode, flag_at, unit,
+}
+#import phasefluid::tiles::{grid_faces, NO_FACE}
 #import phasefluid::subgrid_shared::{subgrid, idle, PI}
 
 // Fixed point of the drag's reaction on the faces (m/s): 2^20.
@@ -87,7 +91,7 @@ fn terminal_slip(r: f32) -> f32 {
     return 0.5 * (lo + hi);
 }
 
-// Both face passes run on the substep's grid tiles (grid_tile in common.wgsl): the parcels
+// Both face passes run on the substep's grid tiles (grid_tile in tiles.wgsl): the parcels
 // are particles, so their faces lie in them.
 @compute @workgroup_size(64)
 fn subgrid_clear(

@@ -1,7 +1,8 @@
 // What the sub-grid bubbles' kernels share (gas/subgrid.wgsl, gas/iisph.wgsl): their uniform,
 // whether this substep is idle, and ice in a bubble's way.
 #define_import_path phasefluid::subgrid_shared
-#import phasefluid::common::{state_u, cell_solid, dims, cell_index}
+#import phasefluid::common::{state_u, cell_solid, dims}
+#import phasefluid::lattice::{cell_index}
 
 // Mirrors `GpuSubgrid` in src/gas/subgrid.rs.
 struct Subgrid {

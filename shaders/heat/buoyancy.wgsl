@@ -5,9 +5,10 @@
 // thermal.subcell.z picks the law (1: water, Tanaka et al. 2001; 2: linear, expansion in
 // thermal.subcell.w).
 #import phasefluid::common::{
-    params, state_u, thermal, face_vel, face_beta, heat_cell, cell_index, CELL_LIQUID, CELL_AIR,
-    face_cells, grid_faces, NO_FACE,
+    params, state_u, thermal, face_vel, face_beta, heat_cell, CELL_LIQUID, CELL_AIR,
 }
+#import phasefluid::lattice::{cell_index, face_cells}
+#import phasefluid::tiles::{grid_faces, NO_FACE}
 
 const MODE_WATER: f32 = 1.0;
 const LIQUID_RANGE_K: f32 = 100.0;
@@ -31,7 +32,7 @@ fn relative_density(t_in: f32) -> f32 {
     return -thermal.subcell.w * (t - tr);
 }
 
-// On the substep's grid tiles (grid_tile in common.wgsl): liquid faces lie in them.
+// On the substep's grid tiles (grid_tile in tiles.wgsl): liquid faces lie in them.
 @compute @workgroup_size(64)
 fn thermal_buoyancy(
     @builtin(local_invocation_index) lid: u32,

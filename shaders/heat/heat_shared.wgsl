@@ -3,7 +3,8 @@
 // enthalpy split and the heat step; the emitters, the cell kinds and the splat's kernel.
 #define_import_path phasefluid::heat_shared
 #import phasefluid::common::{
-    params, thermal, p_phase, FACE_ACC, cell_total, frame_advanced, is_gas, gas_ratio, PHASE_SOLID,
+    params, thermal, p_phase, FACE_ACC, cell_total, frame_advanced, is_gas, gas_ratio,
+    PHASE_SOLID,
 }
 
 const T_SCALE: f32 = 1024.0;

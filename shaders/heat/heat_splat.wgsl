@@ -7,8 +7,11 @@
 //             grid without the kernel's O(h^2) smoothing; the correction sums to zero
 //  cells    - per-cell temperature, conductivity k and heat capacity rho*c from the mix
 #import phasefluid::common::{
-    params, thermal, p_pos, p_temp, face_acc, heat_cell, cg_x, cell_coord, cell_index,
-    particle_count, to_grid, in_grid, counters, C_T_MIN, C_T_MAX, C_STAGES_RUN, removed,
+    params, thermal, p_pos, p_temp, face_acc, heat_cell, cg_x, particle_count, counters,
+    C_T_MIN, C_T_MAX, C_STAGES_RUN, removed,
+}
+#import phasefluid::lattice::{cell_coord, cell_index, to_grid, in_grid}
+#import phasefluid::tiles::{
     grid_coord, tile_cell, tile_count, tile_flags_word, TILE_LISTED, TILE_HEAT,
 }
 #import phasefluid::heat_shared::{

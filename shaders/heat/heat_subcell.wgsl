@@ -4,9 +4,10 @@
 // (heat_relax), conserving heat group by group. See heat_splat.wgsl and heat_transfer.wgsl for
 // the rest of the heat stage.
 #import phasefluid::common::{
-    thermal, p_pos, p_vel, p_temp, p_phase, face_acc, cell_coord, cell_index, particle_count,
-    to_grid, dims, in_grid, unit, PHASE_SOLID, removed, is_gas,
+    thermal, p_pos, p_vel, p_temp, p_phase, face_acc, particle_count, dims, PHASE_SOLID,
+    removed, is_gas,
 }
+#import phasefluid::lattice::{cell_coord, cell_index, to_grid, in_grid, unit}
 #import phasefluid::heat_shared::{
     T_SCALE, W_SCALE, D_SCALE, group_slot, capacity, split_enthalpy, heat_dt,
 }

@@ -8,10 +8,11 @@
 //             then the enthalpy e = l + c (T - T_m) is split into temperature and latent heat;
 //             a solid melts when l reaches L_f, a liquid freezes when l reaches 0.
 #import phasefluid::common::{
-    params, thermal, p_pos, p_vel, p_temp, p_phase, heat_cell, cg_a, cg_b, cg_x, cell_coord,
-    cell_index, particle_count, to_grid, in_grid, unit, counter_u, C_T_MIN, C_T_MAX,
-    PHASE_LIQUID, PHASE_SOLID, removed, is_gas, grid_coord,
+    params, thermal, p_pos, p_vel, p_temp, p_phase, heat_cell, cg_a, cg_b, cg_x, particle_count,
+    counter_u, C_T_MIN, C_T_MAX, PHASE_LIQUID, PHASE_SOLID, removed, is_gas,
 }
+#import phasefluid::lattice::{cell_coord, cell_index, to_grid, in_grid, unit}
+#import phasefluid::tiles::{grid_coord}
 #import phasefluid::bodies::{
     bodies, body_of, nearest_ice, BODY_DYNAMIC,
 }

@@ -10,10 +10,11 @@
 // keeps its shape, and the velocity that would carry its bounding box through a wall is
 // removed (an inelastic contact), with any penetration pushed back.
 #import phasefluid::common::{
-    params, state, counters, p_pos, p_vel, p_phase, particle_count, cell_size, dims, wall_open,
-    tile_dims, PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN, C_ICE_PUSH, ICE_PUSH_SCALE, to_grid, unit,
-    flag_at, CELL_SOLID,
+    params, state, counters, p_pos, p_vel, p_phase, particle_count, cell_size, dims,
+    PHASE_SOLID, C_MAX_SPEED, C_STAGES_RUN, C_ICE_PUSH, ICE_PUSH_SCALE, CELL_SOLID,
 }
+#import phasefluid::lattice::{wall_open, to_grid, unit, flag_at}
+#import phasefluid::tiles::{tile_dims}
 #import phasefluid::bodies::{bodies, body_of, body_slots, BODY_DYNAMIC}
 
 // The liquid's push on body b since the last measure (advect_particles keep_out_of_ice), in

@@ -5,10 +5,10 @@
 // reproducible) for the CG direction p; `couple_velocity` does the same for the solution x
 // and sets the body's velocity V = V* - y(x), the pressure's push on the body.
 #import phasefluid::common::{
-    params, state, cg_p, cg_x, partials, cell_flag, cell_index, cell_coord, tile_cell,
-    tile_dims, face_index, flag_at, unit, in_grid, couple_slot, CELL_LIQUID, CELL_AIR,
-    CELL_SOLID,
+    params, state, cg_p, cg_x, partials, cell_flag, CELL_LIQUID, CELL_AIR, CELL_SOLID,
 }
+#import phasefluid::lattice::{cell_index, cell_coord, face_index, flag_at, unit, in_grid}
+#import phasefluid::tiles::{tile_cell, tile_dims, couple_slot}
 #import phasefluid::bodies::{
     bodies, face_phi, face_body, body_slots, inv_inertia,
 }

@@ -2,9 +2,12 @@
 // domain walls: closed walls clamp the particle and remove the velocity into the wall, open
 // walls let it leave (it is then counted as outflow, never silently dropped).
 #import phasefluid::common::{
-    params, state, counters, p_pos, p_vel, p_phase, sorted_particle, cell_start, cell_total,
-    interp_face, to_grid, dims, clamp_to_walls, cell_size, PHASE_OUTFLOW, PHASE_SOLID,
-    C_MAX_SPEED, face_beta, face_index, unit, in_grid, C_ICE_PUSH, ICE_PUSH_SCALE,
+    params, state, counters, p_pos, p_vel, p_phase, cell_total, dims, cell_size, PHASE_OUTFLOW,
+    PHASE_SOLID, C_MAX_SPEED, face_beta, C_ICE_PUSH, ICE_PUSH_SCALE,
+}
+#import phasefluid::lattice::{
+    sorted_particle, cell_start, interp_face, to_grid, clamp_to_walls, face_index, unit,
+    in_grid,
 }
 #import phasefluid::bodies::{
     nearest_ice, bodies, body_of,

@@ -6,11 +6,15 @@
 // a cell's density is that of both phases, and bubble cells are unknowns, so a bubble keeps
 // its volume as the liquid does.
 #import phasefluid::common::{
-    params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_coord, cell_total,
-    cell_index, face_index, face_beta, flag_at, in_grid, unit, p_pos, p_phase, particle_count,
-    interp_face, to_grid, clamp_to_walls, cell_size, FIXED_SCALE, CELL_SOLID, CELL_AIR,
-    PHASE_SOLID, is_fluid, off_grid, gas_on, face_cells, grid_coord, grid_faces, NO_FACE,
+    params, cg_a, cg_b, cg_x, face_old, cell_flag, cell_weight, cell_total, face_beta, p_pos,
+    p_phase, particle_count, cell_size, FIXED_SCALE, CELL_SOLID, CELL_AIR, PHASE_SOLID,
+    is_fluid, off_grid, gas_on,
 }
+#import phasefluid::lattice::{
+    cell_coord, cell_index, face_index, flag_at, in_grid, unit, interp_face, to_grid,
+    clamp_to_walls, face_cells,
+}
+#import phasefluid::tiles::{grid_coord, grid_faces, NO_FACE}
 
 // On the frame's grid tiles (ARGS_END; cg_solve.wgsl says why the cells outside them need
 // nothing written).

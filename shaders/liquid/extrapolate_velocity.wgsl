@@ -1,9 +1,9 @@
 // Stage 6: velocity extrapolation into faces no liquid touches. face_valid holds the layer a
 // face became known at (0 = fluid or wall); pass k fills unknown faces from faces known
 // before it, so no face reads a value written in the same pass.
-#import phasefluid::common::{
-    params, face_vel, face_valid, face_decode, face_dims, face_index, unit, grid_faces, NO_FACE,
-}
+#import phasefluid::common::{params, face_vel, face_valid}
+#import phasefluid::lattice::{face_decode, face_dims, face_index, unit}
+#import phasefluid::tiles::{grid_faces, NO_FACE}
 
 // one pipeline per layer; LAYER comes from Rust as a shader def
 const LAYER: u32 = #{LAYER}u;

@@ -1,7 +1,7 @@
 // Stage 4: gravity and external forces on faces next to liquid or gas.
-#import phasefluid::common::{
-    params, state, face_vel, CELL_SOLID, is_fluid, face_cells, grid_faces, NO_FACE,
-}
+#import phasefluid::common::{params, state, face_vel, CELL_SOLID, is_fluid}
+#import phasefluid::lattice::{face_cells}
+#import phasefluid::tiles::{grid_faces, NO_FACE}
 
 @compute @workgroup_size(64)
 fn gravity(

@@ -17,10 +17,14 @@
 // Neumann problem and changes no gradient.
 #import phasefluid::common::{
     params, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cg_r,
-    cell_coord, cell_total, tile_count, tile_cell, cell_flag, cell_weight, face_index, flag_at,
-    in_grid, cell_index, unit, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR, CELL_GAS,
-    is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, face_cells, identity_row,
-    grid_tile, grid_tile_acc, tile_cell_coord, cell_faces, NO_FACE,
+    cell_total, cell_flag, cell_weight, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
+    CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+}
+#import phasefluid::lattice::{
+    cell_coord, face_index, flag_at, in_grid, cell_index, unit, face_cells, identity_row,
+}
+#import phasefluid::tiles::{
+    tile_count, tile_cell, grid_tile, grid_tile_acc, tile_cell_coord, cell_faces, NO_FACE,
 }
 #import phasefluid::bodies::{
     face_body, face_phi, rigid_face_velocity,

@@ -1,8 +1,7 @@
 // Stage 7: grid-to-particle transfer, v = alpha v_FLIP + (1 - alpha) v_PIC (paper eq. 3).
 // Particles are visited in cell order (from the counting sort) for memory coherence.
-#import phasefluid::common::{
-    params, p_pos, p_vel, p_phase, sorted_particle, cell_start, cell_total, interp_face, to_grid, PHASE_SOLID,
-}
+#import phasefluid::common::{params, p_pos, p_vel, p_phase, cell_total, PHASE_SOLID}
+#import phasefluid::lattice::{sorted_particle, cell_start, interp_face, to_grid}
 
 @compute @workgroup_size(64)
 fn g2p(@builtin(global_invocation_id) id: vec3<u32>) {

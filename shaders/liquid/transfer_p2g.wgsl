@@ -2,13 +2,16 @@
 // sum does not depend on the order particles arrive in) and cell classification.
 #import phasefluid::common::{
     params, counters, p_pos, p_vel, p_phase, face_vel, face_old, face_acc, face_valid,
-    face_beta, FACE_ACC, cell_count, cell_flag, cell_weight, cell_solid, to_grid, dims,
-    face_dims, face_index, face_decode, face_stencil, stencil, corner, cell_index, cell_total,
-    particle_count, wall_open, FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID,
-    CELL_SOLID, CELL_GAS, C_OCCUPIED, CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER,
-    DYNAMIC_ICE_UNIT, cell_coord, flag_at, unit, off_grid, removed, is_gas, PHASE_BUBBLE,
-    is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, grid_faces, grid_coord, NO_FACE,
+    face_beta, FACE_ACC, cell_count, cell_flag, cell_weight, cell_solid, dims, cell_total,
+    particle_count, FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID,
+    CELL_GAS, C_OCCUPIED, CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT,
+    off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
 }
+#import phasefluid::lattice::{
+    to_grid, face_dims, face_index, face_decode, face_stencil, stencil, corner, cell_index,
+    wall_open, cell_coord, flag_at, unit,
+}
+#import phasefluid::tiles::{grid_faces, grid_coord, NO_FACE}
 #import phasefluid::bodies::{
     dynamic_ice, body_of, face_body, rigid_face_velocity,
 }

@@ -3,10 +3,11 @@
 // solves. Dot products are reduced per workgroup into `partials`; the scalar steps live in
 // control.wgsl so that convergence is decided on the GPU.
 #import phasefluid::common::{
-    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_coord, cell_total,
-    cell_index, dims, unit, params, counters, cg_block, cg_block_slot, tile_count, tile_cell,
-    face_index, identity_row, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID, grid_tile,
+    cg_a, cg_b, cg_x, cg_r, cg_z, cg_p, cg_q, partials, state, state_u, cell_total, dims,
+    params, counters, C_CG_BLOCKS, FLAG_CULL, FLAG_MULTIGRID,
 }
+#import phasefluid::lattice::{cell_coord, cell_index, unit, face_index, identity_row}
+#import phasefluid::tiles::{cg_block, cg_block_slot, tile_count, tile_cell, grid_tile}
 #import phasefluid::bodies::{
     face_body,
 }
@@ -124,7 +125,7 @@ fn init_tile(lid: u32, wg: u32, warm: bool) {
     reduce_store(lid, wg, v);
 }
 
-// Every solve runs on grid tiles (grid_tile in common.wgsl) instead of every tile: the
+// Every solve runs on grid tiles (grid_tile in tiles.wgsl) instead of every tile: the
 // pressure on the substep's, the once-a-frame solves on the last active substep's. Outside
 // them every cell is empty, and each solve (the pressure, the position correction, the heat)
 // gives an empty cell the identity row and b = 0, and leaves

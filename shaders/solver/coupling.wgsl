@@ -11,9 +11,8 @@
 // faces (rigid_coupling.wgsl) followed by a gather per cell (cell_row).
 #define_import_path phasefluid::coupling
 
-#import phasefluid::common::{
-    params, face_index, flag_at, unit, cell_size, CELL_SOLID,
-}
+#import phasefluid::common::{params, cell_size, CELL_SOLID}
+#import phasefluid::lattice::{face_index, flag_at, unit}
 #import phasefluid::bodies::{
     bodies, face_phi, face_body, face_position, inv_inertia,
 }

@@ -1,9 +1,8 @@
 // The multigrid's hierarchy, built once per solve (shaders/solver/multigrid.wgsl gives the
 // method): `coarsen` makes each coarse level's operator from the level above, and
 // `mark_live` lists the coarse tiles that hold an unknown within LIVE_REACH cells.
-#import phasefluid::common::{
-    partials, mg_a, mg_b, mg_x, mg_r, state_u, unit, identity_row, counters, C_MG_LIVE,
-}
+#import phasefluid::common::{partials, mg_a, mg_b, mg_x, mg_r, state_u, counters, C_MG_LIVE}
+#import phasefluid::lattice::{unit, identity_row}
 #import phasefluid::mg_levels::{
     NONE, level, lidx, a_at, LIVE_REACH, run_slot, tile_origin, job_whole,
 }

@@ -4,10 +4,9 @@
 // one-workgroup tail share: Gauss-Seidel relaxation, residual, restriction, prolongation.
 #define_import_path phasefluid::mg_levels
 
-#import phasefluid::common::{
-    cg_a, cg_r, cg_z, cg_q, partials, mg_a, mg_b, mg_x, mg_r, unit, cg_block, cg_block_slot,
-    level_dims, level_offset, level_tiles, params,
-}
+#import phasefluid::common::{cg_a, cg_r, cg_z, cg_q, partials, mg_a, mg_b, mg_x, mg_r, params}
+#import phasefluid::lattice::{unit}
+#import phasefluid::tiles::{cg_block, cg_block_slot, level_dims, level_offset, level_tiles}
 
 const NONE: u32 = 0xffffffffu;
 // colour sweeps each way on the coarsest level (at most 4 cells a side)

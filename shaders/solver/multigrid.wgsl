@@ -49,10 +49,8 @@
 // (phasefluid::mg_levels) each level's view of the buffers, its tiles and the per-cell steps
 // (relaxation, residual, restriction, prolongation) that the kernels and the tail share; and
 // shaders/solver/mg_build.wgsl the hierarchy's build once per solve (coarsen, mark_live).
-#import phasefluid::common::{
-    cg_a, cg_r, cg_z, cg_q, cg_x, cg_p, partials, state_u, cg_block, level_cells, level_count,
-    mg_tail_level,
-}
+#import phasefluid::common::{cg_a, cg_r, cg_z, cg_q, cg_x, cg_p, partials, state_u}
+#import phasefluid::tiles::{cg_block, level_cells, level_count, mg_tail_level}
 #import phasefluid::mg_levels::{
     NONE, COARSEST_SWEEPS, TAIL_THREADS, level, lcoord, cell_of, job, off_sum, parity, relax,
     residual_coarse_cell, restrict_cell, prolong_cell,

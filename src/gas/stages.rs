@@ -81,6 +81,10 @@ pub(crate) fn register(r: &mut FluidRegistry) {
             include_str!("../../shaders/gas/subgrid_shared.wgsl"),
         )
         .add_shader("subgrid", include_str!("../../shaders/gas/subgrid.wgsl"))
+        .add_shader(
+            "iisph_neighbours",
+            include_str!("../../shaders/gas/iisph_neighbours.wgsl"),
+        )
         .add_shader("iisph", include_str!("../../shaders/gas/iisph.wgsl"))
         .add_kernels_on_demand(KERNELS, demanded)
         .add_stage(StageDef::new("burst", "gas", Place::End, 15, record_burst).culled_by(needed))

@@ -43,8 +43,10 @@ crate::kernels! {
 }
 
 /// The core's WGSL, import modules first.
-const SHADERS: [(&str, &str); 7] = [
+const SHADERS: [(&str, &str); 9] = [
     ("common", include_str!("../../shaders/core/common.wgsl")),
+    ("lattice", include_str!("../../shaders/core/lattice.wgsl")),
+    ("tiles", include_str!("../../shaders/core/tiles.wgsl")),
     ("bodies", include_str!("../../shaders/core/bodies.wgsl")),
     ("control", include_str!("../../shaders/core/control.wgsl")),
     (
@@ -106,7 +108,7 @@ fn record_spawn(ctx: &StageCtx, pass: &mut ComputePass, world: &World) {
 
 /// The substep's CFL step, then the counting sort by cell, and the list of the tiles near
 /// particles that the substep's grid passes work on (`ARGS_GRID`; `grid_tile` in
-/// common.wgsl).
+/// tiles.wgsl).
 fn record_sort(ctx: &StageCtx, pass: &mut ComputePass, _: &World) {
     ctx.direct(pass, SUBSTEP_BEGIN, 1);
     ctx.indirect(pass, SORT_CLEAR_TILES, ARGS_CLEAR);

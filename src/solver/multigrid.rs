@@ -1,4 +1,4 @@
-//! The multigrid preconditioner's level geometry, as `shaders/core/common.wgsl` computes it
+//! The multigrid preconditioner's level geometry, as `shaders/core/tiles.wgsl` computes it
 //! (`level_dims`, `level_count`, `level_offset`), and its V-cycle's recording. The kernels
 //! and the method are described at the top of `shaders/solver/multigrid.wgsl`.
 
@@ -9,7 +9,7 @@ use crate::sim::{
     registry::KernelDef,
 };
 
-/// No axis of the coarsest level is longer than this (`MG_COARSEST` in common.wgsl): its
+/// No axis of the coarsest level is longer than this (`MG_COARSEST` in tiles.wgsl): its
 /// at most 64 cells are solved in one workgroup.
 pub const MG_COARSEST: u32 = 4;
 
@@ -60,7 +60,7 @@ pub const ARGS_MG: u64 = 18;
 pub const ARGS_MG_TAIL: u64 = ARGS_MG + 3 * MAX_COARSE_LEVELS as u64;
 
 /// The levels from the first coarse one of at most this many cells down run in one
-/// workgroup (`MG_TAIL_CELLS` in common.wgsl).
+/// workgroup (`MG_TAIL_CELLS` in tiles.wgsl).
 pub const MG_TAIL_CELLS: u64 = 512;
 
 crate::kernels! {
@@ -103,7 +103,7 @@ pub fn level_cells(dims: [u32; 3], l: u32) -> u64 {
     level_dims(dims, l).iter().map(|&v| v as u64).product()
 }
 
-/// The first level the V-cycle's tail handles (`mg_tail_level` in common.wgsl).
+/// The first level the V-cycle's tail handles (`mg_tail_level` in tiles.wgsl).
 pub fn tail_level(dims: [u32; 3]) -> u32 {
     let levels = level_count(dims);
     let mut l = 1;
@@ -208,9 +208,10 @@ mod tests {
     #[test]
     fn mirrors_match_the_wgsl() {
         let common = include_str!("../../shaders/core/common.wgsl");
+        let tiles = include_str!("../../shaders/core/tiles.wgsl");
         let control = include_str!("../../shaders/core/control.wgsl");
-        assert_eq!(wgsl_const(common, "MG_COARSEST"), MG_COARSEST as u64);
-        assert_eq!(wgsl_const(common, "MG_TAIL_CELLS"), MG_TAIL_CELLS);
+        assert_eq!(wgsl_const(tiles, "MG_COARSEST"), MG_COARSEST as u64);
+        assert_eq!(wgsl_const(tiles, "MG_TAIL_CELLS"), MG_TAIL_CELLS);
         assert_eq!(wgsl_const(control, "ARGS_MG"), ARGS_MG);
         assert_eq!(wgsl_const(control, "ARGS_MG_TAIL"), ARGS_MG_TAIL);
         assert_eq!(wgsl_const(control, "ARGS_BODY") + 3, ARGS_MG);

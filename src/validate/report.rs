@@ -111,7 +111,7 @@ pub struct CullEntry {
     pub grid_ms: (f64, f64),
 }
 
-/// The stages whose grid passes run on the grid tiles (`grid_tile` in common.wgsl): the
+/// The stages whose grid passes run on the grid tiles (`grid_tile` in tiles.wgsl): the
 /// substep's, and the once-a-frame stages on the last substep's (`end_args` in control.wgsl).
 pub const GRID_STAGES: [&str; 8] = [
     "sort",

@@ -31,7 +31,7 @@ pub struct GpuParams {
     pub tolerances: [f32; 4],
 }
 
-/// Mirrors `Body` in `shaders/core/common.wgsl`: one ice body's state.
+/// Mirrors `Body` in `shaders/core/bodies.wgsl`: one ice body's state.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuBody {
@@ -202,7 +202,7 @@ pub const ARGS_BODY: u64 = 15;
 pub const ARGS_BURST: u64 = crate::solver::multigrid::ARGS_MG_TAIL + 3;
 /// One thread per 4×4×4 tile (the grid tiles' marking and listing).
 pub const ARGS_TILES: u64 = ARGS_BURST + 3;
-/// One workgroup per grid tile this substep lists (`grid_tile` in common.wgsl): the per-cell
+/// One workgroup per grid tile this substep lists (`grid_tile` in tiles.wgsl): the per-cell
 /// and per-face passes of the substep.
 pub const ARGS_GRID: u64 = ARGS_TILES + 3;
 /// The last substep's grid tiles (the sort clears them).
@@ -299,7 +299,7 @@ impl FluidBuffers {
         let groups_p = cap.div_ceil(64);
         let groups_c = cells.div_ceil(64);
         let has_subgrid = params.walls[3] & crate::sim::FLAG_SUBGRID != 0;
-        // the CG's 4x4x4 tiles (tile_count in common.wgsl)
+        // the CG's 4x4x4 tiles (tile_count in tiles.wgsl)
         let tiles = params.dims[..3]
             .iter()
             .map(|&n| (n as u64).div_ceil(4))
@@ -343,8 +343,8 @@ impl FluidBuffers {
             ("face_old", 4 * faces),
             // 4 accumulators per face (FACE_ACC in common.wgsl), then 2 per face for the gas,
             // then the heat stage's 11 per cell (heat_slot in heat_shared.wgsl), then a copy
-            // of the grid tiles' list (grid_tile_acc in common.wgsl), then a word of flags
-            // per tile (tile_flags in common.wgsl)
+            // of the grid tiles' list (grid_tile_acc in tiles.wgsl), then a word of flags
+            // per tile (tile_flags_word in tiles.wgsl)
             ("face_acc", 24 * faces + 44 * cells + 8 * tiles),
             ("face_valid", 4 * faces),
             // all particles, then gas particles, per cell
@@ -361,7 +361,7 @@ impl FluidBuffers {
             ("cg_q", 4 * cells),
             // the last pressure solution over its dt (the next substep's first guess)
             ("p_last", 4 * cells),
-            // reduction partials, then the CG's active-block list (see cg_block_slot in common.wgsl)
+            // reduction partials, then the CG's active-block list (see cg_block_slot in tiles.wgsl)
             (
                 "partials",
                 16 * (2 * groups_p + 2 * tiles.max(groups_c) + 16 + 2 * MAX_BODIES as u64 * tiles),
