@@ -60,8 +60,10 @@ pub struct PhaseFluidSettings {
     pub pressure_iterations: u32,
     /// The pressure budget while the domain holds gas (the larger of the two is used): at
     /// the liquid–gas density ratio of about 1000:1 the solve needs several times the
-    /// liquid's iterations (docs/GAS.md: about 85 with the multigrid and 100 with Jacobi at
-    /// 12³).
+    /// liquid's iterations (docs/GAS.md, a sealed tank half gas: 13 with the multigrid,
+    /// which aggregates across the jump, and about 100 with Jacobi at 12³; 39 with the
+    /// multigrid at 24³). Each recorded iteration the solve does not need costs its empty
+    /// dispatches: in `boiling_pot.ron` 200 of them are most of the pressure's cost.
     pub gas_pressure_iterations: u32,
     /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
     pub pressure_tolerance: f32,

@@ -4,7 +4,7 @@
 #import phasefluid::common::{partials, mg_a, mg_b, mg_x, mg_r, state_u, counters, C_MG_LIVE}
 #import phasefluid::lattice::{unit, identity_row}
 #import phasefluid::mg_levels::{
-    NONE, level, lidx, a_at, LIVE_REACH, run_slot, tile_origin, job_whole,
+    NONE, level, lidx, a_at, LIVE_REACH, run_slot, tile_origin, job_whole, aggregate,
 }
 
 // Coarse operator of level l from level l - 1 (see the top of multigrid.wgsl).
@@ -63,14 +63,18 @@ fn coarsen(
         excess += ex;
     }
     let couplings = lower - upper.x - upper.y - upper.z;
-    let diag = 0.5 * couplings + state_u.mg_excess * max(excess, 0.0);
+    // aggregating, the coarse operator is P0^T A P0: the summed couplings and the summed
+    // excess, whatever its kind (see multigrid.wgsl)
+    let share = select(0.5, 1.0, aggregate());
+    let excess_share = select(state_u.mg_excess, 1.0, aggregate());
+    let diag = share * couplings + excess_share * max(excess, 0.0);
     // no unknown among the children, or only a sealed pocket of them with no excess (a
     // pure-Neumann null space this level cannot correct): a zero row, whose x is 0
     if diag <= 0.0 {
         mg_a[lv.off + i] = vec4<f32>(0.0);
         return;
     }
-    mg_a[lv.off + i] = vec4<f32>(diag, 0.5 * upper);
+    mg_a[lv.off + i] = vec4<f32>(diag, share * upper);
 }
 
 var<workgroup> live_any: atomic<u32>;

@@ -4,7 +4,9 @@
 // one-workgroup tail share: Gauss-Seidel relaxation, residual, restriction, prolongation.
 #define_import_path phasefluid::mg_levels
 
-#import phasefluid::common::{cg_a, cg_r, cg_z, cg_q, partials, mg_a, mg_b, mg_x, mg_r, params}
+#import phasefluid::common::{
+    cg_a, cg_r, cg_z, cg_q, partials, mg_a, mg_b, mg_x, mg_r, params, gas_on,
+}
 #import phasefluid::lattice::{unit}
 #import phasefluid::tiles::{cg_block, cg_block_slot, level_dims, level_offset, level_tiles}
 
@@ -64,6 +66,13 @@ fn b_at(lv: Level, i: u32) -> f32 {
 
 // See "Where matter is" at the top of multigrid.wgsl.
 const LIVE_REACH: i32 = 3;
+
+// Aggregation (see "Across a density jump" at the top of multigrid.wgsl): while the domain
+// holds gas, the prolongation is piecewise constant (a coarse cell's value goes to its 2x2x2
+// children), the restriction its transpose, and the coarse operator P0^T A P0 (mg_build.wgsl).
+fn aggregate() -> bool {
+    return gas_on();
+}
 
 // The first of level l's live tiles, listed in the .y of the CG's block list slots (whose .x
 // hold the level-0 tiles): the coarse levels' tiles together are fewer than the fine ones.
@@ -223,6 +232,17 @@ fn restrict_cell(lv: Level, i: u32) {
     }
     let fine = level(lv.l - 1u);
     let k = lcoord(lv, i);
+    if aggregate() {
+        var sum = 0.0;
+        for (var o = 0u; o < 8u; o++) {
+            let f = 2 * k + vec3<i32>(vec3<u32>(o & 1u, (o >> 1u) & 1u, o >> 2u));
+            if all(f < fine.n) {
+                sum += residual_at(fine, lidx(fine, f));
+            }
+        }
+        mg_b[lv.off + i] = sum;
+        return;
+    }
     // the fine cells 2k - 1 .. 2k + 2 of each axis, and their weights (0 outside the grid)
     var w: array<vec4<f32>, 3>;
     for (var ax = 0u; ax < 3u; ax++) {
@@ -263,6 +283,10 @@ fn restrict_cell(lv: Level, i: u32) {
 fn prolong_cell(lv: Level, i: u32, c: vec3<i32>) {
     let co = level(lv.l + 1u);
     let p = c >> vec3<u32>(1u);
+    if aggregate() {
+        set_x(lv, i, x_at(lv, i) + mg_x[co.off + lidx(co, p)]);
+        return;
+    }
     let side = select(vec3<i32>(-1), vec3<i32>(1), (c & vec3<i32>(1)) == vec3<i32>(1));
     let q = clamp(p + side, vec3<i32>(0), co.n - vec3<i32>(1));
     var s = 0.0;

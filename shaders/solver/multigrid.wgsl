@@ -19,6 +19,21 @@
 // assembled rows. A coarse cell is an unknown where any child is one; elsewhere its row is
 // zero (diagonal 0 marks it) and its value 0.
 //
+// Across a density jump (while the domain holds gas: the liquid-gas ratio is about 1000:1 in
+// the pressure operator's face weights). The trilinear prolongation draws a fine cell's
+// correction from coarse neighbours across the interface, where the pressure's error has a
+// kink, and the CG then needed nearly Jacobi's iterations (docs/GAS.md). There the V-cycle
+// aggregates instead (`aggregate` in mg_levels.wgsl): the prolongation P0 gives each child
+// its coarse cell's value, the restriction P0^T sums the children, and the coarse operator is
+// P0^T A P0 exactly (the summed couplings and the summed excess, not halved), so the V-cycle
+// stays symmetric positive definite. A kink in the error between two coarse cells costs P0
+// nothing, where the trilinear weights smear it. On a sealed tank half water, half gas at
+// 1000:1 (llvmpipe, 10 frames, median CG iterations per substep to 1e-4), the trilinear
+// V-cycle took 46 at 12^3 and 158 at 24^3, this one 13 and 39. Doubling the coarse
+// correction instead (P0^T A P0 / 2, an over-correction as in Blaheta 1986 and Braess 1995)
+// took 11 and 24 but is not guaranteed positive definite, so it was not kept. With little gas
+// (the boiling pot's first 30 frames) P0 took 17 % more iterations than the trilinear cycle.
+//
 // Symmetry (PCG needs M symmetric positive definite): pre-smoothing is red then black from a
 // zero guess, post-smoothing black then red, restriction is exactly the transpose of the
 // prolongation (the same weights, clamped at the grid's edge so that a wall folds them back
