@@ -80,6 +80,10 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
     let v_all = rows.iter().map(|r| r.max_speed as f64).fold(0.0, f64::max);
     let case = "two-phase-rest";
     let src = "issue #16: max|u| <= 0.05 sqrt(gH) after 5 s, no NaN; REFERENCE.md §4 (u = 0)";
+    // each frame's most iterations in a substep, the median over the run
+    let mut iterations: Vec<u32> = rows.iter().map(|r| r.pressure_iterations).collect();
+    iterations.sort_unstable();
+    let pressure_median = iterations.get(iterations.len() / 2).copied().unwrap_or(0) as f64;
     let gas0 = first.gas + first.burst;
     Ok(CaseReport {
         metrics: vec![
@@ -105,6 +109,16 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
                 gas_balance(rows, gas0),
                 Some(1e-6),
                 "issue #16: every kilogram accounted for",
+            ),
+            Metric::new(
+                case,
+                "pressure_cg_iterations_median",
+                pressure_median,
+                // the multigrid's bound of issue #15, at the size where every frame converges
+                // (docs/GAS.md: at 32^3 this tank blows up in its first frame)
+                matches!(size, Size::Small).then_some(20.0),
+                "issue #15: <= 20 multigrid CG iterations; across 1000:1 the V-cycle \
+                 aggregates (shaders/solver/multigrid.wgsl; 46 with trilinear prolongation)",
             ),
         ],
         table: vec![format!(
