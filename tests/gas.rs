@@ -23,6 +23,40 @@ fn trapped_gas_layer_stays_at_rest() {
     assert_all_pass(&rep);
 }
 
+/// The sealed tank of `two-phase-rest` at 32³, its first three frames: water under gas at
+/// 1000:1 and no free air, so the pressure's only Dirichlet cell is its reference cell. Every
+/// substep's pressure meets its tolerance, and the tank stays at rest (max|u| <= 0.05
+/// sqrt(gH), issue #16; REFERENCE.md §4: u = 0). With the reference cell in the liquid the
+/// operator's condition number was about 1000 times higher, and the f32 CG broke down in the
+/// first frame with every preconditioner (relative residual 1.4, 1.5 m/s after one frame and
+/// 114 m/s after three; `validate --small` runs 12³, where it held).
+#[test]
+fn sealed_tank_at_1000_to_1_converges_at_32_cells() {
+    let _g = gpu();
+    let tank = validate::two_phase_rest_scene(32).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = HeadlessSim::new(&tank, None).unwrap_or_else(|e| panic!("{e}"));
+    let tolerance = sim.settings_mut().pressure_tolerance;
+    sim.advance(3, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let bound = 0.05 * (9.81 * validate::TWO_PHASE_REST_LEVEL).sqrt();
+    for r in &sim.rows {
+        assert!(r.nonfinite_stage.is_none(), "step {}: non-finite", r.step);
+        assert!(
+            r.pressure_residual <= tolerance,
+            "step {}: pressure relative residual {} over the tolerance {tolerance} after {} \
+             iterations",
+            r.step,
+            r.pressure_residual,
+            r.pressure_iterations
+        );
+        assert!(
+            r.max_speed <= bound,
+            "step {}: {} m/s in a tank at rest (bound {bound})",
+            r.step,
+            r.max_speed
+        );
+    }
+}
+
 /// Sub-grid bubbles (paper §5.3, eq. 13 and 16): bubbles of 1 mm injected into still water
 /// slip through it at the Schiller–Naumann terminal velocity (0.208 m/s, within 2 %), rise
 /// faster than that because their drag lifts the water (two-way coupling), and burst at the

@@ -101,8 +101,9 @@ const C_STAT_T_MAX: u32 = 22u; // hottest particle after the frame
 const C_CG_BLOCKS: u32 = 23u; // active 64-cell blocks of the CG solve being set up
 const C_CG_BLOCKS_SEEN: u32 = 24u; // most active blocks of any solve this frame
 const C_STAGES_RUN: u32 = 25u; // bit s set: stage s (stats::STAGES) did work this frame
-// Free-air cells of this substep's classification, and the lowest fluid cell (the pressure's
-// reference cell when a closed box holds no free air: the Neumann problem is singular)
+// Free-air cells of this substep's classification, and the pressure's reference cell when a
+// closed box holds no free air (the Neumann problem is singular): the lowest gas cell, or the
+// lowest liquid cell where there is no gas, stored as its `pin_key`
 const C_AIR_CELLS: u32 = 26u;
 const C_PIN_CELL: u32 = 27u;
 // cells the flood fill of the bursting (gas/bubbles.wgsl) opened in its last sweep
@@ -363,6 +364,22 @@ fn dims() -> vec3<i32> {
 
 fn cell_total() -> u32 {
     return params.dims.w;
+}
+
+// The pressure's reference cell is held at p = 0, so the operator's smallest eigenvalue is the
+// capacity of that one cell: about its faces' weight over the cell count. A gas cell's faces
+// weigh 1/rho_gas, a liquid cell's 1/rho_liquid, so pinning gas keeps the sealed tank's
+// condition number about 1000 times lower at 1000:1 (in f32, a liquid pin broke the CG down
+// at 32^3). Keys order gas cells before liquid ones; the atomicMin of keys picks the cell.
+fn pin_key(c: u32, gas: bool) -> u32 {
+    return select(cell_total() + c, c, gas);
+}
+
+fn pin_of_key(key: u32) -> u32 {
+    if key == 0xffffffffu {
+        return key;
+    }
+    return key % cell_total();
 }
 
 fn cell_size() -> f32 {

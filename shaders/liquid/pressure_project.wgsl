@@ -12,13 +12,13 @@
 // Gas (MultiFLIP, Boyd and Bridson 2012): cells of bubbles are unknowns too, and each face
 // weighs 1 / rho by its blended density (`face_weight`), so the one solve holds the liquid
 // and the gas at their densities (1000:1 for water and air). Free air stays p = 0. A closed
-// domain with no free air at all (a sealed tank of water and gas) has no Dirichlet cell: its
-// lowest fluid cell (C_PIN_CELL) is held at p = 0, which fixes the free constant of the
-// Neumann problem and changes no gradient.
+// domain with no free air at all (a sealed tank of water and gas) has no Dirichlet cell: one
+// reference cell (C_PIN_CELL: the lowest gas cell, else the lowest liquid one; `pin_key`) is
+// held at p = 0, which fixes the free constant of the Neumann problem and changes no gradient.
 #import phasefluid::common::{
     params, state_u, face_vel, face_valid, face_beta, face_acc, cg_a, cg_b, cg_x, cg_r,
     cell_total, cell_flag, cell_weight, FIXED_SCALE, CELL_LIQUID, CELL_SOLID, CELL_AIR,
-    CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+    CELL_GAS, is_fluid, counter_u, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, pin_of_key,
 }
 #import phasefluid::lattice::{
     cell_coord, face_index, flag_at, in_grid, cell_index, unit, face_cells, identity_row,
@@ -234,7 +234,7 @@ fn beta_operator(c: vec3<i32>, pin: u32) -> vec4<f32> {
 // 0xffffffff (no cell) where there is free air.
 fn pin_cell() -> u32 {
     if counter_u(C_AIR_CELLS) == 0u {
-        return counter_u(C_PIN_CELL);
+        return pin_of_key(counter_u(C_PIN_CELL));
     }
     return 0xffffffffu;
 }

@@ -5,7 +5,7 @@
     face_beta, FACE_ACC, cell_count, cell_flag, cell_weight, cell_solid, dims, cell_total,
     particle_count, FIXED_SCALE, PHASE_SOLID, PHASE_GAS, CELL_AIR, CELL_LIQUID, CELL_SOLID,
     CELL_GAS, C_OCCUPIED, CELL_ICE_ONLY, CELL_ICE_EXPOSED, CELL_ICE_INNER, DYNAMIC_ICE_UNIT,
-    off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc,
+    off_grid, removed, is_gas, PHASE_BUBBLE, is_fluid, C_AIR_CELLS, C_PIN_CELL, gas_on, gas_acc, pin_key,
 }
 #import phasefluid::lattice::{
     to_grid, face_dims, face_index, face_decode, face_stencil, stencil, corner, cell_index,
@@ -275,7 +275,7 @@ fn classify(
     if c.x >= 0 {
         classify_cell(cell_index(c));
     }
-    // one global atomic per workgroup: is there free air, and the lowest fluid cell
+    // one global atomic per workgroup: is there free air, and the reference cell's key
     workgroupBarrier();
     if lid == 0u {
         if atomicLoad(&wg_air) != 0u {
@@ -307,7 +307,7 @@ fn classify_cell(c: u32) {
     if flag == CELL_AIR {
         atomicStore(&wg_air, 1u);
     } else if flag == CELL_LIQUID || flag == CELL_GAS {
-        atomicMin(&wg_pin, c);
+        atomicMin(&wg_pin, pin_key(c, flag == CELL_GAS));
     }
 }
 
@@ -352,6 +352,6 @@ fn classify_resolve(
         atomicAdd(&counters[C_AIR_CELLS], 1u);
     } else if f >= CELL_ICE_ONLY && f <= CELL_ICE_INNER {
         cell_flag[i] = CELL_LIQUID;
-        atomicMin(&counters[C_PIN_CELL], i);
+        atomicMin(&counters[C_PIN_CELL], pin_key(i, false));
     }
 }

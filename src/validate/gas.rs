@@ -34,21 +34,14 @@ pub(super) fn nonfinite_metric(case: &str, rows: &[FluidStatsRow], source: &str)
     Metric::new(case, "nonfinite", bad, Some(0.0), source)
 }
 
-/// two-phase-rest: a closed tank, the lower half water and the upper half gas (1.204 kg/m³
-/// against 998.2: 829:1, and the case sets 1000:1 exactly), both on a jittered lattice so
-/// that the start is no discrete equilibrium. The exact answer is u = 0 with hydrostatic
-/// pressure in each phase. There is no free air anywhere, so the pressure problem is pure
-/// Neumann and the solve holds its lowest fluid cell at p = 0. Reports the largest particle
-/// speed (gas included) over the last second against √(gH) (issue #16: ≤ 0.05 after 5 s),
-/// and whether anything burst or went non-finite.
-pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
-    let (n, seconds) = match size {
-        Size::Full => (32u32, 5.0f32),
-        Size::Small => (12, 0.5),
-        Size::Sweep(s) => (s.cells, 5.0),
-    };
-    let side = 0.4f32;
-    let level = 0.5 * side;
+/// The water level of `two_phase_rest_scene`, in metres (half its 0.4 m box).
+pub const TWO_PHASE_REST_LEVEL: f32 = 0.2;
+
+/// The sealed tank of `two-phase-rest` at n³ cells: a 0.4 m box, water below 0.2 m and gas
+/// above at 1000:1, both on lattices jittered by a quarter of their spacing, no free air.
+pub fn two_phase_rest_scene(n: u32) -> Result<crate::scene::FluidScene, String> {
+    let side = 2.0 * TWO_PHASE_REST_LEVEL;
+    let level = TWO_PHASE_REST_LEVEL;
     let text = format!(
         "(
     domain: (size: ({side}, {side}, {side}), resolution: ({n}, {n}, {n}), capacity: {cap},
@@ -61,7 +54,24 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
 )",
         cap = n * n * n * 8 + 64,
     );
-    let scene = parse(&text, "two-phase-rest")?;
+    parse(&text, "two-phase-rest")
+}
+
+/// two-phase-rest: a closed tank, the lower half water and the upper half gas (1.204 kg/m³
+/// against 998.2: 829:1, and the case sets 1000:1 exactly), both on a jittered lattice so
+/// that the start is no discrete equilibrium. The exact answer is u = 0 with hydrostatic
+/// pressure in each phase. There is no free air anywhere, so the pressure problem is pure
+/// Neumann and the solve holds its reference cell, the lowest gas cell, at p = 0. Reports the largest particle
+/// speed (gas included) over the last second against √(gH) (issue #16: ≤ 0.05 after 5 s),
+/// and whether anything burst or went non-finite.
+pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
+    let (n, seconds) = match size {
+        Size::Full => (32u32, 5.0f32),
+        Size::Small => (12, 0.5),
+        Size::Sweep(s) => (s.cells, 5.0),
+    };
+    let scene = two_phase_rest_scene(n)?;
+    let level = TWO_PHASE_REST_LEVEL;
     let steps = (seconds / scene.solver.frame_dt).round() as u32;
     let g = scene.solver.gravity.length() as f64;
     let scale = (g * level as f64).sqrt();
@@ -114,9 +124,8 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
                 case,
                 "pressure_cg_iterations_median",
                 pressure_median,
-                // the multigrid's bound of issue #15, at the size where every frame converges
-                // (docs/GAS.md: at 32^3 this tank blows up in its first frame)
-                matches!(size, Size::Small).then_some(20.0),
+                // the multigrid's bound of issue #15
+                Some(20.0),
                 "issue #15: <= 20 multigrid CG iterations; across 1000:1 the V-cycle \
                  aggregates (shaders/solver/multigrid.wgsl; 46 with trilinear prolongation)",
             ),

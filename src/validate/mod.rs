@@ -21,7 +21,9 @@ pub use convection::{LOCK_EXCHANGE_FROUDE, lock_exchange};
 pub use experiment::{
     KOSHIZUKA_OKA_1996, KOSHIZUKA_OKA_1996_MPS, MARTIN_MOYCE_1952, dam_break_experiment,
 };
-pub use gas::{bubble_rise, davies_taylor, two_phase_rest};
+pub use gas::{
+    TWO_PHASE_REST_LEVEL, bubble_rise, davies_taylor, two_phase_rest, two_phase_rest_scene,
+};
 pub use heat::{
     cube_cooling, enthalpy_insulated, erf, heat_erf, ice_melt, slab_theta, stefan_freeze,
     stefan_lambda, stefan_melt, stefan_melt_st1, stefan_two_phase, stefan_two_phase_lambda,
