@@ -63,8 +63,17 @@ pub struct PhaseFluidSettings {
     /// liquid's iterations (docs/GAS.md, a sealed tank half gas: 13 with the multigrid,
     /// which aggregates across the jump, and about 100 with Jacobi at 12³; 39 with the
     /// multigrid at 24³). Each recorded iteration the solve does not need costs its empty
-    /// dispatches: in `boiling_pot.ron` 200 of them are most of the pressure's cost.
+    /// dispatches: in `boiling_pot.ron` 200 of them are most of the pressure's cost, which
+    /// `adaptive_gas_budget` takes away.
     pub gas_pressure_iterations: u32,
+    /// While the domain holds gas, record twice the most iterations any substep took over 8
+    /// recent steps, plus 10, within `pressure_iterations..=gas_pressure_iterations`
+    /// (`liquid::gas_budget`). The counts are the statistics' (read back, so the budget of
+    /// step s is set from steps s - 11 to s - 4, and while step s - 4 is not back yet it is
+    /// the whole `gas_pressure_iterations`). A step that needs more than its budget ends
+    /// unconverged, and the next budgets grow from its count. `false` records the whole
+    /// budget every substep (a step's result then never depends on when a readback came).
+    pub adaptive_gas_budget: bool,
     /// Relative residual ‖r‖/‖b‖ at which the pressure solve stops.
     pub pressure_tolerance: f32,
     /// Start each substep's pressure solve from the last substep's pressure (rescaled to
@@ -210,6 +219,7 @@ impl Default for PhaseFluidSettings {
             preconditioner: Preconditioner::Auto,
             pressure_iterations: 20,
             gas_pressure_iterations: 200,
+            adaptive_gas_budget: true,
             pressure_tolerance: 1e-4,
             pressure_warm_start: true,
             density_correction: true,

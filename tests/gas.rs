@@ -198,6 +198,39 @@ fn gas_bursts_at_free_air_and_bubbles_rise() {
     );
 }
 
+/// The adaptive gas budget (`adaptive_gas_budget`, on by default) records fewer pressure
+/// iterations than the whole `gas_pressure_iterations` (200), but never fewer than a
+/// converging solve takes: a box of gas rising through water for 16 steps (its budget adaptive
+/// from step 5) ends in the same particle state, bit for bit, and with the same iteration
+/// counts, as with the whole budget recorded every substep.
+#[test]
+fn adaptive_gas_budget_changes_no_converged_result() {
+    let _g = gpu();
+    let run = |adaptive: bool| {
+        let tank = scene(&format!(
+            "(domain: (size: (0.16, 0.24, 0.16), resolution: (8, 12, 8), capacity: 20000),
+              solver: (dump_every: 16, adaptive_gas_budget: {adaptive}),
+              bodies: [
+                LiquidBox(min: (0.0, 0.0, 0.0), max: (0.16, 0.2, 0.16)),
+                GasBox(min: (0.04, 0.02, 0.04), max: (0.12, 0.1, 0.12)),
+              ])"
+        ));
+        let mut sim = HeadlessSim::new(&tank, None).unwrap_or_else(|e| panic!("{e}"));
+        sim.advance(16, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+        let iterations: Vec<u32> = sim.rows.iter().map(|r| r.pressure_iterations).collect();
+        let dump = sim.dumps.last().expect("dump at step 16").particles.clone();
+        (iterations, dump)
+    };
+    let (whole, whole_dump) = run(false);
+    let (adaptive, adaptive_dump) = run(true);
+    assert!(whole.iter().all(|&n| n > 0 && n < 200), "{whole:?}");
+    assert_eq!(adaptive, whole, "pressure iterations per step");
+    assert!(
+        adaptive_dump == whole_dump,
+        "the particle state at step 16 differs"
+    );
+}
+
 /// The statistics' bubble count is the number of closed gas regions: under water, an L of
 /// two joined gas boxes and a third box apart are two bubbles, of the cells they fill (2³ +
 /// 3·1·1 + 2³ = 19 cells of gas only), and a layer open to the air above is none.

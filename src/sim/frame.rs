@@ -26,6 +26,7 @@ pub(crate) fn configure_domain(
     mut ledger: ResMut<ParticleLedger>,
     mut diag: ResMut<FluidDiagnostics>,
     mut stats: ResMut<FluidStats>,
+    mut recent: ResMut<super::stats::RecentSolves>,
     mut buffers: ResMut<Assets<ShaderBuffer>>,
     mut rb: ResMut<ReadbackBuffers>,
     shared: Res<FluidShared>,
@@ -53,6 +54,7 @@ pub(crate) fn configure_domain(
     active.spawners_seen = 0;
     *ledger = ParticleLedger::default();
     stats.latest = None;
+    recent.0.clear();
     let max_binding = shared.0.lock().map(|s| s.max_binding).unwrap_or(u64::MAX);
     let check = domain.validate().and_then(|_| {
         let need = 16 * domain.capacity as u64;

@@ -65,6 +65,7 @@ impl Plugin for CorePlugin {
             .init_resource::<ReadbackBuffers>()
             .init_resource::<stats::FluidStats>()
             .init_resource::<stats::FluidStatsLog>()
+            .init_resource::<stats::RecentSolves>()
             .init_resource::<stats::FluidDumps>()
             .init_resource::<stats::FluidDiagnostics>()
             .init_resource::<FluidFrame>()

@@ -14,7 +14,7 @@ use bevy::{
 use super::{
     gpu::FluidShared,
     registry::Registry,
-    stats::{FluidDumps, FluidStats, FluidStatsLog, FluidStatsRow, ParticleDump},
+    stats::{FluidDumps, FluidStats, FluidStatsLog, FluidStatsRow, ParticleDump, RecentSolves},
 };
 
 /// The read-back buffers.
@@ -53,6 +53,7 @@ pub(crate) fn setup_readback(
             |e: On<ReadbackComplete>,
              mut stats: ResMut<FluidStats>,
              log: Res<FluidStatsLog>,
+             mut recent: ResMut<RecentSolves>,
              shared: Res<FluidShared>,
              registry: Res<Registry>| {
                 let (period, adapter) = shared
@@ -75,6 +76,7 @@ pub(crate) fn setup_readback(
                     }
                     v.push(row.clone());
                 }
+                recent.push(row.step, row.pressure_iterations);
                 stats.latest = Some(row);
             },
         );

@@ -430,6 +430,28 @@ pub struct FluidStats {
     pub gpu_timestamps: bool,
 }
 
+/// The pressure CG iterations of the last read-back steps, `(step, most iterations in a
+/// substep)`, oldest first and at most [`RecentSolves::CAPACITY`]: what the gas's pressure
+/// budget is set from (`PhaseFluidSettings::adaptive_gas_budget`). Cleared with the domain.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct RecentSolves(pub std::collections::VecDeque<(u32, u32)>);
+
+impl RecentSolves {
+    /// Steps kept.
+    pub const CAPACITY: usize = 32;
+
+    pub(crate) fn push(&mut self, step: u32, iterations: u32) {
+        if self.0.back().is_some_and(|&(s, _)| s >= step) {
+            // a rebuilt domain counts its steps from 1 again
+            self.0.clear();
+        }
+        if self.0.len() >= Self::CAPACITY {
+            self.0.pop_front();
+        }
+        self.0.push_back((step, iterations));
+    }
+}
+
 /// Every statistics row since it was last drained (the runner writes them to CSV). Holds at
 /// most [`FluidStatsLog::CAPACITY`] rows; when full, the older half is dropped.
 #[derive(Resource, Clone, Default)]
