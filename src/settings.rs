@@ -59,12 +59,12 @@ pub struct PhaseFluidSettings {
     /// frame on which `Auto` chose Jacobi records 6 times as many.
     pub pressure_iterations: u32,
     /// The pressure budget while the domain holds gas (the larger of the two is used): at
-    /// the liquid–gas density ratio of about 1000:1 the solve needs several times the
-    /// liquid's iterations (docs/GAS.md, a sealed tank half gas: 13 with the multigrid,
-    /// which aggregates across the jump, and about 100 with Jacobi at 12³; 39 with the
-    /// multigrid at 24³). Each recorded iteration the solve does not need costs its empty
-    /// dispatches: in `boiling_pot.ron` 200 of them are most of the pressure's cost, which
-    /// `adaptive_gas_budget` takes away.
+    /// the liquid–gas density ratio of about 1000:1 a solve can need several times the
+    /// liquid's iterations (docs/GAS.md, a sealed tank half gas from a cold start: 11, 16
+    /// and 18 with the multigrid, which aggregates across the jump, at 12³, 24³ and 32³;
+    /// about 100 with Jacobi at 12³; `bubbles.ron` up to 28 in a substep). Each recorded
+    /// iteration the solve does not need costs its empty dispatches: in `boiling_pot.ron`
+    /// 200 of them were most of the pressure's cost, which `adaptive_gas_budget` takes away.
     pub gas_pressure_iterations: u32,
     /// While the domain holds gas, record twice the most iterations any substep took over 8
     /// recent steps, plus 10, within `pressure_iterations..=gas_pressure_iterations`
