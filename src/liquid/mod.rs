@@ -109,7 +109,7 @@ fn publish_liquid(
         for (slot, &row) in counts.iter_mut().zip(recent.0.iter().skip(skip)) {
             *slot = row;
         }
-        (settings.pressure_iterations.min(pressure), counts)
+        (settings.pressure_iterations, counts)
     });
     *frame = LiquidFrame {
         iterations: (pressure, settings.density_iterations),

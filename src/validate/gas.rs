@@ -61,9 +61,9 @@ pub fn two_phase_rest_scene(n: u32) -> Result<crate::scene::FluidScene, String> 
 /// against 998.2: 829:1, and the case sets 1000:1 exactly), both on a jittered lattice so
 /// that the start is no discrete equilibrium. The exact answer is u = 0 with hydrostatic
 /// pressure in each phase. There is no free air anywhere, so the pressure problem is pure
-/// Neumann and the solve holds its reference cell, the lowest gas cell, at p = 0. Reports the largest particle
-/// speed (gas included) over the last second against √(gH) (issue #16: ≤ 0.05 after 5 s),
-/// and whether anything burst or went non-finite.
+/// Neumann and the solve holds its reference cell, the lowest gas cell, at p = 0. Reports
+/// the largest particle speed (gas included) over the last second against √(gH) (issue
+/// #16: ≤ 0.05 after 5 s), and whether anything burst or went non-finite.
 pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
     let (n, seconds) = match size {
         Size::Full => (32u32, 5.0f32),
@@ -127,7 +127,8 @@ pub fn two_phase_rest(size: Size) -> Result<CaseReport, String> {
                 // the multigrid's bound of issue #15
                 Some(20.0),
                 "issue #15: <= 20 multigrid CG iterations; across 1000:1 the V-cycle \
-                 aggregates (shaders/solver/multigrid.wgsl; 46 with trilinear prolongation)",
+                 aggregates (shaders/solver/multigrid.wgsl) and the reference cell is gas \
+                 (docs/GAS.md: median 2 at 12^3 and 24^3; 13 and 39 with a liquid one)",
             ),
         ],
         table: vec![format!(
